@@ -1,0 +1,9 @@
+"""omnigrasp: dexterous SMPL-X humanoids that grasp thousands of objects and carry them along trajectories.
+
+Simulation runs on Newton's MuJoCo-Warp solver (thousands of parallel worlds), task math in Warp
+kernels, learning through rsl-rl. See README.md for the quick start.
+"""
+
+__version__ = "0.1.0"
+
+__all__ = ["__version__"]

@@ -2,6 +2,7 @@
 
 from ._humanoid_builder import HumanoidHandles, add_humanoid
 from ._humanoid_spec import BodySpec, GeomSpec, HumanoidSpec, HumanoidSpecError, load_humanoid_spec
+from ._kinematics import HumanoidKinematics
 from ._scene import ContactBufferOverflow, Scene, SceneCfg, contact_budget
 
 __all__ = [
@@ -9,6 +10,7 @@ __all__ = [
     "ContactBufferOverflow",
     "GeomSpec",
     "HumanoidHandles",
+    "HumanoidKinematics",
     "HumanoidSpec",
     "HumanoidSpecError",
     "Scene",

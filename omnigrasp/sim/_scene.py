@@ -13,11 +13,10 @@ import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import newton
 import numpy as np
 import torch
 import warp as wp
-
-import newton
 
 from ..kernels.sim import (
     accumulate_overflow_kernel,

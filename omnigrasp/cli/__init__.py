@@ -25,7 +25,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Dexterous SMPL-X humanoids that grasp objects and carry them along trajectories.",
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for name, module in _COMMANDS.items():
+    for module in _COMMANDS.values():
         try:
             mod = importlib.import_module(f"omnigrasp.cli.{module}")
         except ModuleNotFoundError as err:

@@ -96,7 +96,7 @@ class SceneCfg:
         n = self.policy_dt / self.sim_dt
         if abs(n - round(n)) > 1e-6 or round(n) < 1:
             raise ValueError(f"policy_dt {self.policy_dt} must be a whole multiple of sim_dt {self.sim_dt}")
-        return int(round(n)) * self.substeps
+        return round(n) * self.substeps
 
     @property
     def integrator_dt(self) -> float:

@@ -13,7 +13,7 @@ def flag_nonfinite_worlds_kernel(
 ):
     """Mark worlds whose joint coordinates or velocities hold a NaN or Inf; count them."""
     w = wp.tid()
-    bad = 0
+    bad = wp.int32(0)
     for i in range(joint_q.shape[1]):
         if not wp.isfinite(joint_q[w, i]):
             bad = 1

@@ -65,6 +65,8 @@ class SceneCfg:
     """MuJoCo integrator."""
     impratio: float = 1.0
     """Frictional-to-normal impedance ratio."""
+    multiccd: bool = True
+    """Up to 4 contact points per convex pair (flat faces of objects rest and grip stably; 1 point rocks)."""
     nconmax: int | None = None
     """Contacts per world; None derives it from the model (see :func:`contact_budget`)."""
     njmax: int | None = None
@@ -87,6 +89,9 @@ class SceneCfg:
     """Policy steps between host-side checks of overflow bits (0: only on :meth:`Scene.check_health`)."""
     on_overflow: str = "raise"
     """What a detected buffer overflow does: "raise" or "warn"."""
+    contact_gap: float = 0.0
+    """Extra contact detection distance of every shape [m]. Newton's default (0.1 m) makes MuJoCo generate
+    ~70 inactive contacts per standing humanoid; contacts inside the gap carry no force."""
     contact_sensing: bool = False
     """Export solver contacts with forces after each policy step (for hand–object contact sensing)."""
 
@@ -181,6 +186,7 @@ class Scene:
         cfg = self.cfg
         b = newton.ModelBuilder()
         newton.solvers.SolverMuJoCo.register_custom_attributes(b)
+        b.rigid_gap = cfg.contact_gap
         add_humanoid(b, self.spec, fixed_root=cfg.fixed_root, self_collision=cfg.self_collision)
         # object: a free body; every collision part a convex mesh (so part counts may differ per world)
         top = cfg.table_top
@@ -202,6 +208,7 @@ class Scene:
     def _build_model(self) -> None:
         builder = newton.ModelBuilder()
         newton.solvers.SolverMuJoCo.register_custom_attributes(builder)
+        builder.rigid_gap = self.cfg.contact_gap
         cache: dict[int, newton.ModelBuilder] = {}
         ids = self.world_object_ids
         start = 0
@@ -257,6 +264,7 @@ class Scene:
                 cone=cfg.cone,
                 integrator=cfg.integrator,
                 impratio=cfg.impratio,
+                enable_multiccd=cfg.multiccd,
                 use_mujoco_contacts=True,
                 kinematic_switchable_roots=False,
             )
@@ -475,7 +483,7 @@ class Scene:
         Raises :class:`ContactBufferOverflow` (or warns, per ``cfg.on_overflow``) when any world
         overflowed a solver buffer.
         """
-        acc = self._overflow_acc.numpy()
+        acc = self._overflow_acc.numpy().copy()  # on CPU .numpy() aliases the array
         count = int(self._nonfinite_count.numpy()[0])
         self._overflow_acc.zero_()
         self._nonfinite_count.zero_()

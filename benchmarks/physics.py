@@ -1,0 +1,127 @@
+"""Physics-only throughput: N humanoids standing on the ground under PD control (contacts active).
+
+    python -m benchmarks.physics --envs 4096 --steps 300 --device cuda:0 [--json]
+
+The result is checked before it is reported: every world must still be finite and the run must have
+moved the humanoids (a workload that silently did nothing is not fast).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import numpy as np
+import torch
+import warp as wp
+
+
+def run_physics_bench(
+    num_worlds: int,
+    steps: int,
+    device: str = "cpu",
+    *,
+    warmup: int = 5,
+    **scene_overrides,
+) -> dict:
+    """Build the scene, step it ``steps`` policy steps with PD targets at the rest pose, and time it."""
+    from omnigrasp.sim import Scene, SceneCfg
+
+    wp.config.quiet = True
+    t0 = time.perf_counter()
+    cfg = SceneCfg(num_worlds=num_worlds, device=device, health_check_interval=0, **scene_overrides)
+    scene = Scene(cfg)
+    build_s = time.perf_counter() - t0
+    targets = torch.zeros(num_worlds, 153, device=scene.torch_device)
+    start_pelvis = scene.body_pos[:, 0].clone()
+    for _ in range(warmup):
+        scene.step(targets)
+    wp.synchronize_device(scene.device)
+    t1 = time.perf_counter()
+    for _ in range(steps):
+        scene.step(targets)
+    wp.synchronize_device(scene.device)
+    elapsed = time.perf_counter() - t1
+    health = scene.check_health()
+    finite = bool(torch.isfinite(scene.joint_q_all).all().item())
+    moved = float((scene.body_pos[:, 0] - start_pelvis).norm(dim=-1).mean().item())
+    pelvis_z = scene.body_pos[:, 0, 2]
+    if not finite or moved == 0.0:
+        raise RuntimeError(f"benchmark workload invalid: finite={finite}, mean pelvis motion {moved} m")
+    d = scene.solver.mjw_data
+    nacon = int(d.nacon.numpy()[0]) if hasattr(d, "nacon") else -1
+    nefc = d.nefc.numpy() if hasattr(d, "nefc") else np.array([-1])
+    policy_sps = num_worlds * steps / elapsed
+    return {
+        "device": str(scene.device) + (f" ({torch.cuda.get_device_name()})" if scene.device.is_cuda else ""),
+        "num_worlds": num_worlds,
+        "steps": steps,
+        "elapsed_s": elapsed,
+        "build_s": build_s,
+        "policy_steps_per_s": policy_sps,
+        "sim_steps_per_s": policy_sps * cfg.steps_per_policy_step,
+        "integrator_steps_per_policy_step": cfg.steps_per_policy_step,
+        "integrator_dt": cfg.integrator_dt,
+        "iterations": cfg.iterations,
+        "ls_iterations": cfg.ls_iterations,
+        "self_collision": cfg.self_collision,
+        "cuda_graph": scene.summary()["cuda_graph"],
+        "nconmax_per_world": scene.nconmax,
+        "njmax_per_world": scene.njmax,
+        "contacts_per_world_at_end": nacon / num_worlds if nacon >= 0 else None,
+        "constraint_rows_per_world_at_end": float(np.mean(nefc)),
+        "max_constraint_rows_at_end": int(np.max(nefc)),
+        "upright_fraction": float((pelvis_z > 0.7).float().mean().item()),
+        "overflow_worlds": health["overflow_worlds"],
+        "nonfinite_resets": health["nonfinite_resets"],
+    }
+
+
+def format_result(r: dict) -> str:
+    return (
+        f"{r['num_worlds']:>6} worlds on {r['device']}: {r['policy_steps_per_s']:>12,.0f} policy-steps/s, "
+        f"{r['sim_steps_per_s']:>12,.0f} sim-steps/s ({r['integrator_steps_per_policy_step']} integrator steps "
+        f"of {r['integrator_dt'] * 1000:.2f} ms per policy step, {r['iterations']} solver iterations); "
+        f"{r['contacts_per_world_at_end']:.1f} contacts and {r['constraint_rows_per_world_at_end']:.0f} constraint rows "
+        f"per world at the end; {100 * r['upright_fraction']:.0f}% upright; build {r['build_s']:.1f} s"
+    )
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--envs", type=int, nargs="+", default=[4], help="number of worlds (several: one run each)")
+    p.add_argument("--steps", type=int, default=20, help="policy steps to time")
+    p.add_argument("--device", default="cpu", help='"cpu" or "cuda:0"')
+    p.add_argument("--substeps", type=int, default=None, help="integrator substeps per 1/60 s sim step")
+    p.add_argument("--iterations", type=int, default=None, help="constraint-solver iterations")
+    p.add_argument("--ls-iterations", type=int, default=None, help="line-search iterations")
+    p.add_argument("--no-self-collision", action="store_true", help="disable humanoid self-collision")
+    p.add_argument("--json", action="store_true", help="print JSON lines instead of text")
+
+
+def run_from_args(args) -> list[dict]:
+    overrides = {}
+    if args.substeps is not None:
+        overrides["substeps"] = args.substeps
+    if args.iterations is not None:
+        overrides["iterations"] = args.iterations
+    if args.ls_iterations is not None:
+        overrides["ls_iterations"] = args.ls_iterations
+    if args.no_self_collision:
+        overrides["self_collision"] = False
+    results = []
+    for n in args.envs:
+        r = run_physics_bench(n, args.steps, args.device, **overrides)
+        results.append(r)
+        print(json.dumps(r) if args.json else format_result(r), flush=True)
+    return results
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    add_arguments(p)
+    run_from_args(p.parse_args())
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,98 @@
+"""The batched scene: PD tracking, standing, per-world isolation, resets and buffer overflow."""
+
+import math
+
+import pytest
+import torch
+
+from omnigrasp.sim import ContactBufferOverflow, Scene, SceneCfg
+
+POLICY_HZ = 30
+
+
+@pytest.fixture(scope="module")
+def scene2():
+    return Scene(SceneCfg(num_worlds=2, health_check_interval=0))
+
+
+def test_views_and_layout(scene2):
+    s = scene2
+    assert s.body_pos.shape == (2, 52, 3) and s.body_rot.shape == (2, 52, 4)
+    assert s.body_lin_vel.shape == (2, 52, 3) and s.body_ang_vel.shape == (2, 52, 3)
+    assert s.joint_q.shape == (2, 153) and s.joint_qd.shape == (2, 153)
+    assert s.object_pose.shape == (2, 7) and s.object_vel.shape == (2, 6)
+    # zero-copy: the views alias Newton's arrays
+    assert s.joint_q_all.data_ptr() == s.state_0.joint_q.ptr
+    assert s.body_pos[0, 0, 2].item() == pytest.approx(0.95, abs=1e-6)
+    # the object rests on the table top (0.76 m) with its 3 cm half-height
+    assert s.object_pose[0, 2].item() == pytest.approx(0.76 + 0.03, abs=1e-6)
+
+
+def test_standing_isolation_and_reset(scene2):
+    s = scene2
+    s.reset_worlds(torch.ones(2, dtype=torch.bool))
+    start_height = s.body_pos[:, 0, 2].clone()
+    targets = torch.zeros(2, 153)
+    # world 0 gets a different elbow target; world 1 stays at rest
+    elbow = 3 * (s.spec.body_index("L_Elbow") - 1) + 2
+    targets[0, elbow] = 1.0
+    for _ in range(POLICY_HZ // 2):  # 0.5 s
+        s.step(targets)
+    assert torch.isfinite(s.joint_q_all).all()
+    # standing under PD: pelvis within 0.2 m of its start height
+    assert (s.body_pos[:, 0, 2] - start_height).abs().max().item() < 0.2
+    assert s.joint_q[0, elbow].item() > 0.5  # world 0 bent its elbow
+    assert abs(s.joint_q[1, elbow].item()) < 0.05  # world 1 did not
+
+    # world 1 on its own, to compare against: reset world 1 only and check world 0 is untouched
+    before_q = s.joint_q_all[0].clone()
+    before_body = s.body_q[0].clone()
+    before_qd = s.joint_qd_all[0].clone()
+    s.reset_worlds([1])
+    assert torch.equal(s.joint_q_all[0], before_q)
+    assert torch.equal(s.joint_qd_all[0], before_qd)
+    assert torch.equal(s.body_q[0], before_body)
+    assert s.body_pos[1, 0, 2].item() == pytest.approx(0.95, abs=1e-6)  # world 1 back at its start
+
+
+def test_reset_to_given_state(scene2):
+    s = scene2
+    q = s.default_joint_q.clone()
+    q[1, 2] = 1.2  # world 1's pelvis 1.2 m up
+    s.reset_worlds([1], joint_q=q)
+    assert s.body_pos[1, 0, 2].item() == pytest.approx(1.2, abs=1e-6)
+
+
+def test_pd_step_is_tracked_with_root_held():
+    s = Scene(SceneCfg(num_worlds=1, fixed_root=True, health_check_interval=0))
+    targets = torch.zeros(1, 153)
+    dof = 3 * (s.spec.body_index("R_Elbow") - 1) + 1  # elbow flexion about y
+    step = 0.6  # rad
+    targets[0, dof] = step
+    errors = []
+    for _ in range(POLICY_HZ // 2):
+        s.step(targets)
+        errors.append(abs(s.joint_q[0, dof].item() - step))
+    assert errors[0] > math.radians(5)  # it started far from the target ...
+    assert errors[-1] < math.radians(3)  # ... and tracks it within a few degrees after 0.5 s
+
+
+def test_undersized_buffer_is_reported():
+    s = Scene(SceneCfg(num_worlds=1, njmax=24, health_check_interval=0))
+    for _ in range(2):
+        s.step(torch.zeros(1, 153))
+    with pytest.raises(ContactBufferOverflow, match="njmax"):
+        s.check_health()
+
+
+def test_nonfinite_world_is_reset_and_counted(scene2):
+    s = scene2
+    s.reset_worlds(torch.ones(2, dtype=torch.bool))
+    s.check_health()
+    q = s.joint_q_all.clone()
+    q[0, 10] = float("nan")
+    s.reset_worlds([0], joint_q=q)
+    s.step(torch.zeros(2, 153))
+    assert torch.isfinite(s.joint_q_all).all()
+    report = s.check_health()
+    assert report["nonfinite_resets"] == 1

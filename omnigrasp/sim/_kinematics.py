@@ -47,3 +47,33 @@ class HumanoidKinematics:
         parent_rot = body_rot[..., [max(p, 0) for p in self.parents], :]
         local = quat_mul(quat_conjugate(parent_rot), body_rot)
         return torch.cat((body_rot[..., :1, :], local[..., 1:, :]), dim=-2)
+
+    def subtree_forward(
+        self, root_body: int, root_pos: torch.Tensor, root_rot: torch.Tensor, dof_q: torch.Tensor
+    ) -> tuple[list[int], torch.Tensor, torch.Tensor]:
+        """Poses of ``root_body`` and its descendants, given its world pose and their hinge angles.
+
+        Args:
+            root_body: index of the subtree's root (e.g. a wrist).
+            root_pos, root_rot: its world pose [..., 3], [..., 4].
+            dof_q: hinge angles of the descendants, 3 per body in table order [..., 3·(len(bodies) − 1)].
+
+        Returns:
+            the body indices (root first), positions [..., len, 3] and rotations [..., len, 4].
+        """
+        bodies = [root_body]
+        for b in range(root_body + 1, self.spec.body_count):
+            if self.parents[b] in bodies:
+                bodies.append(b)
+        expected = 3 * (len(bodies) - 1)
+        if dof_q.shape[-1] != expected:
+            raise ValueError(f"subtree of body {root_body} has {len(bodies) - 1} joints: dof_q needs {expected} angles")
+        lead = dof_q.shape[:-1]
+        local = euler_xyz_to_quat(dof_q.reshape(*lead, -1, 3))
+        index = {b: i for i, b in enumerate(bodies)}
+        pos, rot = [root_pos], [root_rot]
+        for i, b in enumerate(bodies[1:]):
+            p = index[self.parents[b]]
+            rot.append(quat_mul(rot[p], local[..., i, :]))
+            pos.append(pos[p] + quat_apply(rot[p], self.offsets[b].expand_as(pos[p])))
+        return bodies, torch.stack(pos, dim=-2), torch.stack(rot, dim=-2)

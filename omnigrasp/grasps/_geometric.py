@@ -69,7 +69,7 @@ def geometric_pregrasps(
         direction = 2 * math.pi * k / cfg.directions
         # right fingers lie along the wrist's -y; rotate about z so they point along `direction`
         rot = quat_from_yaw(torch.tensor(direction + math.pi / 2))
-        target = torch.tensor(top + [0.0, 0.0, cfg.clearance], dtype=torch.float32)
+        target = torch.tensor(top + np.array([0.0, 0.0, cfg.clearance]), dtype=torch.float32)
         wrist_pos = target - quat_apply(rot, palm)
         bodies, pos, quat = kin.subtree_forward(
             wrist_body, wrist_pos, rot, torch.tensor(finger_q, dtype=torch.float32)

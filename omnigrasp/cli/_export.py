@@ -1,0 +1,75 @@
+"""``omnigrasp export-usd``: a recorded episode (``.npz``) to USD for animation tools, and optionally to video."""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+
+def _run(args) -> int:
+    from ..export import USD_SUFFIXES, CameraCfg, Recording, RecordingError, render_video, write_usd
+
+    try:
+        rec = Recording.load(args.recording)
+    except (FileNotFoundError, RecordingError) as err:
+        print(f"export-usd: {err}", file=sys.stderr)
+        return 2
+    out = Path(args.output) if args.output else Path(args.recording).with_suffix(".usdc")
+    if out.suffix.lower() not in USD_SUFFIXES:
+        raise SystemExit(f"export-usd: output {out} must end in one of {', '.join(USD_SUFFIXES)}")
+    start = time.perf_counter()
+    write_usd(rec, out, skeleton=args.skeleton, rigid_bodies=args.rigid_bodies)
+    ms = (time.perf_counter() - start) * 1e3 / rec.frame_count
+    forms = " + ".join(f for f, on in (("rigid bodies", args.rigid_bodies), ("UsdSkel skeleton", args.skeleton)) if on)
+    print(
+        f"wrote {out}: {rec.frame_count} frames at {rec.fps:g} fps ({forms}; {ms:.2f} ms/frame). "
+        "Blender reads frame N at time code N and keeps its scene at 24 fps: set the scene's frame rate to match."
+    )
+    if args.video:
+        camera = CameraCfg(follow=not args.fixed_camera)
+        video = render_video(
+            rec,
+            args.video,
+            width=args.width,
+            height=args.height,
+            device=args.device,
+            camera=camera,
+            frame_step=args.frame_step,
+            shadows=not args.no_shadows,
+        )
+        print(f"wrote {video}")
+    return 0
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "export-usd",
+        help="export a recorded episode (.npz) to USD (.usda/.usdc), optionally also to MP4/GIF",
+        description=(
+            "Write a recorded episode as a USD stage (Z up, metres, time code = frame): the humanoid as "
+            "time-sampled Xforms with tessellated meshes and as a UsdSkel skeleton, the object, the table and "
+            "the reference trajectory."
+        ),
+    )
+    p.add_argument("recording", metavar="RECORDING.npz", help="episode written by Recording.save / EpisodeRecorder")
+    p.add_argument("-o", "--output", metavar="FILE", help="output .usd, .usda or .usdc (default: RECORDING.usdc)")
+    p.add_argument(
+        "--no-skeleton", dest="skeleton", action="store_false", help="leave out the UsdSkel skeleton and animation"
+    )
+    p.add_argument(
+        "--no-rigid-bodies",
+        dest="rigid_bodies",
+        action="store_false",
+        help="leave out the per-body time-sampled Xforms (keep only the skeleton)",
+    )
+    p.add_argument("--video", metavar="FILE", help="also render the episode to FILE (.mp4 or .gif)")
+    p.add_argument("--width", type=int, default=640, help="video width [px] (default 640)")
+    p.add_argument("--height", type=int, default=480, help="video height [px] (default 480)")
+    p.add_argument("--device", default="cpu", help="Warp device that renders the video (cpu, cuda:0)")
+    p.add_argument("--frame-step", type=int, default=1, help="render every N-th frame (default 1)")
+    p.add_argument(
+        "--fixed-camera", action="store_true", help="one camera framing the whole episode instead of following"
+    )
+    p.add_argument("--no-shadows", action="store_true", help="render without shadows (faster on the CPU)")
+    p.set_defaults(func=_run)

@@ -1,0 +1,31 @@
+"""Motions out of the simulator: episode recordings, USD export for animation tools, and headless video.
+
+- :class:`Recording` — one world's episode (body poses, object pose, reference, geometry); ``.npz`` on disk.
+- :class:`EpisodeRecorder` — appends a :class:`~omnigrasp.sim.Scene` world's state every policy step.
+- :func:`write_usd` — the episode as a USD stage (time-sampled Xforms + UsdSkel skeleton).
+- :func:`render_video` / :class:`RecordingRenderer` — MP4/GIF through Newton's ray-traced ``SensorCamera``.
+"""
+
+from ._mesh import PolyMesh, capsule_mesh, geom_mesh
+from ._recording import FORMAT_VERSION, EpisodeRecorder, Recording, RecordingError, TableBox
+from ._usd import USD_SUFFIXES, joint_paths, write_usd
+from ._video import VIDEO_SUFFIXES, CameraCfg, RecordingRenderer, camera_path, render_video
+
+__all__ = [
+    "FORMAT_VERSION",
+    "USD_SUFFIXES",
+    "VIDEO_SUFFIXES",
+    "CameraCfg",
+    "EpisodeRecorder",
+    "PolyMesh",
+    "Recording",
+    "RecordingError",
+    "RecordingRenderer",
+    "TableBox",
+    "camera_path",
+    "capsule_mesh",
+    "geom_mesh",
+    "joint_paths",
+    "render_video",
+    "write_usd",
+]

@@ -1,0 +1,179 @@
+"""Convex parts: exact hull vertex sets, mass properties of a union of hulls, and its outer surface."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import trimesh
+
+from ._errors import MeshError
+
+MAX_HULL_VERTICES = 72
+"""Vertices per convex part (SPEC §3, ref impl)."""
+
+
+def clean_hull(points: np.ndarray, max_vertices: int = MAX_HULL_VERTICES, *, source: str = "hull") -> np.ndarray:
+    """The convex hull's vertices of ``points`` as float32 [V, 3], every one an extreme point.
+
+    Hulls over ``max_vertices`` are reduced by farthest-point sampling of their vertices. The result is a
+    fixed point: the hull of the float32 vertices has exactly those vertices (the scene re-hulls them).
+    """
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    for _ in range(8):
+        try:
+            hull = trimesh.convex.convex_hull(pts, repair=True)
+        except Exception as err:  # qhull: coplanar or too few points
+            raise MeshError(f"{source}: a convex part has no volume ({len(pts)} points, {err})") from err
+        verts = np.asarray(hull.vertices, dtype=np.float64)
+        if len(verts) > max_vertices:
+            verts = _farthest_points(verts, max_vertices)
+        verts32 = verts.astype(np.float32)
+        back = verts32.astype(np.float64)
+        if len(back) == len(pts) and np.array_equal(_sorted_rows(back), _sorted_rows(pts)):
+            return verts32
+        pts = back
+    raise MeshError(f"{source}: convex part did not settle to a stable vertex set (near-degenerate geometry)")
+
+
+def hull_mesh(vertices: np.ndarray) -> trimesh.Trimesh:
+    """The closed, outward-oriented triangle mesh of a convex part (float64)."""
+    return trimesh.convex.convex_hull(np.asarray(vertices, dtype=np.float64), repair=True)
+
+
+@dataclass(kw_only=True)
+class MassProperties:
+    """Mass properties of a solid union of convex parts, as the simulator computes them (parts summed)."""
+
+    mass: float
+    """Total mass [kg]."""
+    volume: float
+    """Summed part volume [m³]."""
+    com: np.ndarray
+    """Centre of mass [3] [m]."""
+    inertia: np.ndarray
+    """Inertia tensor about the centre of mass [3, 3] [kg·m²]."""
+
+
+def hulls_mass_properties(hulls: list[np.ndarray], density: float = 1000.0) -> MassProperties:
+    """Mass, centre of mass and inertia of convex parts of uniform ``density`` [kg/m³], summed per part
+    (overlaps count twice, as they do in Newton's ``compute_inertia``)."""
+    meshes = [hull_mesh(h) for h in hulls]
+    vols = np.array([m.volume for m in meshes])
+    coms = np.array([m.center_mass for m in meshes])
+    volume = float(vols.sum())
+    if volume <= 0.0:
+        raise MeshError("convex parts enclose no volume")
+    com = (vols[:, None] * coms).sum(axis=0) / volume
+    inertia = np.zeros((3, 3))
+    for m, v, c in zip(meshes, vols, coms):
+        r = c - com
+        # trimesh's moment_inertia is about the part's own centre of mass, for its density (1 by default)
+        inertia += density * np.asarray(m.moment_inertia) + density * v * (np.dot(r, r) * np.eye(3) - np.outer(r, r))
+    return MassProperties(mass=density * volume, volume=volume, com=com, inertia=inertia)
+
+
+def union_surface(hulls: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """The outer surface of a union of convex parts: each hull's triangles clipped against the others.
+
+    A piece of a hull's face is kept where a point just outside it (along its normal) lies outside every
+    other hull, so faces shared by touching parts vanish and coplanar outer faces stay. Returns
+    (vertices [V, 3] float32, faces [F, 3] int32).
+    """
+    meshes = [hull_mesh(h) for h in hulls]
+    planes = [_hull_planes(m) for m in meshes]
+    boxes = np.array([[m.bounds[0], m.bounds[1]] for m in meshes])  # [H, 2, 3]
+    size = float((boxes[:, 1].max(axis=0) - boxes[:, 0].min(axis=0)).max())
+    eps = 1e-6 * size
+    out_polys: list[np.ndarray] = []
+    for i, m in enumerate(meshes):
+        tris = np.asarray(m.vertices)[np.asarray(m.faces)]
+        normals = np.asarray(m.face_normals)
+        for tri, n in zip(tris, normals):
+            lo, hi = tri.min(axis=0) - eps, tri.max(axis=0) + eps
+            polys = [tri + eps * n]
+            for j in range(len(meshes)):
+                if j == i or np.any(hi < boxes[j, 0]) or np.any(lo > boxes[j, 1]):
+                    continue
+                nj, dj = planes[j]
+                polys = [piece for p in polys for piece in _subtract_convex(p, nj, dj)]
+                if not polys:
+                    break
+            out_polys.extend(p - eps * n for p in polys)
+    verts, faces = [], []
+    base = 0
+    for p in out_polys:  # convex polygons: fan triangulation
+        k = len(p)
+        verts.append(p)
+        faces.append(np.stack([np.full(k - 2, base), base + np.arange(1, k - 1), base + np.arange(2, k)], axis=1))
+        base += k
+    mesh = trimesh.Trimesh(np.concatenate(verts), np.concatenate(faces), process=False)
+    mesh.merge_vertices(digits_vertex=int(np.ceil(-np.log10(eps))) + 1)
+    mesh.update_faces(mesh.nondegenerate_faces())
+    mesh.remove_unreferenced_vertices()
+    return np.asarray(mesh.vertices, np.float32), np.asarray(mesh.faces, np.int32)
+
+
+def _hull_planes(mesh: trimesh.Trimesh) -> tuple[np.ndarray, np.ndarray]:
+    """Unique face planes n·x = d (outward n) of a convex mesh."""
+    n = np.asarray(mesh.face_normals, dtype=np.float64)
+    d = np.einsum("fi,fi->f", n, np.asarray(mesh.vertices)[np.asarray(mesh.faces)[:, 0]])
+    key = np.round(np.concatenate([n, d[:, None] * 1e3], axis=1), 9)
+    _, idx = np.unique(key, axis=0, return_index=True)
+    return n[idx], d[idx]
+
+
+def _clip(poly: np.ndarray, n: np.ndarray, d: float, keep_outside: bool) -> np.ndarray:
+    """Sutherland–Hodgman: the part of a convex polygon with n·x ≤ d (or ≥ d when ``keep_outside``)."""
+    s = poly @ n - d
+    if keep_outside:
+        s = -s
+    out = []
+    k = len(poly)
+    for a in range(k):
+        b = (a + 1) % k
+        pa, pb, sa, sb = poly[a], poly[b], s[a], s[b]
+        if sa <= 0.0:
+            out.append(pa)
+        if (sa < 0.0 < sb) or (sb < 0.0 < sa):
+            out.append(pa + (pb - pa) * (sa / (sa - sb)))
+    return np.asarray(out) if len(out) >= 3 else np.zeros((0, 3))
+
+
+def _subtract_convex(poly: np.ndarray, normals: np.ndarray, offsets: np.ndarray) -> list[np.ndarray]:
+    """Convex pieces of ``poly`` outside the open convex set {x: n_k·x < d_k for all k}."""
+    s = poly @ normals.T - offsets  # [P, K]
+    if np.any(np.all(s >= 0.0, axis=0)):  # wholly outside one plane: untouched
+        return [poly]
+    if np.all(s < 0.0):  # wholly inside
+        return []
+    pieces = []
+    rest = poly
+    for k in np.flatnonzero(np.any(s > 0.0, axis=0)):
+        outside = _clip(rest, normals[k], offsets[k], keep_outside=True)
+        if len(outside) and _area(outside) > 0.0:
+            pieces.append(outside)
+        rest = _clip(rest, normals[k], offsets[k], keep_outside=False)
+        if len(rest) == 0:
+            break
+    return pieces
+
+
+def _area(poly: np.ndarray) -> float:
+    return 0.5 * float(np.linalg.norm(np.cross(poly[1:-1] - poly[0], poly[2:] - poly[0]).sum(axis=0)))
+
+
+def _farthest_points(points: np.ndarray, count: int) -> np.ndarray:
+    """``count`` points spread over ``points`` by greedy farthest-point sampling (deterministic)."""
+    centre = points.mean(axis=0)
+    chosen = [int(np.argmax(np.linalg.norm(points - centre, axis=1)))]
+    dist = np.linalg.norm(points - points[chosen[0]], axis=1)
+    for _ in range(count - 1):
+        k = int(np.argmax(dist))
+        chosen.append(k)
+        dist = np.minimum(dist, np.linalg.norm(points - points[k], axis=1))
+    return points[np.sort(chosen)]
+
+
+def _sorted_rows(a: np.ndarray) -> np.ndarray:
+    return a[np.lexsort(a.T[::-1])]

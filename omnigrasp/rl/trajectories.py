@@ -281,6 +281,7 @@ def sample_reference_frames(
     )
     if k == 0 or count == 0:
         return out
+    wd = warp_device(device)
     wp.launch(
         sample_reference_frames_kernel,
         dim=(k, count),
@@ -299,7 +300,7 @@ def sample_reference_frames(
             wp.from_torch(out.lin_vel, dtype=wp.vec3),
             wp.from_torch(out.ang_vel, dtype=wp.vec3),
         ],
-        device=warp_device(device),
+        device=wd,
     )
     return out
 

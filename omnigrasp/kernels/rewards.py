@@ -1,0 +1,185 @@
+"""Kernels of the grasp-and-carry reward (SPEC §7): hand terms, object-following terms, power penalty
+and the stepwise combination.
+
+Rotation distance everywhere: the angle [rad] of the relative rotation q̂ ⊗ q⁻¹, in [0, π], computed as
+2·atan2(‖v‖, |w|) of that quaternion (accurate for small angles, unlike 2·acos(|w|)).
+"""
+
+import warp as wp
+
+PHASE_APPROACH = wp.constant(0)
+"""t < λ and the hands farther than the close distance from the pre-grasp."""
+PHASE_PREGRASP = wp.constant(1)
+"""t < λ and the hands within the close distance of the pre-grasp."""
+PHASE_FOLLOW = wp.constant(2)
+"""t ≥ λ: object trajectory following."""
+
+NUM_TERMS = wp.constant(9)
+"""Columns of the terms output of :func:`combine_grasp_reward_kernel`."""
+
+
+@wp.struct
+class RewardWeights:
+    """Weights and gates of the stepwise reward (see ``omnigrasp.rl.RewardCfg``)."""
+
+    grasp_frame: int
+    close_distance: float
+    w_hp: float
+    w_hr: float
+    w_op: float
+    w_or: float
+    w_ov: float
+    w_oav: float
+    w_contact: float
+
+
+@wp.func
+def rotation_angle(a: wp.quat, b: wp.quat) -> float:
+    """Angle [rad] of the rotation a ⊗ b⁻¹, in [0, π]."""
+    d = a * wp.quat_inverse(b)
+    return 2.0 * wp.atan2(wp.length(wp.vec3(d[0], d[1], d[2])), wp.abs(d[3]))
+
+
+@wp.kernel(enable_backward=False)
+def compute_hand_terms_kernel(
+    hand_pos: wp.array2d[wp.vec3],
+    hand_pos_prev: wp.array2d[wp.vec3],
+    hand_rot: wp.array2d[wp.quat],
+    pregrasp_pos: wp.array2d[wp.vec3],
+    pregrasp_rot: wp.array2d[wp.quat],
+    used: wp.array2d[wp.bool],
+    k_hp: float,
+    k_hr: float,
+    clamp_progress: int,
+    progress_min: float,
+    progress_max: float,
+    # output
+    hand_dist: wp.array[wp.float32],
+    approach: wp.array[wp.float32],
+    r_hp: wp.array[wp.float32],
+    r_hr: wp.array[wp.float32],
+):
+    """Mean distance of the used hand bodies to the pre-grasp, approach progress and the pre-grasp exps."""
+    w = wp.tid()
+    n = wp.int32(0)
+    dist = wp.float32(0.0)
+    progress = wp.float32(0.0)
+    angle = wp.float32(0.0)
+    for h in range(hand_pos.shape[1]):
+        if used[w, h]:
+            n += 1
+            cur = wp.length(pregrasp_pos[w, h] - hand_pos[w, h])
+            prev = wp.length(pregrasp_pos[w, h] - hand_pos_prev[w, h])
+            p = prev - cur
+            if clamp_progress != 0:
+                p = wp.clamp(p, progress_min, progress_max)
+            dist += cur
+            progress += p
+            angle += rotation_angle(pregrasp_rot[w, h], hand_rot[w, h])
+    if n == 0:
+        # no pre-grasp hand body: no guidance, and never "close"
+        hand_dist[w] = 1.0e30
+        approach[w] = 0.0
+        r_hp[w] = 0.0
+        r_hr[w] = 0.0
+        return
+    inv = 1.0 / float(n)
+    hand_dist[w] = dist * inv
+    approach[w] = progress * inv
+    r_hp[w] = wp.exp(-k_hp * dist * inv)
+    r_hr[w] = wp.exp(-k_hr * angle * inv)
+
+
+@wp.kernel(enable_backward=False)
+def compute_object_terms_kernel(
+    obj_pos: wp.array[wp.vec3],
+    obj_rot: wp.array[wp.quat],
+    obj_lin_vel: wp.array[wp.vec3],
+    obj_ang_vel: wp.array[wp.vec3],
+    ref_pos: wp.array[wp.vec3],
+    ref_rot: wp.array[wp.quat],
+    ref_lin_vel: wp.array[wp.vec3],
+    ref_ang_vel: wp.array[wp.vec3],
+    k_op: float,
+    k_or: float,
+    k_ov: float,
+    k_oav: float,
+    # output
+    r_op: wp.array[wp.float32],
+    r_or: wp.array[wp.float32],
+    r_ov: wp.array[wp.float32],
+    r_oav: wp.array[wp.float32],
+):
+    """Object-following exps e^{−k‖Δ‖} of position, rotation, linear and angular velocity."""
+    w = wp.tid()
+    r_op[w] = wp.exp(-k_op * wp.length(ref_pos[w] - obj_pos[w]))
+    r_or[w] = wp.exp(-k_or * rotation_angle(ref_rot[w], obj_rot[w]))
+    r_ov[w] = wp.exp(-k_ov * wp.length(ref_lin_vel[w] - obj_lin_vel[w]))
+    r_oav[w] = wp.exp(-k_oav * wp.length(ref_ang_vel[w] - obj_ang_vel[w]))
+
+
+@wp.kernel(enable_backward=False)
+def compute_power_penalty_kernel(
+    torques: wp.array2d[wp.float32],
+    joint_vel: wp.array2d[wp.float32],
+    coef: float,
+    limit: float,
+    # output
+    penalty: wp.array[wp.float32],
+):
+    """Power penalty clamp(−coef·Σ|τ·q̇|, −limit, limit) per world."""
+    w = wp.tid()
+    power = wp.float32(0.0)
+    for j in range(torques.shape[1]):
+        power += wp.abs(torques[w, j] * joint_vel[w, j])
+    penalty[w] = wp.clamp(-coef * power, -limit, limit)
+
+
+@wp.kernel(enable_backward=False)
+def combine_grasp_reward_kernel(
+    step: wp.array[wp.int32],
+    contact: wp.array[wp.bool],
+    hand_dist: wp.array[wp.float32],
+    approach: wp.array[wp.float32],
+    r_hp: wp.array[wp.float32],
+    r_hr: wp.array[wp.float32],
+    r_op: wp.array[wp.float32],
+    r_or: wp.array[wp.float32],
+    r_ov: wp.array[wp.float32],
+    r_oav: wp.array[wp.float32],
+    power: wp.array[wp.float32],
+    weights: RewardWeights,
+    # output
+    terms: wp.array2d[wp.float32],
+    total: wp.array[wp.float32],
+    phase: wp.array[wp.int32],
+):
+    """Stepwise reward: approach, pre-grasp or object following by time and hand distance, plus power.
+
+    terms columns: approach, pregrasp_pos, pregrasp_rot, object_pos, object_rot, object_vel,
+    object_ang_vel, contact, power — each already weighted and gated, so they sum to ``total``.
+    """
+    w = wp.tid()
+    for c in range(NUM_TERMS):
+        terms[w, c] = 0.0
+    ph = PHASE_FOLLOW
+    if step[w] < weights.grasp_frame:
+        if hand_dist[w] > weights.close_distance:
+            ph = PHASE_APPROACH
+            terms[w, 0] = approach[w]
+        else:
+            ph = PHASE_PREGRASP
+            terms[w, 1] = weights.w_hp * r_hp[w]
+            terms[w, 2] = weights.w_hr * r_hr[w]
+    elif contact[w]:
+        terms[w, 3] = weights.w_op * r_op[w]
+        terms[w, 4] = weights.w_or * r_or[w]
+        terms[w, 5] = weights.w_ov * r_ov[w]
+        terms[w, 6] = weights.w_oav * r_oav[w]
+        terms[w, 7] = weights.w_contact
+    terms[w, 8] = power[w]
+    s = wp.float32(0.0)
+    for c in range(NUM_TERMS):
+        s += terms[w, c]
+    total[w] = s
+    phase[w] = ph

@@ -1,0 +1,443 @@
+"""The stepwise grasp-and-carry reward (SPEC §7), as thin torch wrappers over Warp kernels.
+
+All inputs are explicit tensors (K worlds, H hand bodies), float32 unless noted; every function
+returns per-world tensors [K]. Quaternions are xyzw.
+
+Definitions (documented choices where the paper leaves room):
+
+* Hand–pre-grasp distance d_t = mean over the *used* hand bodies b of ‖p̂_pre,b − p_b,t‖ (the ref impl
+  averages over the pre-grasp's hand bodies too). A body the grasp does not use (the paper's indicator
+  1{‖p̂_pre − p̂_obj‖ ≤ 0.2}, see :func:`pregrasp_used_mask`) is left out of every hand term; a world
+  with no used body gets no pre-grasp guidance (approach and pre-grasp terms 0, phase "approach").
+* Approach: r = d_{t−1} − d_t, i.e. the mean over used bodies of the per-body progress
+  ‖p̂_pre − p_{t−1}‖ − ‖p̂_pre − p_t‖ (ref impl: each body's progress clamped to [0, 0.1] first).
+* Pre-grasp: w_hp·e^{−k_hp·d_t} + w_hr·e^{−k_hr·θ̄_t}, θ̄_t the mean over used bodies of the rotation
+  distance between the pre-grasp and the hand body rotation.
+* Rotation distance: the angle of the relative rotation q̂ ⊗ q⁻¹, in [0, π] rad.
+* Switch: step < λ·fps and d_t > 0.2 m → approach; step < λ·fps and d_t ≤ 0.2 m → pre-grasp; else
+  object following (0.5·e^{−100‖Δp‖} + 0.3·e^{−100‖Δθ‖} + 0.05·e^{−5‖Δv‖} + 0.05·e^{−5‖Δω‖})·1{C}
+  + 0.1·1{C}, C = the hands touch the object.
+* Power penalty (ref impl, off by default): clamp(−0.0005·Σ|τ·q̇|, −1, 1), added in every phase.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import torch
+import warp as wp
+
+from ..kernels.rewards import (
+    RewardWeights,
+    combine_grasp_reward_kernel,
+    compute_hand_terms_kernel,
+    compute_object_terms_kernel,
+    compute_power_penalty_kernel,
+)
+from .trajectories import warp_device
+
+__all__ = [
+    "REWARD_TERMS",
+    "GraspReward",
+    "RewardCfg",
+    "approach_reward",
+    "grasp_reward",
+    "object_following_reward",
+    "power_penalty",
+    "pregrasp_distance",
+    "pregrasp_reward",
+    "pregrasp_used_mask",
+    "ref_impl_reward_cfg",
+]
+
+REWARD_TERMS = (
+    "approach",
+    "pregrasp_pos",
+    "pregrasp_rot",
+    "object_pos",
+    "object_rot",
+    "object_vel",
+    "object_ang_vel",
+    "contact",
+    "power",
+)
+"""Names of the reward terms, in the order of :attr:`GraspReward.terms`."""
+
+PHASE_NAMES = ("approach", "pregrasp", "follow")
+"""Meaning of :attr:`GraspReward.phase` values 0, 1, 2."""
+
+
+@dataclass(kw_only=True)
+class RewardCfg:
+    """Weights and gates of the stepwise reward; the defaults are the paper's (SPEC §7)."""
+
+    grasp_time_s: float = 1.5
+    """λ [s]: before it, approach / pre-grasp rewards; from it on, object following (ref impl: 1.0)."""
+    policy_dt: float = 1.0 / 30.0
+    """Policy step [s]; λ becomes the step index round(λ / policy_dt)."""
+    close_distance: float = 0.2
+    """Hand–pre-grasp distance [m] under which the pre-grasp reward replaces the approach reward."""
+    w_hp: float = 0.9
+    """Weight of the pre-grasp hand position term."""
+    w_hr: float = 0.1
+    """Weight of the pre-grasp hand rotation term."""
+    k_hp: float = 100.0
+    """Scale of the pre-grasp position exp [1/m]."""
+    k_hr: float = 100.0
+    """Scale of the pre-grasp rotation exp [1/rad]."""
+    approach_clamp: tuple[float, float] | None = None
+    """None: raw progress (paper). (lo, hi) [m]: clamp each body's progress per step (ref impl (0, 0.1))."""
+    w_op: float = 0.5
+    """Weight of the object position term."""
+    w_or: float = 0.3
+    """Weight of the object rotation term."""
+    w_ov: float = 0.05
+    """Weight of the object linear velocity term."""
+    w_oav: float = 0.05
+    """Weight of the object angular velocity term."""
+    w_contact: float = 0.1
+    """Reward for hand–object contact during following."""
+    k_op: float = 100.0
+    """Scale of the object position exp [1/m]."""
+    k_or: float = 100.0
+    """Scale of the object rotation exp [1/rad]."""
+    k_ov: float = 5.0
+    """Scale of the object linear velocity exp [s/m]."""
+    k_oav: float = 5.0
+    """Scale of the object angular velocity exp [s/rad]."""
+    power_coef: float = 0.0
+    """Power penalty coefficient [1/W]; 0 turns it off (paper), ref impl 0.0005."""
+    power_limit: float = 1.0
+    """The power penalty is clamped to [−power_limit, power_limit]."""
+
+    @property
+    def grasp_frame(self) -> int:
+        """λ as a policy step index."""
+        return round(self.grasp_time_s / self.policy_dt)
+
+    def weights(self) -> RewardWeights:
+        """The kernel's struct of weights and gates."""
+        w = RewardWeights()
+        w.grasp_frame = self.grasp_frame
+        w.close_distance = self.close_distance
+        w.w_hp, w.w_hr = self.w_hp, self.w_hr
+        w.w_op, w.w_or, w.w_ov, w.w_oav = self.w_op, self.w_or, self.w_ov, self.w_oav
+        w.w_contact = self.w_contact
+        return w
+
+
+def ref_impl_reward_cfg(**overrides) -> RewardCfg:
+    """The authors' Isaac Gym settings: λ = 1 s, approach progress clamped to [0, 0.1], power penalty on."""
+    return RewardCfg(**{"grasp_time_s": 1.0, "approach_clamp": (0.0, 0.1), "power_coef": 0.0005, **overrides})
+
+
+@dataclass
+class GraspReward:
+    """The stepwise reward of one step: ``total`` [K], each weighted and gated term [K] (they sum to
+    ``total``; names in :data:`REWARD_TERMS`), and the phase [K] int32 (0 approach, 1 pre-grasp, 2 follow)."""
+
+    total: torch.Tensor
+    terms: dict[str, torch.Tensor]
+    phase: torch.Tensor
+
+
+def _f32(name: str, t: torch.Tensor, shape: tuple, device) -> torch.Tensor:
+    t = t.to(device=device, dtype=torch.float32).contiguous()
+    if tuple(t.shape) != shape:
+        raise ValueError(f"{name} has shape {tuple(t.shape)}, expected {shape}")
+    return t
+
+
+def _bool(name: str, t: torch.Tensor, shape: tuple, device) -> torch.Tensor:
+    t = t.to(device=device, dtype=torch.bool).contiguous()
+    if tuple(t.shape) != shape:
+        raise ValueError(f"{name} has shape {tuple(t.shape)}, expected {shape}")
+    return t
+
+
+def _hand_terms(
+    hand_pos, hand_pos_prev, hand_rot, pregrasp_pos, pregrasp_rot, used, *, k_hp, k_hr, clamp
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+    """(d_t, approach progress, e^{−k_hp·d_t}, e^{−k_hr·θ̄_t}), each [K]."""
+    device = hand_pos.device
+    k, h = hand_pos.shape[:2]
+    v3, q4 = (k, h, 3), (k, h, 4)
+    hand_pos = _f32("hand_pos", hand_pos, v3, device)
+    hand_pos_prev = _f32("hand_pos_prev", hand_pos_prev if hand_pos_prev is not None else hand_pos, v3, device)
+    hand_rot = _f32("hand_rot", hand_rot if hand_rot is not None else _identity(k, h, device), q4, device)
+    pregrasp_pos = _f32("pregrasp_pos", pregrasp_pos, v3, device)
+    pregrasp_rot = _f32(
+        "pregrasp_rot", pregrasp_rot if pregrasp_rot is not None else _identity(k, h, device), q4, device
+    )
+    used = _bool("pregrasp_used", used, (k, h), device)
+    out = [torch.empty(k, dtype=torch.float32, device=device) for _ in range(4)]
+    if k == 0:
+        return tuple(out)
+    lo, hi = clamp if clamp is not None else (0.0, 0.0)
+    wd = warp_device(device)
+    wp.launch(
+        compute_hand_terms_kernel,
+        dim=k,
+        inputs=[
+            wp.from_torch(hand_pos, dtype=wp.vec3),
+            wp.from_torch(hand_pos_prev, dtype=wp.vec3),
+            wp.from_torch(hand_rot, dtype=wp.quat),
+            wp.from_torch(pregrasp_pos, dtype=wp.vec3),
+            wp.from_torch(pregrasp_rot, dtype=wp.quat),
+            wp.from_torch(used),
+            float(k_hp),
+            float(k_hr),
+            int(clamp is not None),
+            float(lo),
+            float(hi),
+        ],
+        outputs=[wp.from_torch(o) for o in out],
+        device=wd,
+    )
+    return tuple(out)
+
+
+def _identity(k: int, h: int, device) -> torch.Tensor:
+    q = torch.zeros((k, h, 4), dtype=torch.float32, device=device)
+    q[..., 3] = 1.0
+    return q
+
+
+def pregrasp_used_mask(
+    pregrasp_pos: torch.Tensor,
+    ref_obj_pos: torch.Tensor,
+    *,
+    radius: float = 0.2,
+    hand_of_body: Sequence[int] | None = None,
+) -> torch.Tensor:
+    """The paper's indicator 1{‖p̂_pre − p̂_obj‖ ≤ radius}: which pre-grasp hand bodies the grasp uses.
+
+    Args:
+        pregrasp_pos: [K, H, 3] pre-grasp hand body positions.
+        ref_obj_pos: [K, 3] the object's reference position the pre-grasp belongs to.
+        radius: [m].
+        hand_of_body: None: decide per body (ref impl). A hand index per body (e.g. 0 left, 1 right):
+            every body of a hand is used when any of that hand's bodies is within ``radius``.
+
+    Returns:
+        [K, H] bool.
+    """
+    close = (pregrasp_pos - ref_obj_pos.unsqueeze(1)).norm(dim=-1) <= radius
+    if hand_of_body is None:
+        return close
+    groups = list(hand_of_body)
+    if len(groups) != pregrasp_pos.shape[1]:
+        raise ValueError(
+            f"hand_of_body has {len(groups)} entries, expected one per hand body ({pregrasp_pos.shape[1]})"
+        )
+    index = torch.tensor(groups, dtype=torch.long, device=close.device)
+    num_hands = max(groups) + 1
+    per_hand = torch.zeros((close.shape[0], num_hands), dtype=torch.float32, device=close.device)
+    per_hand.scatter_reduce_(1, index.expand_as(close), close.float(), reduce="amax")
+    return per_hand.gather(1, index.expand_as(close)) > 0.5
+
+
+def pregrasp_distance(hand_pos: torch.Tensor, pregrasp_pos: torch.Tensor, pregrasp_used: torch.Tensor) -> torch.Tensor:
+    """d_t [K]: mean distance [m] of the used hand bodies [K, H, 3] to their pre-grasp positions
+    (1e30 for a world with no used body)."""
+    return _hand_terms(hand_pos, None, None, pregrasp_pos, None, pregrasp_used, k_hp=0.0, k_hr=0.0, clamp=None)[0]
+
+
+def approach_reward(
+    hand_pos: torch.Tensor,
+    hand_pos_prev: torch.Tensor,
+    pregrasp_pos: torch.Tensor,
+    pregrasp_used: torch.Tensor,
+    *,
+    clamp: tuple[float, float] | None = None,
+) -> torch.Tensor:
+    """Approach reward [K]: progress d_{t−1} − d_t [m] of the used hand bodies toward the pre-grasp.
+
+    Args:
+        hand_pos, hand_pos_prev: [K, H, 3] hand body positions now and one policy step ago.
+        pregrasp_pos: [K, H, 3]. pregrasp_used: [K, H] bool.
+        clamp: None (paper) or (lo, hi) applied to each body's progress (ref impl (0, 0.1)).
+    """
+    return _hand_terms(
+        hand_pos, hand_pos_prev, None, pregrasp_pos, None, pregrasp_used, k_hp=0.0, k_hr=0.0, clamp=clamp
+    )[1]
+
+
+def pregrasp_reward(
+    hand_pos: torch.Tensor,
+    hand_rot: torch.Tensor,
+    pregrasp_pos: torch.Tensor,
+    pregrasp_rot: torch.Tensor,
+    pregrasp_used: torch.Tensor,
+    *,
+    w_hp: float = 0.9,
+    w_hr: float = 0.1,
+    k_hp: float = 100.0,
+    k_hr: float = 100.0,
+) -> torch.Tensor:
+    """Pre-grasp reward [K]: w_hp·e^{−k_hp·d_t} + w_hr·e^{−k_hr·θ̄_t} over the used hand bodies.
+
+    Args:
+        hand_pos: [K, H, 3]; hand_rot: [K, H, 4] xyzw. pregrasp_pos / pregrasp_rot: the same shapes.
+        pregrasp_used: [K, H] bool.
+    """
+    _, _, r_hp, r_hr = _hand_terms(
+        hand_pos, None, hand_rot, pregrasp_pos, pregrasp_rot, pregrasp_used, k_hp=k_hp, k_hr=k_hr, clamp=None
+    )
+    return w_hp * r_hp + w_hr * r_hr
+
+
+def _object_terms(
+    obj_pos, obj_rot, obj_lin_vel, obj_ang_vel, ref_pos, ref_rot, ref_lin_vel, ref_ang_vel, cfg: RewardCfg
+):
+    device = obj_pos.device
+    k = obj_pos.shape[0]
+    args = [
+        _f32("obj_pos", obj_pos, (k, 3), device),
+        _f32("obj_rot", obj_rot, (k, 4), device),
+        _f32("obj_lin_vel", obj_lin_vel, (k, 3), device),
+        _f32("obj_ang_vel", obj_ang_vel, (k, 3), device),
+        _f32("ref_pos", ref_pos, (k, 3), device),
+        _f32("ref_rot", ref_rot, (k, 4), device),
+        _f32("ref_lin_vel", ref_lin_vel, (k, 3), device),
+        _f32("ref_ang_vel", ref_ang_vel, (k, 3), device),
+    ]
+    out = [torch.empty(k, dtype=torch.float32, device=device) for _ in range(4)]
+    if k == 0:
+        return tuple(out)
+    dtypes = [wp.vec3, wp.quat, wp.vec3, wp.vec3] * 2
+    wd = warp_device(device)
+    wp.launch(
+        compute_object_terms_kernel,
+        dim=k,
+        inputs=[*(wp.from_torch(a, dtype=d) for a, d in zip(args, dtypes)), cfg.k_op, cfg.k_or, cfg.k_ov, cfg.k_oav],
+        outputs=[wp.from_torch(o) for o in out],
+        device=wd,
+    )
+    return tuple(out)
+
+
+def object_following_reward(
+    obj_pos: torch.Tensor,
+    obj_rot: torch.Tensor,
+    obj_lin_vel: torch.Tensor,
+    obj_ang_vel: torch.Tensor,
+    ref_pos: torch.Tensor,
+    ref_rot: torch.Tensor,
+    ref_lin_vel: torch.Tensor,
+    ref_ang_vel: torch.Tensor,
+    contact: torch.Tensor,
+    *,
+    cfg: RewardCfg | None = None,
+) -> torch.Tensor:
+    """Object-following reward [K]: (w_op·e^{−k_op‖Δp‖} + w_or·e^{−k_or‖Δθ‖} + w_ov·e^{−k_ov‖Δv‖} +
+    w_oav·e^{−k_oav‖Δω‖})·1{C} + w_contact·1{C}.
+
+    Args:
+        obj_*: the object's position [K, 3], xyzw rotation [K, 4], linear [K, 3] and angular [K, 3]
+            velocity (world frame); ref_*: the reference at this step, same shapes.
+        contact: [K] bool, the hands touch the object.
+    """
+    cfg = cfg if cfg is not None else RewardCfg()
+    r_op, r_or, r_ov, r_oav = _object_terms(
+        obj_pos, obj_rot, obj_lin_vel, obj_ang_vel, ref_pos, ref_rot, ref_lin_vel, ref_ang_vel, cfg
+    )
+    c = _bool("contact", contact, (obj_pos.shape[0],), obj_pos.device).float()
+    return (cfg.w_op * r_op + cfg.w_or * r_or + cfg.w_ov * r_ov + cfg.w_oav * r_oav) * c + cfg.w_contact * c
+
+
+def power_penalty(
+    torques: torch.Tensor, joint_vel: torch.Tensor, *, coef: float = 0.0005, limit: float = 1.0
+) -> torch.Tensor:
+    """Power penalty [K]: clamp(−coef·Σ_j |τ_j·q̇_j|, −limit, limit) over the DoF of torques / joint
+    velocities [K, D] (N·m, rad/s)."""
+    device = torques.device
+    k, d = torques.shape
+    tau = _f32("torques", torques, (k, d), device)
+    qd = _f32("joint_vel", joint_vel, (k, d), device)
+    out = torch.empty(k, dtype=torch.float32, device=device)
+    if k:
+        wd = warp_device(device)
+        wp.launch(
+            compute_power_penalty_kernel,
+            dim=k,
+            inputs=[wp.from_torch(tau), wp.from_torch(qd), float(coef), float(limit)],
+            outputs=[wp.from_torch(out)],
+            device=wd,
+        )
+    return out
+
+
+def grasp_reward(
+    *,
+    step: torch.Tensor,
+    hand_pos: torch.Tensor,
+    hand_pos_prev: torch.Tensor,
+    hand_rot: torch.Tensor,
+    pregrasp_pos: torch.Tensor,
+    pregrasp_rot: torch.Tensor,
+    pregrasp_used: torch.Tensor,
+    obj_pos: torch.Tensor,
+    obj_rot: torch.Tensor,
+    obj_lin_vel: torch.Tensor,
+    obj_ang_vel: torch.Tensor,
+    ref_pos: torch.Tensor,
+    ref_rot: torch.Tensor,
+    ref_lin_vel: torch.Tensor,
+    ref_ang_vel: torch.Tensor,
+    contact: torch.Tensor,
+    torques: torch.Tensor | None = None,
+    joint_vel: torch.Tensor | None = None,
+    cfg: RewardCfg | None = None,
+) -> GraspReward:
+    """The whole stepwise reward of one step, every term separately and the total.
+
+    Args:
+        step: [K] int, the episode step index of the current state (0 after a reset); the grasp
+            phase ends at step round(λ / policy_dt).
+        hand_pos, hand_pos_prev: [K, H, 3] hand body positions now and one step ago.
+        hand_rot: [K, H, 4] xyzw. pregrasp_pos [K, H, 3], pregrasp_rot [K, H, 4], pregrasp_used [K, H] bool.
+        obj_*, ref_*: the object's state and its reference at this step (see :func:`object_following_reward`).
+        contact: [K] bool, the hands touch the object.
+        torques, joint_vel: [K, D], needed when ``cfg.power_coef`` is nonzero.
+        cfg: weights and gates (paper defaults when None).
+    """
+    cfg = cfg if cfg is not None else RewardCfg()
+    device = obj_pos.device
+    k = obj_pos.shape[0]
+    hand = _hand_terms(
+        hand_pos, hand_pos_prev, hand_rot, pregrasp_pos, pregrasp_rot, pregrasp_used,
+        k_hp=cfg.k_hp, k_hr=cfg.k_hr, clamp=cfg.approach_clamp,
+    )  # fmt: skip
+    obj = _object_terms(obj_pos, obj_rot, obj_lin_vel, obj_ang_vel, ref_pos, ref_rot, ref_lin_vel, ref_ang_vel, cfg)
+    if cfg.power_coef != 0.0:
+        if torques is None or joint_vel is None:
+            raise ValueError("RewardCfg.power_coef is nonzero: pass torques and joint_vel [K, D]")
+        power = power_penalty(torques, joint_vel, coef=cfg.power_coef, limit=cfg.power_limit)
+    else:
+        power = torch.zeros(k, dtype=torch.float32, device=device)
+    step32 = step.to(device=device, dtype=torch.int32).contiguous()
+    if tuple(step32.shape) != (k,):
+        raise ValueError(f"step has shape {tuple(step.shape)}, expected ({k},)")
+    contact_b = _bool("contact", contact, (k,), device)
+    terms = torch.empty((k, len(REWARD_TERMS)), dtype=torch.float32, device=device)
+    total = torch.empty(k, dtype=torch.float32, device=device)
+    phase = torch.empty(k, dtype=torch.int32, device=device)
+    if k:
+        wd = warp_device(device)
+        wp.launch(
+            combine_grasp_reward_kernel,
+            dim=k,
+            inputs=[
+                wp.from_torch(step32),
+                wp.from_torch(contact_b),
+                *(wp.from_torch(x) for x in hand),
+                *(wp.from_torch(x) for x in obj),
+                wp.from_torch(power),
+                cfg.weights(),
+            ],
+            outputs=[wp.from_torch(terms), wp.from_torch(total), wp.from_torch(phase)],
+            device=wd,
+        )
+    return GraspReward(total=total, terms=dict(zip(REWARD_TERMS, terms.unbind(1))), phase=phase)

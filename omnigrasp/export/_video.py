@@ -375,6 +375,8 @@ def render_video(
         raise ValueError(f"{path}: video output must end in one of {', '.join(VIDEO_SUFFIXES)}")
     if frame_step < 1:
         raise ValueError(f"frame_step must be >= 1, got {frame_step}")
+    if path.suffix.lower() == ".mp4" and (width % 2 or height % 2):
+        raise ValueError(f"{path}: MP4 (yuv420p) needs an even width and height, got {width}x{height}")
     renderer = RecordingRenderer(recording, width=width, height=height, device=device, camera=camera, shadows=shadows)
     path.parent.mkdir(parents=True, exist_ok=True)
     writer = _Writer(path, recording.fps / frame_step, width, height)

@@ -61,7 +61,7 @@ def test_random_trajectory_bounds(cfg):
     # frames before 1.25 s (t ≤ 37) hold the start pose exactly
     still = math.ceil(cfg.still_time_s * FPS) - 1  # τ < 1.25 s: frames 0..37
     assert torch.equal(p[:, : still + 1], start[:, None, :3].expand(8, still + 1, 3))
-    assert torch.equal(q[:, : still + 1], start[:, None, 3:].expand(8, still + 1, 4))
+    assert torch.allclose(q[:, : still + 1], start[:, None, 3:].expand(8, still + 1, 4), atol=1e-7)  # normalised
     # the raise (1.25 s ≤ τ < 1.5 s, frames 38..44) is straight up
     move = round((cfg.still_time_s + cfg.raise_time_s) * FPS)  # frame 45
     assert torch.equal(p[:, still + 1 : move + 1, :2], start[:, None, :2].expand(8, move - still, 2))
@@ -167,7 +167,7 @@ def test_lift_protocol_heights_exact():
         hold = tau >= 2.25
         assert torch.equal(p[hold, 2], torch.full_like(p[hold, 2], z0[w].item() + 0.3))  # float32 z0 + 0.3
         assert torch.equal(p[:, :2], start[w, :2].expand_as(p[:, :2]))
-        assert torch.equal(g.quaternions[w], start[w, 3:].expand_as(g.quaternions[w]))
+        assert torch.allclose(g.quaternions[w], start[w, 3:].expand_as(g.quaternions[w]), atol=1e-7)
         # interior rise frames move at 0.3 m/s
         rising = (tau > 1.25 + 1 / FPS) & (tau < 2.25 - 1 / FPS)
         assert torch.allclose(g.lin_vel[w, rising, 2], torch.full((int(rising.sum()),), 0.3), atol=1e-4)

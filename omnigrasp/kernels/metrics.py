@@ -97,11 +97,9 @@ def finish_episode_metrics_kernel(
     counts: wp.array2d[wp.int32],
     metrics: wp.array2d[wp.float32],
 ):
-    """Write the metrics of every finished world's episode (NaN rows elsewhere) and clear its sums.
-
-    metrics columns: succ_grasp, succ_traj, ttr, e_pos [mm], e_rot [rad], e_acc [mm/frame²],
-    e_vel [mm/frame], following steps.
-    """
+    """Write the metrics of every finished world's episode (NaN rows elsewhere) and clear its sums."""
+    # metrics columns: succ_grasp, succ_traj, ttr, e_pos [mm], e_rot [rad], e_acc [mm/frame²],
+    # e_vel [mm/frame], following steps
     w = wp.tid()
     if not done[w]:
         for c in range(8):

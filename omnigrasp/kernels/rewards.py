@@ -154,11 +154,9 @@ def combine_grasp_reward_kernel(
     total: wp.array[wp.float32],
     phase: wp.array[wp.int32],
 ):
-    """Stepwise reward: approach, pre-grasp or object following by time and hand distance, plus power.
-
-    terms columns: approach, pregrasp_pos, pregrasp_rot, object_pos, object_rot, object_vel,
-    object_ang_vel, contact, power — each already weighted and gated, so they sum to ``total``.
-    """
+    """Pick approach, pre-grasp or object following by time and hand distance; add power; sum the terms."""
+    # terms columns: approach, pregrasp_pos, pregrasp_rot, object_pos, object_rot, object_vel,
+    # object_ang_vel, contact, power — each weighted and gated, so that they sum to total
     w = wp.tid()
     for c in range(NUM_TERMS):
         terms[w, c] = 0.0

@@ -83,7 +83,9 @@ def _height_curve(key: wp.uint32, m: float, knot_dt: float, amplitude: float) ->
 
 @wp.func
 def _slerp(a: wp.quat, b: wp.quat, t: float) -> wp.quat:
-    """Shortest-path spherical interpolation from a (t = 0) to b (t = 1)."""
+    """Shortest-path spherical interpolation from a (t = 0, returned exactly) to b (t = 1)."""
+    if t <= 0.0:
+        return a
     d = wp.dot(a, b)
     if d < 0.0:
         b = -b

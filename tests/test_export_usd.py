@@ -8,7 +8,7 @@ import zipfile
 import numpy as np
 import pytest
 import torch
-from pxr import Gf, Sdf, Usd, UsdGeom, UsdSkel
+from pxr import Gf, Sdf, Usd, UsdGeom, UsdSkel, UsdValidation
 
 from omnigrasp.export import (
     Recording,
@@ -96,6 +96,10 @@ def test_stage_metadata(stage_path, recording):
     assert stage.GetEndTimeCode() == T - 1
     assert stage.GetDefaultPrim().GetPath() == Sdf.Path("/Episode")
     assert stage_path.suffix == ".usda" or Sdf.FileFormat.FindByExtension("usdc").CanRead(str(stage_path))
+    # USD's own validators (stage metadata, UsdGeom, UsdSkel binding rules, ...) find nothing to report
+    validators = UsdValidation.ValidationRegistry().GetOrLoadAllValidators()
+    errors = UsdValidation.ValidationContext(validators).Validate(stage)
+    assert not errors, [e.GetMessage() for e in errors[:5]]
 
 
 def test_body_transforms_equal_recorded_poses(stage_path, recording):

@@ -106,7 +106,9 @@ def test_gif_fallback_by_extension(recording, tmp_path):
         object_pose=recording.object_pose[:4],
         reference=recording.reference[:4],
     )
-    path = render_video(short, tmp_path / "episode.gif", width=64, height=48, shadows=False, progress=False)
+    path = render_video(
+        short, tmp_path / "episode.gif", width=64, height=48, shadows=False, checker_ground=False, progress=False
+    )
     with Image.open(path) as gif:
         assert gif.n_frames == 4 and gif.size == (64, 48)
 

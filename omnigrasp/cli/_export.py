@@ -37,6 +37,7 @@ def _run(args) -> int:
             camera=camera,
             frame_step=args.frame_step,
             shadows=not args.no_shadows,
+            checker_ground=not args.plain_ground,
         )
         print(f"wrote {video}")
     return 0
@@ -72,4 +73,5 @@ def register(sub) -> None:
         "--fixed-camera", action="store_true", help="one camera framing the whole episode instead of following"
     )
     p.add_argument("--no-shadows", action="store_true", help="render without shadows (faster on the CPU)")
+    p.add_argument("--plain-ground", action="store_true", help="render the ground without checkers (faster on the CPU)")
     p.set_defaults(func=_run)

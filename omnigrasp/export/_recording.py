@@ -391,7 +391,8 @@ def _spec_from_dict(doc: dict) -> HumanoidSpec:
 class EpisodeRecorder:
     """Collects one world of a :class:`~omnigrasp.sim.Scene`, one frame per policy step, into a :class:`Recording`.
 
-    Call :meth:`record` after each ``scene.step`` (and once after the reset for the start frame). Frames are
+    Call :meth:`record` after each ``scene.step`` (and once after the reset for the start frame), and
+    :meth:`clear` when the world is reset for a new episode (auto-resets included). Frames are
     cloned on the scene's device (no host synchronisation per step) and copied to CPU numpy once, in
     :meth:`recording`. This is an export path, not part of the training step.
 
@@ -440,7 +441,8 @@ class EpisodeRecorder:
         # humanoid bodies, then the object (body 52) and the table (body 53) of this world
         self._bodies.append(scene.body_q[self.world, : scene.table_body + 1].detach().clone())
         if reference_pose is not None:
-            ref = torch.as_tensor(reference_pose, dtype=torch.float32).detach().reshape(-1).clone()
+            ref = torch.as_tensor(reference_pose, dtype=torch.float32).detach().reshape(-1)
+            ref = ref.to(scene.torch_device, copy=True)
             if ref.shape != (7,):
                 raise ValueError(f"reference_pose has {ref.numel()} values, expected 7 (position, xyzw quaternion)")
             self._references.append(ref)

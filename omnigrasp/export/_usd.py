@@ -85,7 +85,7 @@ class _Author:
         return a
 
     def rel(self, prim, name: str, target: Sdf.Path) -> None:
-        r = Sdf.RelationshipSpec(prim, name)
+        r = Sdf.RelationshipSpec(prim, name, custom=False)
         r.targetPathList.explicitItems = [target]
 
     def api_schemas(self, prim, *names: str) -> None:

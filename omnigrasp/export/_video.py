@@ -128,6 +128,7 @@ class RecordingRenderer:
         device: str = "cpu",
         camera: CameraCfg | None = None,
         shadows: bool = True,
+        checker_ground: bool = True,
     ):
         """Args:
         recording: the episode to render.
@@ -135,6 +136,8 @@ class RecordingRenderer:
         device: Warp device of the render ("cpu", "cuda:0").
         camera: camera placement (default: follow from the front-right).
         shadows: cast shadows from the default light.
+        checker_ground: texture the ground with 0.5 m checkers (shows motion under a following camera;
+            about 30% of the CPU render time).
         """
         import newton
         import warp as wp
@@ -195,11 +198,12 @@ class RecordingRenderer:
 
         self.sensor = SensorCamera(
             self.model,
-            default_render_config=SensorCamera.RenderConfig(enable_shadows=shadows, enable_textures=True),
+            default_render_config=SensorCamera.RenderConfig(enable_shadows=shadows, enable_textures=checker_ground),
             default_clear_data=SensorCamera.ClearData(clear_color=_pack_rgba(_SKY)),
         )
         self.sensor.create_default_light(enable_shadows=shadows)
-        self.sensor.assign_checkerboard_material(shape_indices=[ground], resolution=64, checker_size=32)
+        if checker_ground:
+            self.sensor.assign_checkerboard_material(shape_indices=[ground], resolution=64, checker_size=32)
         self.fov = math.radians(self.camera_cfg.fov_deg)
         self._rays = SensorCamera.compute_camera_rays_pinhole(
             self.width, self.height, camera_fov=self.fov, device=self.device
@@ -349,6 +353,7 @@ def render_video(
     frame_step: int = 1,
     draw_reference: bool = True,
     shadows: bool = True,
+    checker_ground: bool = True,
     progress: bool = True,
 ) -> Path:
     """Render ``recording`` to an MP4 (H.264) or GIF file, without a display.
@@ -362,7 +367,8 @@ def render_video(
         camera: camera placement (default: follow humanoid and object from the front-right).
         frame_step: render every ``frame_step``-th frame (the video plays at ``fps / frame_step``).
         draw_reference: draw the reference trajectory and the current reference position.
-        shadows: cast shadows (about 25% slower on the CPU).
+        shadows: cast shadows (about 40% of the CPU render time).
+        checker_ground: checkered ground (about 30% of the CPU render time).
         progress: show a tqdm progress bar.
 
     Returns:
@@ -377,7 +383,15 @@ def render_video(
         raise ValueError(f"frame_step must be >= 1, got {frame_step}")
     if path.suffix.lower() == ".mp4" and (width % 2 or height % 2):
         raise ValueError(f"{path}: MP4 (yuv420p) needs an even width and height, got {width}x{height}")
-    renderer = RecordingRenderer(recording, width=width, height=height, device=device, camera=camera, shadows=shadows)
+    renderer = RecordingRenderer(
+        recording,
+        width=width,
+        height=height,
+        device=device,
+        camera=camera,
+        shadows=shadows,
+        checker_ground=checker_ground,
+    )
     path.parent.mkdir(parents=True, exist_ok=True)
     writer = _Writer(path, recording.fps / frame_step, width, height)
     frames = range(0, recording.frame_count, frame_step)

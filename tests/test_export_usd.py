@@ -280,7 +280,7 @@ def test_save_load_round_trip(recording, tmp_path):
     for k in ("body_pos", "body_rot", "object_pose", "reference", "body_parents"):
         np.testing.assert_array_equal(getattr(back, k), getattr(recording, k))
     assert back.fps == recording.fps and back.body_names == recording.body_names
-    assert back.spec.bodies == recording.spec.bodies and back.spec.root_height == recording.spec.root_height
+    assert back.spec == recording.spec  # every field of the frozen spec, bodies and geoms included
     assert back.table == recording.table and back.meta == recording.meta
     np.testing.assert_array_equal(back.asset.vertices, recording.asset.vertices)
     np.testing.assert_array_equal(back.asset.faces, recording.asset.faces)

@@ -353,39 +353,22 @@ def _spec_to_dict(spec: HumanoidSpec) -> dict:
     return doc
 
 
+def _tuples(value):
+    """JSON lists back to the (nested) tuples the frozen spec dataclasses hold."""
+    return tuple(_tuples(v) for v in value) if isinstance(value, list) else value
+
+
+def _from_fields(cls, raw: dict, **override):
+    """An instance of dataclass ``cls`` from the fields of ``raw`` it declares (unknown keys are ignored, so
+    files written by a newer spec load; fields missing from older files keep their defaults)."""
+    kwargs = {f.name: _tuples(raw[f.name]) for f in dataclasses.fields(cls) if f.name in raw}
+    kwargs.update(override)
+    return cls(**kwargs)
+
+
 def _spec_from_dict(doc: dict) -> HumanoidSpec:
-    bodies = []
-    for raw in doc["bodies"]:
-        g = dict(raw["geom"])
-        geom = GeomSpec(
-            type=str(g["type"]),
-            radius=float(g["radius"]),
-            fromto=tuple(float(v) for v in g["fromto"]),
-            half=tuple(float(v) for v in g["half"]),
-            at=tuple(float(v) for v in g["at"]),
-        )
-        bodies.append(
-            BodySpec(
-                name=str(raw["name"]),
-                parent=raw["parent"],
-                pos=tuple(float(v) for v in raw["pos"]),
-                geom=geom,
-                density=float(raw["density"]),
-                ref_mass=float(raw["ref_mass"]),
-                kp=float(raw["kp"]),
-                kd=float(raw["kd"]),
-                range_deg=tuple(tuple(float(v) for v in r) for r in raw["range_deg"]),
-            )
-        )
-    return HumanoidSpec(
-        name=str(doc["name"]),
-        bodies=tuple(bodies),
-        root_height=float(doc["root_height"]),
-        armature=float(doc["armature"]),
-        friction=float(doc["friction"]),
-        self_collision_exclude=tuple((str(a), str(b)) for a, b in doc["self_collision_exclude"]),
-        source=Path(doc.get("source", "")),
-    )
+    bodies = tuple(_from_fields(BodySpec, raw, geom=_from_fields(GeomSpec, raw["geom"])) for raw in doc["bodies"])
+    return _from_fields(HumanoidSpec, doc, bodies=bodies, source=Path(doc.get("source", "")))
 
 
 class EpisodeRecorder:

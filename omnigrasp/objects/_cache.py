@@ -243,7 +243,7 @@ def _run(sources, todo, *, workers, progress, desc):
                 bar.update()
             return results
         # spawn: workers import only numpy/trimesh/coacd, never a parent's Warp/torch/OpenMP state
-        with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
+        with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"), initializer=_worker_init) as pool:
             # longest first (CoACD sources, then many-part ones) keeps the cores busy to the end
             order = sorted(range(len(todo)), key=lambda i: -_cost(sources[todo[i]]))
             futures = {pool.submit(_build_one, sources[todo[i]]): i for i in order}
@@ -251,6 +251,11 @@ def _run(sources, todo, *, workers, progress, desc):
                 results[futures[fut]] = fut.result()
                 bar.update()
     return results
+
+
+def _worker_init() -> None:
+    """One OpenMP thread per worker: CoACD's threads would otherwise oversubscribe the cores."""
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 
 def _cost(source: ObjectSource) -> float:

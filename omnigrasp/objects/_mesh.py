@@ -35,7 +35,7 @@ def read_mesh(path: str | Path) -> trimesh.Trimesh:
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            loaded = trimesh.load(str(path), force="mesh")
+            loaded = trimesh.load(str(path), force="mesh", process=False)
     except Exception as err:  # trimesh's loaders raise many types (ValueError, KeyError, struct.error, ...)
         raise MeshError(
             f"{path}: cannot read it as {path.suffix.lstrip('.').upper()} ({type(err).__name__}: {err}); "

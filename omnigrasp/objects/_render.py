@@ -52,7 +52,6 @@ def render_contact_sheet(
     """
     import matplotlib
     from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.collections import PolyCollection
     from matplotlib.figure import Figure
 
     if style not in ("surface", "hulls"):
@@ -81,21 +80,52 @@ def render_contact_sheet(
         normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]) @ view.T
         normal /= np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-12)
         shade = 0.35 + 0.65 * np.abs(normal @ light)
-        order = np.argsort(p[:, :, 2].mean(axis=1))  # far to near
         base = np.array([cmap(families.index(asset.family) % 20)[:3]] * len(ids)) if style == "surface" else \
             np.array([cmap(k % 20)[:3] for k in ids])
-        colours = np.clip(base * shade[:, None], 0.0, 1.0)
-        ax.add_collection(PolyCollection(p[order, :, :2], facecolors=colours[order], edgecolors="none", antialiased=False))
-        lo, hi = p[:, :, :2].reshape(-1, 2).min(axis=0), p[:, :, :2].reshape(-1, 2).max(axis=0)
-        half = 0.5 * float((hi - lo).max()) * 1.15
-        mid = 0.5 * (lo + hi)
-        ax.set_xlim(mid[0] - half, mid[0] + half)
-        ax.set_ylim(mid[1] - half * 1.25, mid[1] + half)
-        ax.set_aspect("equal")
+        pixels = max(32, round(cell_inches * dpi))
+        img = _rasterize(p, np.clip(base * shade[:, None], 0.0, 1.0), 2 * pixels)
+        ax.imshow(img.reshape(pixels, 2, pixels, 2, 3).mean(axis=(1, 3)))  # 2x2 supersampling
         size_cm = 100.0 * float(asset.extents.max())
-        ax.text(0.5, 0.02, f"{asset.name}\n{size_cm:.1f} cm, {asset.hull_count} part{'s' if asset.hull_count > 1 else ''}",
+        ax.text(0.5, 0.0, f"{asset.name}\n{size_cm:.1f} cm, {asset.hull_count} part{'s' if asset.hull_count > 1 else ''}",
                 transform=ax.transAxes, ha="center", va="bottom", fontsize=5.5)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path)
     return path
+
+
+def _rasterize(p: np.ndarray, colours: np.ndarray, pixels: int) -> np.ndarray:
+    """Z-buffer the view-space triangles p [T, 3, 3] (x, y, depth towards the viewer) into a white
+    RGB image [pixels, pixels, 3]; the object fills the upper part, leaving room for the label."""
+    xy = p[:, :, :2]
+    lo, hi = xy.reshape(-1, 2).min(axis=0), xy.reshape(-1, 2).max(axis=0)
+    span = float((hi - lo).max()) or 1.0
+    usable = 0.78 * pixels  # the bottom 22 % holds the label
+    scale = usable / span
+    offset = np.array([(pixels - (hi[0] - lo[0]) * scale) / 2, pixels - 2 - (hi[1] - lo[1]) * scale])
+    px = (xy - lo) * scale + offset  # pixel x right, pixel y up
+    img = np.ones((pixels, pixels, 3))
+    depth = np.full((pixels, pixels), -np.inf)
+    for t in range(len(p)):
+        a, b, c = px[t]
+        x0, y0 = np.floor(np.minimum(np.minimum(a, b), c)).astype(int)
+        x1, y1 = np.ceil(np.maximum(np.maximum(a, b), c)).astype(int)
+        x0, y0, x1, y1 = max(x0, 0), max(y0, 0), min(x1, pixels - 1), min(y1, pixels - 1)
+        if x1 < x0 or y1 < y0:
+            continue
+        gx, gy = np.meshgrid(np.arange(x0, x1 + 1) + 0.5, np.arange(y0, y1 + 1) + 0.5)
+        det = (b[1] - c[1]) * (a[0] - c[0]) + (c[0] - b[0]) * (a[1] - c[1])
+        if abs(det) < 1e-12:
+            continue
+        w0 = ((b[1] - c[1]) * (gx - c[0]) + (c[0] - b[0]) * (gy - c[1])) / det
+        w1 = ((c[1] - a[1]) * (gx - c[0]) + (a[0] - c[0]) * (gy - c[1])) / det
+        w2 = 1.0 - w0 - w1
+        inside = (w0 >= -1e-9) & (w1 >= -1e-9) & (w2 >= -1e-9)
+        if not inside.any():
+            continue
+        z = w0 * p[t, 0, 2] + w1 * p[t, 1, 2] + w2 * p[t, 2, 2]
+        rows, cols = gy.astype(int), gx.astype(int)
+        win = inside & (z > depth[rows, cols])
+        depth[rows[win], cols[win]] = z[win]
+        img[rows[win], cols[win]] = colours[t]
+    return img[::-1]  # image rows go down

@@ -8,6 +8,7 @@ description: SMPL-X mean-shape humanoid (52 bodies, free root + 51 x 3 hinge DoF
 root_height: 0.95
 armature: 0.02
 friction: 1.0
+# Body pairs of the reference table that must not collide (parent-child pairs aside).
 self_collision_exclude:
 - [Torso, Chest]
 - [Head, Chest]
@@ -19,6 +20,12 @@ self_collision_exclude:
 - [R_Knee, R_Toe]
 - [L_Shoulder, Chest]
 - [R_Shoulder, Chest]
+self_collision_groups:
+# Bodies of one group never collide with each other (besides each body with its parent, which MuJoCo
+# filters itself). The groups cover every pair above; SolverMuJoCo compiles them into contype/conaffinity
+# masks, which it cannot do for arbitrary pairs once worlds hold different object meshes.
+- [Chest, Torso, Head, L_Shoulder, R_Shoulder]
+- [L_Knee, R_Knee, L_Ankle, R_Ankle, L_Toe, R_Toe]
 bodies:
 - name: Pelvis
   parent: null

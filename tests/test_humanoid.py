@@ -74,3 +74,11 @@ def test_malformed_table(tmp_path, spec):
         load_humanoid_spec(bad)
     with pytest.raises(FileNotFoundError, match="does not exist"):
         load_humanoid_spec(tmp_path / "missing.yaml")
+
+
+def test_excluded_pairs_are_inside_collision_groups(spec):
+    # every pair the reference table excludes lies inside one self-collision group
+    member = {b: k for k, g in enumerate(spec.self_collision_groups) for b in g}
+    assert len(spec.self_collision_exclude) == 10
+    for a, b in spec.self_collision_exclude:
+        assert member[a] == member[b], (a, b)

@@ -57,8 +57,9 @@ def add_humanoid(
     """Add one humanoid to ``builder``: a free root (or a fixed one) and 51 D6 joints of 3 limited hinges.
 
     Every hinge is PD-driven (position target) with the table's gains and the spec's armature; geom masses
-    come from densities. Collisions between a body and its parent, and the spec's excluded pairs, are
-    filtered; ``self_collision=False`` filters every humanoid pair.
+    come from densities. Collisions between a body and its parent are filtered by MuJoCo, those inside a
+    ``self_collision_groups`` entry by negative Newton collision groups (which SolverMuJoCo compiles into
+    contype/conaffinity masks); ``self_collision=False`` puts every humanoid shape in one negative group.
     """
     if root_xform is None:
         root_xform = wp.transform((0.0, 0.0, spec.root_height), wp.quat_identity())
@@ -74,7 +75,11 @@ def add_humanoid(
         world_pos = wp.transform_point(root_xform, wp.vec3(*rest[i])) if i else wp.vec3(*root_p)
         bid = builder.add_link(xform=wp.transform(world_pos, root_q), label=f"{label_prefix}/{body.name}")
         body_ids.append(bid)
-        cfg = newton.ModelBuilder.ShapeConfig(density=body.density, mu=spec.friction)
+        group = next((-(2 + k) for k, g in enumerate(spec.self_collision_groups) if body.name in g), 1)
+        # Newton groups: equal negative groups never collide, anything else does (with self-collision on)
+        cfg = newton.ModelBuilder.ShapeConfig(
+            density=body.density, mu=spec.friction, collision_group=group if self_collision else -1
+        )
         g = body.geom
         if g.type == "capsule":
             centre, quat, half = capsule_frame(g)
@@ -124,20 +129,15 @@ def add_humanoid(
                 angular_axes=axes,
                 parent_xform=wp.transform(wp.vec3(*body.pos), wp.quat_identity()),
                 child_xform=wp.transform_identity(),
+                # parent–child contacts are left to MuJoCo's own parent filter (on by default): encoding
+                # 51 parent–child exclusions as well overflows the 32-bit contype/conaffinity masks that
+                # SolverMuJoCo must compile when worlds hold different object meshes
+                collision_filter_parent=False,
                 label=f"{label_prefix}/{body.name}/joint",
             )
         joint_ids.append(jid)
     builder.add_articulation(joint_ids, label=f"{label_prefix}/articulation")
 
-    shape_of = {i: builder.body_shapes[bid][0] for i, bid in enumerate(body_ids)}
-    if self_collision:
-        for a, b in spec.self_collision_exclude:
-            builder.add_shape_collision_filter_pair(shape_of[spec.body_index(a)], shape_of[spec.body_index(b)])
-    else:
-        ids = list(shape_of.values())
-        for x in range(len(ids)):
-            for y in range(x + 1, len(ids)):
-                builder.add_shape_collision_filter_pair(ids[x], ids[y])
     return HumanoidHandles(
         body_start=body_start,
         joint_start=joint_start,

@@ -84,7 +84,9 @@ class HumanoidSpec:
     friction: float
     """Sliding friction coefficient of every humanoid geom."""
     self_collision_exclude: tuple[tuple[str, str], ...]
-    """Body pairs that never collide, besides each body with its parent."""
+    """The reference table's body pairs that never collide, besides each body with its parent."""
+    self_collision_groups: tuple[tuple[str, ...], ...] = ()
+    """Groups of bodies that never collide with each other (they cover ``self_collision_exclude``)."""
     source: Path = field(default=Path())
 
     # ---- counts ---------------------------------------------------------------------------
@@ -241,6 +243,20 @@ def load_humanoid_spec(path: str | Path | None = None) -> HumanoidSpec:
     for a, b in exclude:
         if a not in seen or b not in seen:
             raise HumanoidSpecError(f"{path}: self_collision_exclude names an unknown body in ({a}, {b})")
+    groups = tuple(tuple(str(b) for b in g) for g in doc.get("self_collision_groups", ()))
+    member: dict[str, int] = {}
+    for k, g in enumerate(groups):
+        for b in g:
+            if b not in seen:
+                raise HumanoidSpecError(f"{path}: self_collision_groups names an unknown body {b!r}")
+            if b in member:
+                raise HumanoidSpecError(f"{path}: body {b!r} is in two self_collision_groups; a body may be in one")
+            member[b] = k
+    for a, b in exclude:
+        if member.get(a, -1) < 0 or member.get(a) != member.get(b, -2):
+            raise HumanoidSpecError(
+                f"{path}: excluded pair ({a}, {b}) is not inside one self_collision_group; add both to the same group"
+            )
     return HumanoidSpec(
         name=str(doc["name"]),
         bodies=tuple(bodies),
@@ -248,5 +264,6 @@ def load_humanoid_spec(path: str | Path | None = None) -> HumanoidSpec:
         armature=float(doc["armature"]),
         friction=float(doc.get("friction", 1.0)),
         self_collision_exclude=exclude,
+        self_collision_groups=groups,
         source=path,
     )

@@ -19,7 +19,8 @@ def humanoid_mjcf(spec: HumanoidSpec, *, floor: bool = True) -> str:
 
     Each 3-DoF joint becomes three hinges (x, y, z of the parent-aligned frame), each driven by a
     position actuator with the table's kp / kd. Densities give the masses; self-collision excludes
-    the table's pairs (MuJoCo already filters parent–child pairs).
+    every pair inside a ``self_collision_groups`` entry, as the simulation does (MuJoCo already
+    filters parent–child pairs).
     """
     root = ET.Element("mujoco", model=spec.name)
     ET.SubElement(root, "compiler", angle="radian", autolimits="true")
@@ -62,8 +63,10 @@ def humanoid_mjcf(spec: HumanoidSpec, *, floor: bool = True) -> str:
                 density=f"{body.density:g}",
             )
     contact = ET.SubElement(root, "contact")
-    for a, b in spec.self_collision_exclude:
-        ET.SubElement(contact, "exclude", body1=a, body2=b)
+    for group in spec.self_collision_groups:
+        for i, a in enumerate(group):
+            for b in group[i + 1 :]:
+                ET.SubElement(contact, "exclude", body1=a, body2=b)
     actuator = ET.SubElement(root, "actuator")
     for body in spec.bodies[1:]:
         for axis in ("x", "y", "z"):

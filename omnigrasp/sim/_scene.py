@@ -35,6 +35,12 @@ TABLE_AWAY_Z = -5.0
 """Height [m] a removed table is parked at: below the ground, where nothing reaches it."""
 
 
+STATIC_GROUP = -100
+"""Newton collision group of the ground and the tables: they never collide with each other (both are
+fixed to the world) and collide with everything else. A group rather than filter pairs keeps the
+collision graph compilable into MuJoCo's 32-bit masks when worlds hold different object meshes."""
+
+
 class ContactBufferOverflow(RuntimeError):
     """The solver dropped contacts or constraint rows: its buffers are too small for the scene."""
 
@@ -202,7 +208,10 @@ class Scene:
         table_xf = wp.transform(wp.vec3(cfg.table_xy[0], cfg.table_xy[1], hz), wp.quat_identity())
         jt = b.add_joint_fixed(parent=-1, child=table, parent_xform=table_xf, label="table/root")
         b.add_articulation([jt], label="table/articulation")
-        b.add_shape_box(table, hx=hx, hy=hy, hz=hz, cfg=newton.ModelBuilder.ShapeConfig(mu=1.0), label="table/geom")
+        b.add_shape_box(
+            table, hx=hx, hy=hy, hz=hz, cfg=newton.ModelBuilder.ShapeConfig(mu=1.0, collision_group=STATIC_GROUP),
+            label="table/geom",
+        )
         return b
 
     def _build_model(self) -> None:
@@ -221,7 +230,7 @@ class Scene:
                 cache[oid] = self._world_builder(self.objects[oid])
             builder.replicate(cache[oid], stop - start)
             start = stop
-        builder.add_ground_plane(cfg=newton.ModelBuilder.ShapeConfig(mu=1.0))
+        builder.add_ground_plane(cfg=newton.ModelBuilder.ShapeConfig(mu=1.0, collision_group=STATIC_GROUP))
         self._world_template = next(iter(cache.values()))
         self.model = builder.finalize(device=self.device)
         m, n = self.model, self.cfg.num_worlds
@@ -298,6 +307,8 @@ class Scene:
         away = table_xf.copy()
         away[:, 2] = TABLE_AWAY_Z
         self._table_away = wp.array(away, dtype=wp.transform, device=dev)
+        self._table_target = wp.clone(self._table_home)
+        self._table_target_t = wp.to_torch(self._table_target).view(n, 7)
         self._make_views()
 
     def _make_views(self) -> None:
@@ -454,14 +465,21 @@ class Scene:
             self._refresh_masked(self._reset_mask)
 
     def set_table(self, worlds, present: bool) -> None:
-        """Put the table of the selected worlds in place (``present``) or park it out of reach."""
+        """Put the table of the selected worlds at its home pose (``present``) or park it out of reach."""
+        self._launch_table(worlds, self._table_home if present else self._table_away)
+
+    def set_table_poses(self, worlds, poses: torch.Tensor) -> None:
+        """Move the table of the selected worlds to the given poses [N, 7] (rows of others are ignored)."""
+        self._table_target_t.copy_(poses)
+        self._launch_table(worlds, self._table_target)
+
+    def _launch_table(self, worlds, poses: wp.array) -> None:
         mask = self._mask_tensor(worlds)
-        wp_mask = wp.to_torch(self._reset_mask)
-        wp_mask[: self.cfg.num_worlds].copy_(mask)
+        wp.to_torch(self._reset_mask)[: self.cfg.num_worlds].copy_(mask)
         wp.launch(
             set_fixed_root_pose_kernel,
             dim=self.cfg.num_worlds,
-            inputs=[self._reset_mask, self._table_joint_index, self._table_home if present else self._table_away],
+            inputs=[self._reset_mask, self._table_joint_index, poses],
             outputs=[self.model.joint_X_p],
             device=self.device,
         )

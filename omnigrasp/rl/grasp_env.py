@@ -1,0 +1,426 @@
+"""The grasp-and-carry task as an rsl-rl vectorized env on the batched Newton scene.
+
+One ``step(actions)``: actions → PD targets → physics (a CUDA graph on GPU) → hand–object contact →
+reward, termination and metrics → auto-reset of finished worlds → fresh observations. All of it is
+device work without host synchronisation; only the periodic log emission reads device sums lazily.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+import warp as wp
+from tensordict import TensorDict
+
+from ..grasps import PreGrasp, PreGraspBank, geometric_pregrasps, hand_slot_bodies
+from ..objects._asset import ObjectAsset, box_asset
+from ..rotations import quat_from_yaw
+from ..sim import Scene, SceneCfg
+from .contact_sensor import ContactCfg, HandContactSensor
+from .metrics import METRIC_NAMES, EpisodeMetrics, MetricsAggregator, MetricsCfg
+from .observations import ObsLayout, compute_policy_obs, heading_frame_vectors
+from .rewards import RewardCfg, grasp_reward, pregrasp_used_mask
+from .trajectories import TrajectoryCfg, TrajectoryGenerator
+
+
+@dataclass(kw_only=True)
+class GraspEnvCfg:
+    """The grasp-and-carry task; defaults are the paper's training setting."""
+
+    num_envs: int = 4
+    """Parallel worlds."""
+    device: str = "cpu"
+    """Torch / Warp device."""
+    seed: int = 0
+    """Seed of start states, trajectories and pre-grasp choices."""
+    scene: SceneCfg = field(default_factory=SceneCfg)
+    """Physics settings (its num_worlds / device are overridden by the two fields above)."""
+    objects: str = "procedural"
+    """Object set name (see ``omnigrasp objects list``)."""
+    split: str = "train"
+    """Split of the object set."""
+    max_objects: int | None = None
+    """Use only the first objects of the split (a handful for quick runs)."""
+    protocol: str = "generated"
+    """Reference trajectories: "generated" (random, SPEC §4), "lift" (30 cm, hold 3 s) or "given"."""
+    given_trajectory: str | None = None
+    """The .npz of the "given" protocol."""
+    trajectory: TrajectoryCfg = field(default_factory=TrajectoryCfg)
+    reward: RewardCfg = field(default_factory=RewardCfg)
+    metrics: MetricsCfg = field(default_factory=MetricsCfg)
+    contact: ContactCfg = field(default_factory=ContactCfg)
+    table_remove_time_s: float | None = 1.5
+    """The table leaves the scene at this time [s] (None keeps it)."""
+    terminate_distance: float = 0.12
+    """Early termination when the object is farther than this from its reference [m] (evaluation: 0.25)."""
+    object_xy_range: float = 0.05
+    """Start position noise of the object, uniform ±range in x and y [m] (ref impl)."""
+    object_z_range: tuple[float, float] = (-0.075, 0.025)
+    """Start height noise of table and object together [m] (ref impl)."""
+    random_yaw: bool = True
+    """Random start yaw of the object."""
+    obs_noise: float = 0.0
+    """Uniform noise ±obs_noise on every observation (robustness evaluation: 0.01)."""
+    log_interval: int = 32
+    """Policy steps between emissions of episode metrics into ``extras["log"]`` (one rollout)."""
+
+    @property
+    def episode_length_s(self) -> float:
+        if self.protocol == "lift":
+            return self.trajectory.lift_episode_length_s
+        return self.trajectory.episode_length_s
+
+
+def eval_grasp_env_cfg(**overrides) -> GraspEnvCfg:
+    """Evaluation setting: the object may stray 0.25 m before the episode ends (SPEC §9)."""
+    return GraspEnvCfg(**{"terminate_distance": 0.25, **overrides})
+
+
+class PDActionMap:
+    """Actions in [−1, 1] → PD targets: target = offset + scale·a per hinge (the ref impl's mapping).
+
+    Per 3-DoF joint, scale = min(1.2·max|limit| over its three hinges, π) and offset = 0; targets are
+    clipped to the hinge limits.
+    """
+
+    def __init__(self, limits: np.ndarray, device):
+        lim = np.abs(limits).max(axis=1).reshape(-1, 3).max(axis=1)
+        scale = np.minimum(1.2 * lim, math.pi).repeat(3)
+        self.scale = torch.tensor(scale, dtype=torch.float32, device=device)
+        self.lower = torch.tensor(limits[:, 0], dtype=torch.float32, device=device)
+        self.upper = torch.tensor(limits[:, 1], dtype=torch.float32, device=device)
+
+    def __call__(self, actions: torch.Tensor) -> torch.Tensor:
+        return torch.clamp(actions * self.scale, self.lower, self.upper)
+
+    def inverse(self, targets: torch.Tensor) -> torch.Tensor:
+        return targets / self.scale
+
+
+class GraspEnv:
+    """rsl-rl ``VecEnv`` of the grasp-and-carry task (duck-typed: rsl-rl checks attributes, not the base).
+
+    Observation groups: ``policy`` (what the paper's policy sees, ``ObsLayout.policy`` values) and
+    ``critic`` (policy + privileged: phase, table flag, contact flag, hand-to-pre-grasp vectors).
+    """
+
+    def __init__(
+        self,
+        cfg: GraspEnvCfg | None = None,
+        *,
+        objects: Sequence[ObjectAsset] | None = None,
+        object_ids: Sequence[int] | None = None,
+        pregrasps: Sequence[list[PreGrasp]] | None = None,
+        action_decoder=None,
+    ):
+        self.cfg = cfg = cfg or GraspEnvCfg()
+        if cfg.protocol not in ("generated", "lift", "given"):
+            raise ValueError(f"protocol must be 'generated', 'lift' or 'given', got {cfg.protocol!r}")
+        self.num_envs = n = cfg.num_envs
+        self.device = torch.device(cfg.device)
+        self.objects = list(objects) if objects is not None else _load_objects(cfg)
+        if object_ids is None:
+            object_ids = sorted(i % len(self.objects) for i in range(n))
+        scene_cfg = SceneCfg(**{**cfg.scene.__dict__, "num_worlds": n, "device": cfg.device, "contact_sensing": True})
+        self.scene = Scene(scene_cfg, objects=self.objects, object_ids=object_ids)
+        self.spec = self.scene.spec
+        self.sensor = HandContactSensor(self.scene, cfg.contact)
+        self.layout = ObsLayout()
+        self.action_map = PDActionMap(self.spec.dof_limits(), self.device)
+        self.action_decoder = action_decoder
+        self.num_actions = self.spec.dof_count if action_decoder is None else action_decoder.latent_dim
+        self.max_episode_length = round(cfg.episode_length_s / scene_cfg.policy_dt)
+        self._rng = torch.Generator(device=self.device)
+        self._rng.manual_seed(cfg.seed)
+
+        dev = self.device
+        self.world_object = torch.as_tensor(self.scene.world_object_ids, dtype=torch.long, device=dev)
+        self._slot_bodies = torch.tensor(hand_slot_bodies(self.spec), device=dev)
+        fingertips = self.spec.groups()["fingertips"]["bodies"]
+        self._fingertips = wp.array(np.asarray(fingertips, np.int32), dtype=wp.int32, device=self.scene.device)
+        self._priv_bodies = torch.tensor([*fingertips, *self.spec.groups()["wrists"]["bodies"]], device=dev)
+        self._priv_slots = torch.tensor([self._slot_index(b) for b in self._priv_bodies.tolist()], device=dev)
+        self.bps = _bps_codes(self.objects, dev)[self.world_object]
+        if pregrasps is None:
+            pregrasps = [a.meta.get("pregrasps") or geometric_pregrasps(a, self.spec) for a in self.objects]
+        self.pregrasp_bank = PreGraspBank(list(pregrasps), dev)
+        traj_cfg = cfg.trajectory
+        if cfg.protocol == "lift":
+            traj_cfg = TrajectoryCfg(**{**traj_cfg.__dict__, "episode_length_s": cfg.episode_length_s})
+        self.trajectories = TrajectoryGenerator(n, cfg=traj_cfg, seed=cfg.seed, device=dev)
+        self._given = None
+        if cfg.protocol == "given":
+            from .trajectories import load_trajectory_npz
+
+            if not cfg.given_trajectory:
+                raise ValueError(
+                    "protocol 'given' needs GraspEnvCfg.given_trajectory (an .npz of positions, quaternions, fps)"
+                )
+            self._given = load_trajectory_npz(cfg.given_trajectory, fps=traj_cfg.fps)
+        self.metrics = EpisodeMetrics(n, cfg=cfg.metrics, device=dev)
+        self.per_object = MetricsAggregator(len(self.objects), device=dev)
+        self._log_window = MetricsAggregator(1, device=dev)
+
+        # per-world buffers (allocated once)
+        self._episode_length = torch.zeros(n, dtype=torch.long, device=dev)
+        self._frame = torch.zeros(n, dtype=torch.int32, device=dev)
+        self.pregrasp_pos = torch.zeros(n, 32, 3, device=dev)
+        self.pregrasp_rot = torch.zeros(n, 32, 4, device=dev)
+        self.pregrasp_hands = torch.zeros(n, 2, dtype=torch.bool, device=dev)
+        self._hand_pos_prev = torch.zeros(n, 32, 3, device=dev)
+        self.table_present = torch.ones(n, dtype=torch.bool, device=dev)
+        self._table_pose = torch.zeros(n, 7, device=dev)
+        self._start_object_pose = torch.zeros(n, 7, device=dev)
+        self._steps_since_log = 0
+        self.episodes_finished = torch.zeros((), dtype=torch.long, device=dev)
+        self._table_remove_step = (
+            None if cfg.table_remove_time_s is None else round(cfg.table_remove_time_s / scene_cfg.policy_dt)
+        )
+        self.reset_worlds(torch.ones(n, dtype=torch.bool, device=dev))
+        self._obs = self._compute_obs()
+
+    # ------------------------------------------------------------------------------------------
+    # rsl-rl VecEnv contract
+    @property
+    def episode_length_buf(self) -> torch.Tensor:
+        """Current episode length of every world [N] (writable: rsl-rl may assign random lengths)."""
+        return self._episode_length
+
+    @episode_length_buf.setter
+    def episode_length_buf(self, value: torch.Tensor) -> None:
+        self._episode_length.copy_(value.to(self._episode_length))
+
+    def get_observations(self) -> TensorDict:
+        return self._obs
+
+    def step(self, actions: torch.Tensor) -> tuple[TensorDict, torch.Tensor, torch.Tensor, dict]:
+        scene = self.scene
+        if self.action_decoder is not None:
+            actions = self.action_decoder(self._obs["policy"], actions)
+        scene.pd_targets.copy_(self.action_map(actions))
+        scene.simulate()
+        self.sensor.update()
+        self._episode_length += 1
+        step = self._episode_length
+        self._frame.copy_(torch.clamp(step, max=self.trajectories.num_frames - 1).to(torch.int32))
+        if self._table_remove_step is not None:
+            leave = (step == self._table_remove_step) & self.table_present
+            self.table_present &= ~leave
+            scene.set_table(leave, present=False)
+
+        contact = self.sensor.in_contact()
+        ref = self.trajectories.current(self._frame)
+        hand_pos = scene.body_pos[:, self._slot_bodies]
+        hand_rot = scene.body_rot[:, self._slot_bodies]
+        used = self._pregrasp_used()
+        obj_pos, obj_rot = scene.object_pose[:, :3], scene.object_pose[:, 3:]
+        torques = joint_vel = None
+        if self.cfg.reward.power_coef != 0.0:
+            kp, kd = self._gains()
+            joint_vel = scene.joint_qd
+            torques = kp * (scene.pd_targets - scene.joint_q) - kd * joint_vel
+        reward = grasp_reward(
+            step=step,
+            hand_pos=hand_pos,
+            hand_pos_prev=self._hand_pos_prev,
+            hand_rot=hand_rot,
+            pregrasp_pos=self.pregrasp_pos,
+            pregrasp_rot=self.pregrasp_rot,
+            pregrasp_used=used,
+            obj_pos=obj_pos,
+            obj_rot=obj_rot,
+            obj_lin_vel=scene.object_vel[:, :3],
+            obj_ang_vel=scene.object_vel[:, 3:],
+            ref_pos=ref.positions,
+            ref_rot=ref.quaternions,
+            ref_lin_vel=ref.lin_vel,
+            ref_ang_vel=ref.ang_vel,
+            contact=contact,
+            torques=torques,
+            joint_vel=joint_vel,
+            cfg=self.cfg.reward,
+        )
+        self._hand_pos_prev.copy_(hand_pos)
+        self.metrics.update(
+            obj_pos=obj_pos, obj_rot=obj_rot, ref_pos=ref.positions, ref_rot=ref.quaternions, contact=contact, step=step
+        )
+        strayed = (obj_pos - ref.positions).norm(dim=-1) > self.cfg.terminate_distance
+        time_out = step >= self.max_episode_length
+        done = strayed | time_out
+        finished = self.metrics.finish(done, completed=time_out)
+        self.per_object.add(finished, done, self.world_object)
+        self._log_window.add(finished, done, torch.zeros_like(self.world_object))
+        self.episodes_finished += done.sum()
+
+        log = {f"/reward/{k}": v.mean() for k, v in reward.terms.items()}
+        log["/reward/total"] = reward.total.mean()
+        log["/task/contact_rate"] = contact.float().mean()
+        log["/task/object_error_m"] = (obj_pos - ref.positions).norm(dim=-1).mean()
+        self._steps_since_log += 1
+        if self._steps_since_log >= self.cfg.log_interval:
+            overall = self._log_window.summary().overall
+            for name in METRIC_NAMES:
+                log[f"/metrics/{name}"] = torch.nan_to_num(overall[name].mean, nan=0.0)
+            log["/metrics/episodes"] = overall["succ_traj"].count.float()
+            self._log_window = MetricsAggregator(1, device=self.device)
+            self._steps_since_log = 0
+
+        self.reset_worlds(done)
+        self._obs = self._compute_obs()
+        extras = {"time_outs": time_out, "log": log}
+        return self._obs, reward.total, done, extras
+
+    # ------------------------------------------------------------------------------------------
+    # episodes
+    def reset_worlds(self, mask: torch.Tensor) -> None:
+        """Start new episodes in the masked worlds (device work only): humanoid standing, object on the
+        table with random yaw and offsets, a new reference trajectory and a new pre-grasp."""
+        cfg, scene, dev, n = self.cfg, self.scene, self.device, self.num_envs
+        m = mask[:, None]
+        u = lambda *shape: torch.rand(*shape, generator=self._rng, device=dev)  # noqa: E731
+        zoff = cfg.object_z_range[0] + (cfg.object_z_range[1] - cfg.object_z_range[0]) * u(n)
+        xy = (2 * u(n, 2) - 1) * cfg.object_xy_range
+        yaw = 2 * math.pi * u(n) if cfg.random_yaw else torch.zeros(n, device=dev)
+        sc = scene.cfg
+        table = torch.zeros(n, 7, device=dev)
+        table[:, 0], table[:, 1] = sc.table_xy
+        table[:, 2] = sc.table_half_extents[2] + zoff
+        table[:, 6] = 1.0
+        self._table_pose.copy_(torch.where(m, table, self._table_pose))
+        rest = torch.tensor([o.rest_height for o in self.objects], device=dev)[self.world_object]
+        obj = torch.zeros(n, 7, device=dev)
+        obj[:, 0] = sc.object_xy[0] + xy[:, 0]
+        obj[:, 1] = sc.object_xy[1] + xy[:, 1]
+        obj[:, 2] = sc.table_top + zoff + rest
+        obj[:, 3:] = quat_from_yaw(yaw)
+        self._start_object_pose.copy_(torch.where(m, obj, self._start_object_pose))
+        q = scene.default_joint_q.clone()
+        q[:, scene.object_q_slice] = obj
+        scene.reset_worlds(mask, joint_q=q)
+        scene.pd_targets.copy_(torch.where(m, scene.default_joint_q[:, scene.dof_q_slice], scene.pd_targets))
+        scene.set_table_poses(mask, self._table_pose)
+        self.table_present |= mask
+
+        if cfg.protocol == "generated":
+            self.trajectories.reset_random(obj, mask)
+        elif cfg.protocol == "lift":
+            self.trajectories.reset_lift(obj, mask)
+        else:
+            self._reset_given(obj, mask)
+        pos, rot, hands = self.pregrasp_bank.choose(
+            self.world_object, obj[:, :3], obj[:, 3:], scene.body_pos[:, 0], generator=self._rng
+        )
+        self.pregrasp_pos.copy_(torch.where(m[..., None], pos, self.pregrasp_pos))
+        self.pregrasp_rot.copy_(torch.where(m[..., None], rot, self.pregrasp_rot))
+        self.pregrasp_hands.copy_(torch.where(m, hands, self.pregrasp_hands))
+        hand_pos = scene.body_pos[:, self._slot_bodies]
+        self._hand_pos_prev.copy_(torch.where(m[..., None], hand_pos, self._hand_pos_prev))
+        self._episode_length.masked_fill_(mask, 0)
+        self._frame.masked_fill_(mask, 0)
+        self.sensor.hand_force.masked_fill_(m[..., None], 0.0)
+        self.sensor.hand_object_force.masked_fill_(m[..., None], 0.0)
+
+    def _reset_given(self, start: torch.Tensor, mask: torch.Tensor) -> None:
+        """The given trajectory, moved so it starts at each world's object start position."""
+        g = self._given
+        pos = torch.as_tensor(g.positions, dtype=torch.float32, device=self.device)
+        quat = torch.as_tensor(g.quaternions, dtype=torch.float32, device=self.device)
+        shifted = pos[None] - pos[None, :1] + start[:, None, :3]
+        self.trajectories.reset_given(shifted, quat[None].expand(self.num_envs, -1, -1), mask)
+
+    def _pregrasp_used(self) -> torch.Tensor:
+        """Hand slots the current pre-grasps use [N, 32]: the grasp's hands, and only bodies near the object."""
+        hand_of_slot = [0] * 15 + [1] * 15 + [0, 1]
+        by_hand = self.pregrasp_hands[:, hand_of_slot]
+        near = pregrasp_used_mask(
+            self.pregrasp_pos,
+            self._start_object_pose[:, :3],
+            radius=self.cfg.reward.close_distance,
+            hand_of_body=hand_of_slot,
+        )
+        return by_hand & near
+
+    def _gains(self) -> tuple[torch.Tensor, torch.Tensor]:
+        kp, kd = self.spec.dof_gains()
+        return (
+            torch.tensor(kp, dtype=torch.float32, device=self.device),
+            torch.tensor(kd, dtype=torch.float32, device=self.device),
+        )
+
+    def _slot_index(self, body: int) -> int:
+        return hand_slot_bodies(self.spec).index(body)
+
+    # ------------------------------------------------------------------------------------------
+    # observations
+    def _compute_obs(self) -> TensorDict:
+        scene, n = self.scene, self.num_envs
+        bpw = scene.bodies_per_world
+        body_q = scene.state_0.body_q.reshape((n, bpw))
+        body_qd = scene.state_0.body_qd.reshape((n, bpw))
+        t = self.trajectories
+        policy = compute_policy_obs(
+            layout=self.layout,
+            body_q=body_q,
+            body_qd=body_qd,
+            object_body=scene.object_body,
+            finger_force=self.sensor.finger_force,
+            ref_pos=t.positions,
+            ref_rot=t.quaternions,
+            ref_vel=t.lin_vel,
+            ref_ang_vel=t.ang_vel,
+            frame=self._frame,
+            fingertips=self._fingertips,
+            bps=self.bps,
+            device=scene.device,
+        )
+        if self.cfg.obs_noise > 0:
+            policy = (
+                policy
+                + (2 * torch.rand(policy.shape, generator=self._rng, device=self.device) - 1) * self.cfg.obs_noise
+            )
+        root_rot = scene.body_rot[:, 0]
+        tips = scene.body_pos[:, self._priv_bodies]
+        to_pre = heading_frame_vectors(root_rot, self.pregrasp_pos[:, self._priv_slots] - tips).reshape(n, -1)
+        phase = (self._episode_length.float() / max(self.cfg.reward.grasp_frame, 1)).clamp(max=2.0)[:, None]
+        critic = torch.cat(
+            [policy, phase, self.table_present.float()[:, None], self.sensor.in_contact().float()[:, None], to_pre],
+            dim=-1,
+        )
+        return TensorDict({"policy": policy, "critic": critic}, batch_size=[n], device=self.device)
+
+    # ------------------------------------------------------------------------------------------
+    # reports
+    def object_metrics(self) -> dict:
+        """Mean ± std of every metric per object over the episodes finished so far (one host sync)."""
+        summary = self.per_object.summary()
+        out = {}
+        for i, asset in enumerate(self.objects):
+            out[asset.name] = {
+                name: {"mean": float(s.mean[i]), "std": float(s.std[i]), "count": int(s.count[i])}
+                for name, s in summary.per_object.items()
+            }
+        return out
+
+    def close(self) -> None:
+        """Nothing to release explicitly (buffers are freed with the env)."""
+
+
+def _load_objects(cfg: GraspEnvCfg) -> list[ObjectAsset]:
+    """The configured object set's split (the procedural set by default)."""
+    try:
+        from ..objects import load_object_set
+    except ImportError:
+        return [box_asset()]
+    assets = load_object_set(cfg.objects, split=cfg.split)
+    return assets[: cfg.max_objects] if cfg.max_objects else assets
+
+
+def _bps_codes(objects: Sequence[ObjectAsset], device) -> torch.Tensor:
+    """Shape codes [O, 512] of the objects (the object pipeline computes and stores missing ones)."""
+    from ..objects._bps import bps_codes
+
+    return bps_codes(objects, device=str(device)).to(device)

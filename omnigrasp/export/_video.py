@@ -149,7 +149,6 @@ class RecordingRenderer:
         self.width, self.height = int(width), int(height)
         self.camera_cfg = camera or CameraCfg()
         self.device = wp.get_device(device)
-        self._wp = wp
         from ..sim._humanoid_builder import capsule_frame
 
         spec = rec.spec
@@ -212,6 +211,7 @@ class RecordingRenderer:
         self._cam_xf = wp.zeros(1, dtype=wp.transformf, device=self.device)
         self._world = wp.array([0], dtype=wp.int32, device=self.device)
         self.eyes, self.rotations = camera_path(rec, self.camera_cfg, self.width / self.height)
+        self._font = None
         self._cam_quats = np.stack([_matrix_to_quat(r) for r in self.rotations]).astype(np.float32)
 
     @property
@@ -233,7 +233,6 @@ class RecordingRenderer:
 
     def render_frame(self, t: int) -> np.ndarray:
         """The ray-traced image of frame ``t`` [H, W, 3] (uint8 RGB), without overlays."""
-        wp = self._wp
         rec = self.recording
         nb = rec.body_count
         q = self._body_q
@@ -244,14 +243,12 @@ class RecordingRenderer:
         self._cam_xf.assign(np.concatenate((self.eyes[t], self._cam_quats[t]))[None].astype(np.float32))
         self.model.bvh_refit_shapes(self.state)
         self.sensor.update(self.state, self._cam_xf, self._rays, color_image=self._image, world_indices=self._world)
-        img = self._image.numpy()[0].view(np.uint8).reshape(self.height, self.width, 4)
-        if self.device.is_cuda:
-            wp.synchronize_device(self.device)
+        img = self._image.numpy()[0].view(np.uint8).reshape(self.height, self.width, 4)  # waits for the render
         return np.ascontiguousarray(img[..., :3])
 
     def draw_overlay(self, t: int, image: np.ndarray, *, reference: bool = True, clock: bool = True) -> np.ndarray:
         """``image`` with the reference path (line), the current reference position (ring) and the time drawn in."""
-        from PIL import Image, ImageDraw
+        from PIL import Image, ImageDraw, ImageFont
 
         pil = Image.fromarray(image)
         draw = ImageDraw.Draw(pil)
@@ -274,7 +271,12 @@ class RecordingRenderer:
                 r = 3 * scale
                 draw.ellipse((x - r, y - r, x + r, y + r), outline=_REFERENCE, width=scale)
         if clock:
-            draw.text((4 * scale, 3 * scale), f"t = {t / rec.fps:5.2f} s", fill=(20, 20, 20))
+            if self._font is None:
+                try:  # Pillow's bundled scalable font (needs FreeType); else its fixed 11 px bitmap font
+                    self._font = ImageFont.load_default(size=max(10, self.height // 30))
+                except (TypeError, OSError, ImportError):
+                    self._font = ImageFont.load_default()
+            draw.text((4 * scale, 3 * scale), f"t = {t / rec.fps:5.2f} s", fill=(20, 20, 20), font=self._font)
         return np.asarray(pil)
 
 

@@ -22,9 +22,14 @@ def clean_hull(points: np.ndarray, max_vertices: int = MAX_HULL_VERTICES, *, sou
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     for _ in range(8):
         try:
-            hull = trimesh.convex.convex_hull(pts, repair=True)
+            with np.errstate(invalid="ignore", divide="ignore"):  # trimesh divides by a zero volume
+                hull = trimesh.convex.convex_hull(pts, repair=True)
+                volume = float(hull.volume)
         except Exception as err:  # qhull: coplanar or too few points
             raise MeshError(f"{source}: a convex part has no volume ({len(pts)} points, {err})") from err
+        span = float(np.ptp(pts, axis=0).max())
+        if not span > 0.0 or not volume > 1e-9 * span**3:
+            raise MeshError(f"{source}: a convex part has no volume (its {len(pts)} points are flat or coincide)")
         verts = np.asarray(hull.vertices, dtype=np.float64)
         if len(verts) > max_vertices:
             verts = _farthest_points(verts, max_vertices)
@@ -76,9 +81,10 @@ def hulls_mass_properties(hulls: list[np.ndarray], density: float = 1000.0) -> M
 def union_surface(hulls: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
     """The outer surface of a union of convex parts: each hull's triangles clipped against the others.
 
-    A piece of a hull's face is kept where a point just outside it (along its normal) lies outside every
-    other hull, so faces shared by touching parts vanish and coplanar outer faces stay. Returns
-    (vertices [V, 3] float32, faces [F, 3] int32).
+    A piece of hull i's face is kept where the point just outside it (x + ε·n) lies outside every other
+    hull, so faces shared by touching parts vanish; where the point just inside it (x − ε·n) lies in an
+    earlier hull j < i, the face coincides with j's own outer face and only j keeps it (no duplicates).
+    Returns (vertices [V, 3] float32, faces [F, 3] int32).
     """
     meshes = [hull_mesh(h) for h in hulls]
     planes = [_hull_planes(m) for m in meshes]
@@ -91,15 +97,17 @@ def union_surface(hulls: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
         normals = np.asarray(m.face_normals)
         for tri, n in zip(tris, normals):
             lo, hi = tri.min(axis=0) - eps, tri.max(axis=0) + eps
-            polys = [tri + eps * n]
+            polys = [tri]
             for j in range(len(meshes)):
                 if j == i or np.any(hi < boxes[j, 0]) or np.any(lo > boxes[j, 1]):
                     continue
                 nj, dj = planes[j]
-                polys = [piece for p in polys for piece in _subtract_convex(p, nj, dj)]
+                coplanar = j < i and np.any((nj @ n > 1.0 - 1e-9) & (np.abs(dj - n @ tri[0]) < 2.0 * eps))
+                for shift in (eps * n, -eps * n) if coplanar else (eps * n,):
+                    polys = [piece - shift for p in polys for piece in _subtract_convex(p + shift, nj, dj)]
                 if not polys:
                     break
-            out_polys.extend(p - eps * n for p in polys)
+            out_polys.extend(polys)
     verts, faces = [], []
     base = 0
     for p in out_polys:  # convex polygons: fan triangulation

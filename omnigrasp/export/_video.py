@@ -10,12 +10,12 @@ from __future__ import annotations
 import logging
 import math
 import time
-import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from ..sim._humanoid_builder import capsule_frame
 from ._recording import Recording
 
 log = logging.getLogger(__name__)
@@ -149,7 +149,6 @@ class RecordingRenderer:
         self.width, self.height = int(width), int(height)
         self.camera_cfg = camera or CameraCfg()
         self.device = wp.get_device(device)
-        from ..sim._humanoid_builder import capsule_frame
 
         spec = rec.spec
         hands = set(spec.hand_bodies("L")) | set(spec.hand_bodies("R"))
@@ -187,9 +186,7 @@ class RecordingRenderer:
             self._table_pose = np.array([*rec.table.center, 0.0, 0.0, 0.0, 1.0], dtype=np.float32)
         ground = b.shape_count
         b.add_ground_plane(color=_GROUND)
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            self.model = b.finalize(device=self.device)
+        self.model = b.finalize(device=self.device)
         self.state = self.model.state()
         self._body_q = np.zeros((self.model.body_count, 7), dtype=np.float32)
         if self._table_pose is not None:

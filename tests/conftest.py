@@ -6,6 +6,7 @@ import pytest
 import warp as wp
 
 wp.config.quiet = True
+wp.init()
 
 
 @pytest.fixture(scope="session", autouse=True)

@@ -1,0 +1,72 @@
+"""``omnigrasp train``: train policies (grasp; imitate and distill for the motion prior)."""
+
+from __future__ import annotations
+
+import importlib
+
+
+def _grasp(args) -> int:
+    import warp as wp
+
+    from ..rl.grasp_env import GraspEnvCfg
+    from ..rl.train import PPOCfg, TrainCfg, train_grasp
+    from ..sim import SceneCfg
+
+    wp.config.quiet = True
+    env = GraspEnvCfg(
+        num_envs=args.envs,
+        device=args.device,
+        seed=args.seed,
+        objects=args.objects,
+        split=args.split,
+        max_objects=args.max_objects,
+        protocol=args.protocol,
+        scene=SceneCfg(substeps=args.substeps),
+    )
+    ppo = PPOCfg(num_steps_per_env=args.horizon, save_interval=args.save_interval)
+    if args.small_net:
+        ppo = PPOCfg(
+            num_steps_per_env=args.horizon, save_interval=args.save_interval, mlp_hidden_dims=(256, 128, 64), rnn_hidden_dim=128
+        )
+    cfg = TrainCfg(env=env, ppo=ppo, max_iterations=args.max_iterations, run_dir=args.run_dir, resume=args.resume)
+    if args.action == "latent":
+        from ..motion_prior import latent_action_decoder
+
+        decoder = latent_action_decoder(args.prior, device=args.device)
+        from ..rl.grasp_env import GraspEnv
+
+        _, run_dir = train_grasp(cfg, env=GraspEnv(env, action_decoder=decoder))
+    else:
+        _, run_dir = train_grasp(cfg)
+    print(f"run directory: {run_dir}")
+    return 0
+
+
+def register(sub) -> None:
+    p = sub.add_parser("train", help="train a policy", description="Train a policy with PPO (rsl-rl).")
+    tasks = p.add_subparsers(dest="task", metavar="TASK", required=True)
+    g = tasks.add_parser("grasp", help="grasp objects and carry them along trajectories")
+    g.add_argument("--action", choices=["joint", "latent"], default="joint",
+                   help="joint: PPO on the 153 PD targets (the paper's PPO baseline); latent: the motion prior's 48-d space")
+    g.add_argument("--prior", metavar="CKPT", help="motion prior (decoder + prior) for --action latent")
+    g.add_argument("--envs", type=int, default=4096, help="parallel worlds")
+    g.add_argument("--device", default="cuda:0", help='"cuda:0" or "cpu"')
+    g.add_argument("--objects", default="procedural", help="object set (omnigrasp objects list)")
+    g.add_argument("--split", default="train", help="split of the object set")
+    g.add_argument("--max-objects", type=int, default=None, help="use only the first N objects of the split")
+    g.add_argument("--protocol", choices=["generated", "lift", "given"], default="generated", help="reference trajectories")
+    g.add_argument("--max-iterations", type=int, default=1000)
+    g.add_argument("--horizon", type=int, default=32, help="rollout steps per iteration")
+    g.add_argument("--substeps", type=int, default=2, help="integrator substeps per 1/60 s sim step")
+    g.add_argument("--save-interval", type=int, default=50, help="iterations between checkpoints")
+    g.add_argument("--small-net", action="store_true", help="a small network (quick CPU runs)")
+    g.add_argument("--seed", type=int, default=0)
+    g.add_argument("--run-dir", default=None, help="run folder (default runs/grasp/<date_time>)")
+    g.add_argument("--resume", default=None, help='checkpoint to resume from, or "auto" (latest in --run-dir)')
+    g.set_defaults(func=_grasp)
+    for name in ("imitate", "distill"):
+        try:
+            mod = importlib.import_module(f"omnigrasp.motion_prior._cli_{name}")
+        except ModuleNotFoundError:
+            continue
+        mod.register(tasks)

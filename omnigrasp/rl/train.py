@@ -1,0 +1,167 @@
+"""PPO training of the grasp policy with rsl-rl's ``OnPolicyRunner``: run directories, atomic
+checkpoints and resume."""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import re
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import torch
+import yaml
+from rsl_rl.runners import OnPolicyRunner
+
+from .grasp_env import GraspEnv, GraspEnvCfg
+
+
+@dataclass(kw_only=True)
+class PPOCfg:
+    """PPO and network settings. Paper: lr 5e-4, fixed σ 0.36, γ 0.99, clip 0.2, GRU 512 then a 3-layer MLP;
+    the rest (horizon, minibatch, epochs, λ, critic coefficient, grad norm, MLP sizes) from the ref impl."""
+
+    num_steps_per_env: int = 32
+    """Rollout horizon per iteration (ref impl 32)."""
+    learning_rate: float = 5.0e-4
+    """Adam learning rate (fixed schedule)."""
+    gamma: float = 0.99
+    lam: float = 0.95
+    clip_param: float = 0.2
+    num_learning_epochs: int = 6
+    minibatch_size: int = 16384
+    """Samples per minibatch (ref impl); the number of minibatches is derived from it."""
+    value_loss_coef: float = 5.0
+    entropy_coef: float = 0.0
+    """0: σ is fixed, so entropy is constant."""
+    max_grad_norm: float = 50.0
+    init_std: float = 0.36
+    """Fixed action standard deviation."""
+    learn_std: bool = False
+    rnn_type: str = "gru"
+    rnn_hidden_dim: int = 512
+    mlp_hidden_dims: tuple[int, ...] = (2048, 1024, 512)
+    activation: str = "swish"
+    """SiLU (= swish), as the ref impl."""
+    obs_normalization: bool = True
+    save_interval: int = 50
+    """Iterations between checkpoints (one is always written at the end)."""
+    check_for_nan: bool = False
+    """rsl-rl's per-step NaN check syncs the host; the scene already resets non-finite worlds."""
+
+    def runner_dict(self, num_envs: int) -> dict:
+        """The nested dict rsl-rl 5.5 takes (the typed config stays on our side)."""
+        batch = num_envs * self.num_steps_per_env
+        model = {
+            "class_name": "RNNModel",
+            "hidden_dims": list(self.mlp_hidden_dims),
+            "activation": self.activation,
+            "obs_normalization": self.obs_normalization,
+            "rnn_type": self.rnn_type,
+            "rnn_hidden_dim": self.rnn_hidden_dim,
+            "rnn_num_layers": 1,
+        }
+        return {
+            "num_steps_per_env": self.num_steps_per_env,
+            "save_interval": self.save_interval,
+            "check_for_nan": self.check_for_nan,
+            "obs_groups": {"actor": ["policy"], "critic": ["critic"]},
+            "logger": "tensorboard",
+            "algorithm": {
+                "class_name": "PPO",
+                "learning_rate": self.learning_rate,
+                "schedule": "fixed",
+                "gamma": self.gamma,
+                "lam": self.lam,
+                "clip_param": self.clip_param,
+                "num_learning_epochs": self.num_learning_epochs,
+                "num_mini_batches": max(1, batch // self.minibatch_size),
+                "value_loss_coef": self.value_loss_coef,
+                "entropy_coef": self.entropy_coef,
+                "max_grad_norm": self.max_grad_norm,
+                "use_clipped_value_loss": True,
+            },
+            "actor": {
+                **model,
+                "distribution_cfg": {
+                    "class_name": "GaussianDistribution",
+                    "init_std": self.init_std,
+                    "learn_std": self.learn_std,
+                },
+            },
+            "critic": dict(model),
+        }
+
+
+@dataclass(kw_only=True)
+class TrainCfg:
+    """One training run."""
+
+    env: GraspEnvCfg = field(default_factory=GraspEnvCfg)
+    ppo: PPOCfg = field(default_factory=PPOCfg)
+    max_iterations: int = 1000
+    run_dir: str | None = None
+    """Folder of the run (config, TensorBoard logs, checkpoints); None: runs/grasp/<date_time>."""
+    resume: str | None = None
+    """A checkpoint to continue from, or "auto": the latest checkpoint in ``run_dir``."""
+
+
+class Runner(OnPolicyRunner):
+    """rsl-rl's runner with atomic checkpoints: written to a temporary file, then renamed."""
+
+    def save(self, path: str, infos: dict | None = None) -> None:
+        tmp = f"{path}.tmp"
+        super().save(tmp, infos)
+        os.replace(tmp, path)
+
+
+def latest_checkpoint(run_dir: str | Path) -> Path | None:
+    """The model_<iteration>.pt with the highest iteration in ``run_dir`` (None if there is none)."""
+    best, best_it = None, -1
+    for p in Path(run_dir).glob("model_*.pt"):
+        m = re.fullmatch(r"model_(\d+)\.pt", p.name)
+        if m and int(m.group(1)) > best_it:
+            best, best_it = p, int(m.group(1))
+    return best
+
+
+def to_yaml_dict(obj) -> dict:
+    """A dataclass config as plain YAML-able data (tuples become lists)."""
+
+    def clean(x):
+        if isinstance(x, dict):
+            return {k: clean(v) for k, v in x.items()}
+        if isinstance(x, (list, tuple)):
+            return [clean(v) for v in x]
+        return x
+
+    return clean(dataclasses.asdict(obj))
+
+
+def make_run_dir(cfg: TrainCfg) -> Path:
+    run_dir = Path(cfg.run_dir or Path("runs") / "grasp" / time.strftime("%Y-%m-%d_%H-%M-%S"))
+    run_dir.mkdir(parents=True, exist_ok=True)
+    return run_dir
+
+
+def train_grasp(cfg: TrainCfg, *, env: GraspEnv | None = None) -> tuple[Runner, Path]:
+    """Train (or resume) a grasp policy; returns the runner and the run directory."""
+    run_dir = make_run_dir(cfg)
+    resume = None
+    if cfg.resume == "auto":
+        resume = latest_checkpoint(run_dir)
+    elif cfg.resume:
+        resume = Path(cfg.resume)
+        if not resume.is_file():
+            raise FileNotFoundError(f"checkpoint {resume} does not exist; pass a model_<it>.pt or --resume auto")
+    (run_dir / "config.yaml").write_text(yaml.safe_dump(to_yaml_dict(cfg), sort_keys=False))
+    torch.manual_seed(cfg.env.seed)
+    env = env or GraspEnv(cfg.env)
+    runner = Runner(env, cfg.ppo.runner_dict(env.num_envs), log_dir=str(run_dir), device=str(env.device))
+    if resume is not None:
+        runner.load(str(resume))
+        runner.current_learning_iteration += 1  # the checkpoint's iteration is done
+        print(f"resumed from {resume} at iteration {runner.current_learning_iteration}")
+    runner.learn(cfg.max_iterations)
+    return runner, run_dir

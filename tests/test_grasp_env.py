@@ -1,0 +1,130 @@
+"""The grasp env: observation layout and heading invariance, the rsl-rl contract, training and resume."""
+
+import math
+
+import pytest
+import torch
+import warp as wp
+
+from omnigrasp.objects._asset import box_asset
+from omnigrasp.rl.grasp_env import GraspEnv, GraspEnvCfg, PDActionMap
+from omnigrasp.rl.observations import ObsLayout, compute_policy_obs
+from omnigrasp.rl.train import PPOCfg, TrainCfg, latest_checkpoint, train_grasp
+from omnigrasp.rotations import normalize, quat_apply, quat_from_yaw, quat_mul
+
+
+def test_layout_sizes():
+    lay = ObsLayout()
+    assert lay.proprio == 1 + 52 * 15 - 3 == 778  # ref impl self-obs size
+    assert lay.contact == 90
+    assert lay.future + lay.object == 15 * 20 + 39 == 339  # ref impl goal without the shape code
+    assert lay.policy == 778 + 90 + 339 + 512
+
+
+def _obs(body_q, body_qd, forces, ref, frame, bps):
+    n, b = body_q.shape[:2]
+    return compute_policy_obs(
+        layout=ObsLayout(),
+        body_q=wp.from_torch(body_q.contiguous(), dtype=wp.transform),
+        body_qd=wp.from_torch(body_qd.contiguous(), dtype=wp.spatial_vector),
+        object_body=52,
+        finger_force=forces,
+        ref_pos=ref[0].contiguous(),
+        ref_rot=ref[1].contiguous(),
+        ref_vel=ref[2].contiguous(),
+        ref_ang_vel=ref[3].contiguous(),
+        frame=frame,
+        fingertips=wp.array([20, 23, 26, 29, 32, 39, 42, 45, 48, 51], dtype=wp.int32, device="cpu"),
+        bps=bps,
+        device="cpu",
+    )
+
+
+def test_observations_are_heading_invariant():
+    g = torch.Generator().manual_seed(0)
+    n, b, t = 2, 54, 60
+    r = lambda *s: torch.randn(*s, generator=g)  # noqa: E731
+    body_q = torch.cat([r(n, b, 3), normalize(r(n, b, 4))], dim=-1)
+    body_qd = r(n, b, 6)
+    forces = r(n, 30, 3) * 5
+    ref = (r(n, t, 3), normalize(r(n, t, 4)), r(n, t, 3), r(n, t, 3))
+    frame = torch.tensor([0, 7], dtype=torch.int32)
+    bps = torch.rand(n, 512, generator=g)
+    base = _obs(body_q, body_qd, forces, ref, frame, bps)
+
+    # rotate the whole world by 1.1 rad about z and shift it in x and y
+    yaw = quat_from_yaw(torch.tensor(1.1))
+    shift = torch.tensor([0.7, -2.0, 0.0])
+
+    def rot(v):
+        return quat_apply(yaw.expand(*v.shape[:-1], 4), v)
+
+    def rotq(q):
+        return quat_mul(yaw.expand(*q.shape[:-1], 4), q)
+
+    body_q2 = torch.cat([rot(body_q[..., :3]) + shift, rotq(body_q[..., 3:])], dim=-1)
+    body_qd2 = torch.cat([rot(body_qd[..., :3]), rot(body_qd[..., 3:])], dim=-1)
+    ref2 = (rot(ref[0]) + shift, rotq(ref[1]), rot(ref[2]), rot(ref[3]))
+    moved = _obs(body_q2, body_qd2, rot(forces), ref2, frame, bps)
+    assert torch.allclose(base, moved, atol=2e-5), (base - moved).abs().max()
+    # and the observation does depend on the state (a non-rigid change moves it)
+    body_q3 = body_q.clone()
+    body_q3[:, 5, 0] += 0.1
+    assert not torch.allclose(base, _obs(body_q3, body_qd, forces, ref, frame, bps), atol=1e-3)
+
+
+def test_pd_action_map_ref_impl_scale():
+    lim = torch.tensor([[-math.pi, math.pi]] * 3 + [[math.radians(-90), math.radians(20)]] * 3).numpy()
+    m = PDActionMap(lim, "cpu")
+    # body joint: scale min(1.2·π, π) = π; finger joint: 1.2·90° = 108° on all three hinges
+    assert m.scale[0].item() == pytest.approx(math.pi)
+    assert m.scale[3].item() == pytest.approx(math.radians(108), rel=1e-6)
+    out = m(torch.ones(1, 6))
+    assert out[0, 3].item() == pytest.approx(math.radians(20))  # clipped to the hinge's upper limit
+
+
+@pytest.fixture(scope="module")
+def env():
+    objects = [box_asset(), box_asset((0.02, 0.05, 0.04), name="flat")]
+    # a generous termination distance: the reference rises at 1.25-1.5 s, and no episode ends early here
+    return GraspEnv(GraspEnvCfg(num_envs=4, log_interval=4, terminate_distance=1.0), objects=objects)
+
+
+def test_env_contract(env):
+    obs = env.get_observations()
+    assert obs["policy"].shape == (4, ObsLayout().policy)
+    assert obs["critic"].shape[0] == 4 and obs["critic"].shape[1] > obs["policy"].shape[1]
+    assert env.num_actions == 153
+    prev = obs["policy"]
+    for _ in range(4):
+        obs, rew, done, extras = env.step(torch.zeros(4, 153))
+    assert obs["policy"].data_ptr() != prev.data_ptr()  # fresh tensors every step
+    assert rew.shape == (4,) and done.dtype == torch.bool
+    assert extras["time_outs"].shape == (4,)
+    assert "/reward/approach" in extras["log"] and "/metrics/succ_grasp" in extras["log"]
+    assert torch.isfinite(obs["policy"]).all()
+    # the runner may write random episode lengths: the buffer is updated in place
+    buf = env.episode_length_buf
+    env.episode_length_buf = torch.tensor([1, 2, 3, 4])
+    assert env.episode_length_buf is buf and buf.tolist() == [1, 2, 3, 4]
+    # world objects are queryable, and the table leaves at 1.5 s
+    assert env.world_object.tolist() == [0, 0, 1, 1]
+    env.episode_length_buf = torch.full((4,), 44)
+    env.step(torch.zeros(4, 153))
+    assert not env.table_present.any()
+    env.step(torch.zeros(4, 153))  # the simulated table pose follows on the next physics step
+    assert (env.scene.body_q[:, env.scene.table_body, 2] < -1.0).all()  # parked below the ground
+
+
+def test_train_two_iterations_checkpoint_and_resume(env, tmp_path):
+    ppo = PPOCfg(num_steps_per_env=4, mlp_hidden_dims=(64, 64, 64), rnn_hidden_dim=32, save_interval=1)
+    cfg = TrainCfg(env=env.cfg, ppo=ppo, max_iterations=2, run_dir=str(tmp_path))
+    runner, run_dir = train_grasp(cfg, env=env)
+    assert (run_dir / "config.yaml").is_file()
+    assert latest_checkpoint(run_dir).name == "model_1.pt"
+    assert not list(run_dir.glob("*.tmp"))  # checkpoints are renamed into place
+    cfg.resume = "auto"
+    runner, _ = train_grasp(cfg, env=env)
+    assert runner.current_learning_iteration == 3  # continued 2, 3 after iterations 0, 1
+    assert latest_checkpoint(run_dir).name == "model_3.pt"
+    assert any(p.name.startswith("events.out.tfevents") for p in run_dir.iterdir())  # TensorBoard logs

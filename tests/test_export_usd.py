@@ -194,7 +194,7 @@ def test_skeleton_layout(stage_path, recording, spec):
 
 
 def test_skeleton_round_trip_matches_forward_kinematics(stage_path, recording, spec):
-    """UsdSkel.Cache's joint transforms equal the FK body poses (float32 chains of up to 10 joints: ~1e-6)."""
+    """UsdSkel.Cache's joint transforms equal the FK body poses (float32 local transforms, chains of 10 joints)."""
     stage = Usd.Stage.Open(str(stage_path))
     root = UsdSkel.Root(stage.GetPrimAtPath("/Episode/HumanoidSkel"))
     cache = UsdSkel.Cache()
@@ -202,16 +202,16 @@ def test_skeleton_round_trip_matches_forward_kinematics(stage_path, recording, s
     query = cache.GetSkelQuery(UsdSkel.Skeleton(stage.GetPrimAtPath("/Episode/HumanoidSkel/Skeleton")))
     assert query and query.HasBindPose() and query.HasRestPose() and query.GetAnimQuery()
     m = make_motion(spec)
-    fk_pos, fk_rot = HumanoidKinematics(spec).forward(
-        *(torch.as_tensor(m[k], dtype=torch.float32) for k in ("root_pos", "root_rot", "dof_q"))
-    )  # independent of the recording: float32 FK of the same angles
+    kin = HumanoidKinematics(spec)
+    kin.offsets = kin.offsets.double()
+    fk_pos, fk_rot = kin.forward(*(torch.as_tensor(m[k]) for k in ("root_pos", "root_rot", "dof_q")))  # float64
     worst_p = worst_r = 0.0
     for t in range(T):
         xf = np.array(query.ComputeJointSkelTransforms(Usd.TimeCode(t)))  # skel space = world (identity root)
         worst_p = max(worst_p, float(np.abs(xf[:, 3, :3] - fk_pos[t].numpy()).max()))
-        rot = quat_to_matrix(fk_rot[t].double()).numpy().transpose(0, 2, 1)
+        rot = quat_to_matrix(fk_rot[t]).numpy().transpose(0, 2, 1)
         worst_r = max(worst_r, float(np.abs(xf[:, :3, :3] - rot).max()))
-    assert worst_p < 1e-5 and worst_r < 1e-5, (worst_p, worst_r)
+    assert worst_p < 1e-6 and worst_r < 1e-6, (worst_p, worst_r)  # seen: 1.9e-7 m, 3.2e-7
     # at rest (bind) the skinning transforms are the identity, so bound points sit where the meshes were authored
     bindings = cache.ComputeSkelBindings(root, Usd.PrimDefaultPredicate)
     assert len(bindings) == 1 and len(bindings[0].GetSkinningTargets()) == spec.body_count

@@ -22,7 +22,7 @@ def test_layout_sizes():
 
 
 def _obs(body_q, body_qd, forces, ref, frame, bps):
-    n, b = body_q.shape[:2]
+
     return compute_policy_obs(
         layout=ObsLayout(),
         body_q=wp.from_torch(body_q.contiguous(), dtype=wp.transform),

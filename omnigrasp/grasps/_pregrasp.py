@@ -96,7 +96,9 @@ class PreGraspBank:
         offset = wrists[..., :2] - object_pos[:, None, None, :2]
         behind = (offset * to_root).sum(-1) < -0.5 * offset.norm(dim=-1) * to_root.norm(dim=-1)
         reachable = valid & ~(behind & hands).any(-1)
-        weights = torch.where(reachable.any(-1, keepdim=True), reachable, valid).float()
-        pick = torch.multinomial(weights, 1, generator=generator).squeeze(-1)
+        allowed = torch.where(reachable.any(-1, keepdim=True), reachable, valid)
+        # uniform choice among the allowed grasps by the Gumbel-max trick (no host sync, unlike multinomial)
+        noise = torch.rand(allowed.shape, generator=generator, device=self.device).clamp_min(1e-12)
+        pick = torch.where(allowed, -torch.log(-torch.log(noise)), torch.full_like(noise, -torch.inf)).argmax(-1)
         idx = torch.arange(len(object_ids), device=self.device)
         return pos[idx, pick], rot[idx, pick], hands[idx, pick]

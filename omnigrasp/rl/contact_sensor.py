@@ -75,6 +75,8 @@ class HandContactSensor:
         self.object_force = wp.to_torch(self._object_force)
         """Net contact force on the object [N, 3] [N]."""
         self._slot_bodies_t = torch.tensor(self.slot_bodies, device=scene.torch_device)
+        # index tensors made once: indexing with Python lists copies them to the device every call
+        self._hand_index = [torch.tensor(s, device=scene.torch_device) for s in self.hand_slots.values()]
 
     def update(self) -> None:
         """Accumulate the forces of the scene's last step (device work only, no host sync)."""
@@ -106,7 +108,7 @@ class HandContactSensor:
     def hand_touches_object(self) -> torch.Tensor:
         """Per hand (left, right) whether it touches the object [N, 2] (exact pairs)."""
         touching = self.hand_object_force.norm(dim=-1) > self.cfg.force_threshold
-        return torch.stack([touching[:, s].any(-1) for s in self.hand_slots.values()], dim=-1)
+        return torch.stack([touching[:, s].any(-1) for s in self._hand_index], dim=-1)
 
     def in_contact(self) -> torch.Tensor:
         """Contact C of the reward and metrics [N] bool, by the configured mode."""

@@ -145,6 +145,9 @@ class GraspEnv:
         self._priv_bodies = torch.tensor([*fingertips, *self.spec.groups()["wrists"]["bodies"]], device=dev)
         self._priv_slots = torch.tensor([self._slot_index(b) for b in self._priv_bodies.tolist()], device=dev)
         self.bps = _bps_codes(self.objects, dev)[self.world_object]
+        self._rest_height = torch.tensor([o.rest_height for o in self.objects], device=dev)[self.world_object]
+        self._hand_of_slot = torch.tensor([0] * 15 + [1] * 15 + [0, 1], device=dev)
+        """Which hand (0 left, 1 right) each of the 32 hand slots belongs to."""
         if pregrasps is None:
             pregrasps = [a.meta.get("pregrasps") or geometric_pregrasps(a, self.spec) for a in self.objects]
         self.pregrasp_bank = PreGraspBank(list(pregrasps), dev)
@@ -291,7 +294,7 @@ class GraspEnv:
         table[:, 2] = sc.table_half_extents[2] + zoff
         table[:, 6] = 1.0
         self._table_pose.copy_(torch.where(m, table, self._table_pose))
-        rest = torch.tensor([o.rest_height for o in self.objects], device=dev)[self.world_object]
+        rest = self._rest_height
         obj = torch.zeros(n, 7, device=dev)
         obj[:, 0] = sc.object_xy[0] + xy[:, 0]
         obj[:, 1] = sc.object_xy[1] + xy[:, 1]

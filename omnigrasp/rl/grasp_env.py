@@ -17,7 +17,7 @@ import warp as wp
 from tensordict import TensorDict
 
 from ..grasps import PreGrasp, PreGraspBank, geometric_pregrasps, hand_slot_bodies
-from ..objects._asset import ObjectAsset, box_asset
+from ..objects._asset import ObjectAsset
 from ..rotations import quat_from_yaw
 from ..sim import Scene, SceneCfg
 from .contact_sensor import ContactCfg, HandContactSensor
@@ -413,13 +413,10 @@ class GraspEnv:
 
 
 def _load_objects(cfg: GraspEnvCfg) -> list[ObjectAsset]:
-    """The configured object set's split (the procedural set by default)."""
-    try:
-        from ..objects import load_object_set
-    except ImportError:
-        return [box_asset()]
-    assets = load_object_set(cfg.objects, split=cfg.split)
-    return assets[: cfg.max_objects] if cfg.max_objects else assets
+    """The configured object set's split (the procedural set by default), processed once and cached."""
+    from ..objects import load_objects
+
+    return load_objects(cfg.objects, cfg.split, limit=cfg.max_objects, device=cfg.device)
 
 
 def _bps_codes(objects: Sequence[ObjectAsset], device) -> torch.Tensor:

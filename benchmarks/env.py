@@ -1,0 +1,135 @@
+"""Full grasp-env throughput (physics + contact sensing + obs/reward/metric kernels + resets), as a ratio to
+the physics-only step of the same scene, and end-to-end PPO training samples/s.
+
+    python -m benchmarks.env --envs 1024 4096 8192 --steps 100 --device cuda:0 [--train-envs 4096] [--out FILE]
+
+Every figure is checked before it is reported: observations finite, the worlds moved, and on CUDA the env
+step is run once under ``torch.cuda.set_sync_debug_mode("error")`` to prove it has no host sync.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import torch
+import warp as wp
+
+
+def _sync(env) -> None:
+    wp.synchronize_device(env.scene.device)
+
+
+def _objects(max_objects: int):
+    from omnigrasp.objects import load_objects
+
+    return load_objects("procedural", "train", limit=max_objects)
+
+
+def bench_env(num_envs: int, steps: int, device: str, objects) -> dict:
+    from omnigrasp.rl.grasp_env import GraspEnv, GraspEnvCfg
+
+    t0 = time.perf_counter()
+    env = GraspEnv(GraspEnvCfg(num_envs=num_envs, device=device), objects=objects)
+    build_s = time.perf_counter() - t0
+    gen = torch.Generator(device=env.device).manual_seed(0)
+    actions = torch.empty(num_envs, env.num_actions, device=env.device)
+    for _ in range(5):
+        env.step(actions.normal_(0.0, 0.36, generator=gen))
+    no_sync = None
+    if env.device.type == "cuda":
+        torch.cuda.set_sync_debug_mode("error")
+        try:
+            env.step(actions.normal_(0.0, 0.36, generator=gen))
+            no_sync = True
+        except RuntimeError as err:
+            no_sync = f"host sync in env.step: {err}"
+        finally:
+            torch.cuda.set_sync_debug_mode(0)
+    _sync(env)
+    start_root = env.scene.body_pos[:, 0].clone()
+    t1 = time.perf_counter()
+    for _ in range(steps):
+        obs, _, _, _ = env.step(actions.normal_(0.0, 0.36, generator=gen))
+    _sync(env)
+    env_s = time.perf_counter() - t1
+    t2 = time.perf_counter()
+    for _ in range(steps):
+        env.scene.simulate()
+    _sync(env)
+    physics_s = time.perf_counter() - t2
+    finite = bool(torch.isfinite(obs["policy"]).all())
+    moved = float((env.scene.body_pos[:, 0] - start_root).norm(dim=-1).mean())
+    if not finite or moved == 0.0:
+        raise RuntimeError(f"invalid workload: finite obs {finite}, root motion {moved}")
+    env_sps = num_envs * steps / env_s
+    phys_sps = num_envs * steps / physics_s
+    health = env.scene.check_health()
+    return {
+        "num_envs": num_envs,
+        "steps": steps,
+        "objects": len(objects),
+        "build_s": build_s,
+        "env_steps_per_s": env_sps,
+        "physics_steps_per_s": phys_sps,
+        "ratio_env_to_physics": env_sps / phys_sps,
+        "no_host_sync_in_step": no_sync,
+        "episodes_finished": int(env.episodes_finished),
+        "nonfinite_resets": health["nonfinite_resets"],
+        "overflow_worlds": health["overflow_worlds"],
+    }
+
+
+def bench_training(num_envs: int, iterations: int, device: str, objects) -> dict:
+    from omnigrasp.rl.grasp_env import GraspEnv, GraspEnvCfg
+    from omnigrasp.rl.train import PPOCfg, Runner
+
+    env = GraspEnv(GraspEnvCfg(num_envs=num_envs, device=device), objects=objects)
+    ppo = PPOCfg()
+    runner = Runner(env, ppo.runner_dict(num_envs), log_dir=None, device=device)
+    runner.learn(1)  # warm-up: allocations, cuBLAS/cuDNN handles
+    torch.cuda.synchronize() if device.startswith("cuda") else None
+    t = time.perf_counter()
+    runner.learn(iterations)
+    torch.cuda.synchronize() if device.startswith("cuda") else None
+    elapsed = time.perf_counter() - t
+    samples = num_envs * ppo.num_steps_per_env * iterations
+    return {
+        "num_envs": num_envs,
+        "iterations": iterations,
+        "horizon": ppo.num_steps_per_env,
+        "network": f"GRU {ppo.rnn_hidden_dim} + MLP {list(ppo.mlp_hidden_dims)}",
+        "samples_per_s": samples / elapsed,
+        "seconds_per_iteration": elapsed / iterations,
+    }
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--envs", type=int, nargs="+", default=[4])
+    p.add_argument("--steps", type=int, default=20)
+    p.add_argument("--device", default="cpu")
+    p.add_argument("--objects", type=int, default=16, help="procedural training objects to spread over the worlds")
+    p.add_argument("--train-envs", type=int, default=0, help="also time PPO training at this many worlds (0: skip)")
+    p.add_argument("--train-iterations", type=int, default=3)
+    p.add_argument("--out", default=None, help="append JSON lines here as results come")
+    args = p.parse_args()
+    wp.config.quiet = True
+    objects = _objects(args.objects)
+
+    def emit(r: dict) -> None:
+        line = json.dumps(r)
+        print(line, flush=True)
+        if args.out:
+            with open(args.out, "a") as f:
+                f.write(line + "\n")
+
+    for n in args.envs:
+        emit({"bench": "env", **bench_env(n, args.steps, args.device, objects)})
+    if args.train_envs:
+        emit({"bench": "train", **bench_training(args.train_envs, args.train_iterations, args.device, objects)})
+
+
+if __name__ == "__main__":
+    main()

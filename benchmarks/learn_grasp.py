@@ -1,0 +1,127 @@
+"""Learning evidence: a time-boxed grasp training run on a handful of procedural objects, with its curves.
+
+    python -m benchmarks.learn_grasp --device cuda:0 --envs 4096 --objects 8 --minutes 8 --out DIR
+
+Writes DIR/curve.jsonl (one line per iteration, flushed as it goes), DIR/curve.png and DIR/summary.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import torch
+import warp as wp
+
+CURVE_KEYS = ("/reward/total", "/metrics/succ_grasp", "/metrics/succ_traj", "/task/contact_rate", "/metrics/episodes")
+
+
+def _mean(ep_extras: list[dict], key: str) -> float | None:
+    vals = [torch.as_tensor(e[key], dtype=torch.float32).reshape(-1) for e in ep_extras if key in e]
+    return float(torch.cat(vals).mean()) if vals else None
+
+
+def run(args) -> dict:
+    from omnigrasp.objects import load_objects
+    from omnigrasp.rl.grasp_env import GraspEnv, GraspEnvCfg
+    from omnigrasp.rl.train import PPOCfg, Runner
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    objects = load_objects("procedural", "train", limit=args.objects)
+    env_cfg = GraspEnvCfg(num_envs=args.envs, device=args.device, protocol=args.protocol, seed=args.seed)
+    env = GraspEnv(env_cfg, objects=objects)
+    ppo = PPOCfg(num_steps_per_env=args.horizon, save_interval=10**9)
+    runner = Runner(env, ppo.runner_dict(args.envs), log_dir=str(out / "tb"), device=args.device)
+    curve_file = (out / "curve.jsonl").open("w")
+    t_start = time.perf_counter()
+    records: list[dict] = []
+    original_log = runner.logger.log
+
+    def log(**kw):
+        rec = {
+            "iteration": kw["it"],
+            "wall_s": time.perf_counter() - t_start,
+            "samples": (kw["it"] + 1) * args.envs * args.horizon,
+            "iteration_s": kw["collect_time"] + kw["learn_time"],
+            "mean_episode_reward": (sum(runner.logger.rewbuffer) / len(runner.logger.rewbuffer))
+            if runner.logger.rewbuffer
+            else None,
+        }
+        for key in CURVE_KEYS:
+            rec[key] = _mean(runner.logger.ep_extras, key)
+        records.append(rec)
+        curve_file.write(json.dumps(rec) + "\n")
+        curve_file.flush()
+        original_log(**kw)
+
+    runner.logger.log = log
+    iterations = 0
+    while time.perf_counter() - t_start < 60 * args.minutes:
+        runner.learn(args.chunk)
+        runner.current_learning_iteration += 1  # learn() leaves it at its last, finished iteration
+        iterations += args.chunk
+    runner.save(str(out / "model_final.pt"))
+    curve_file.close()
+    summary = {
+        "device": torch.cuda.get_device_name() if torch.cuda.is_available() and args.device.startswith("cuda") else "cpu",
+        "envs": args.envs,
+        "objects": [o.name for o in objects],
+        "protocol": args.protocol,
+        "iterations": len(records),
+        "wall_s": time.perf_counter() - t_start,
+        "samples": len(records) * args.envs * args.horizon,
+        "first": records[0] if records else None,
+        "last": records[-1] if records else None,
+        "object_metrics": env.object_metrics(),
+    }
+    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    plot(records, out / "curve.png", title=f"grasp training, {args.envs} envs, {len(objects)} objects ({args.protocol})")
+    return summary
+
+
+def plot(records: list[dict], path: Path, title: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.6))
+    x = [r["samples"] / 1e6 for r in records]
+    for ax, key, label in (
+        (axes[0], "/reward/total", "mean step reward"),
+        (axes[1], "/metrics/succ_grasp", "Succ_grasp (finished episodes)"),
+        (axes[2], "/task/contact_rate", "hand-object contact rate"),
+    ):
+        ys = [r.get(key) for r in records]
+        ax.plot([a for a, b in zip(x, ys) if b is not None], [b for b in ys if b is not None])
+        ax.set_xlabel("samples [M]")
+        ax.set_title(label)
+        ax.grid(alpha=0.3)
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--device", default="cpu")
+    p.add_argument("--envs", type=int, default=4)
+    p.add_argument("--objects", type=int, default=8)
+    p.add_argument("--protocol", default="lift", choices=["lift", "generated"])
+    p.add_argument("--horizon", type=int, default=32)
+    p.add_argument("--minutes", type=float, default=1.0)
+    p.add_argument("--chunk", type=int, default=5, help="iterations per learn() call between time checks")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", default="runs/learn_grasp")
+    args = p.parse_args()
+    wp.config.quiet = True
+    summary = run(args)
+    print(json.dumps({k: v for k, v in summary.items() if k != "object_metrics"}, indent=2))
+
+
+if __name__ == "__main__":
+    main()

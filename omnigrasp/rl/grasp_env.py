@@ -255,6 +255,10 @@ class GraspEnv:
         time_out = step >= self.max_episode_length
         done = strayed | time_out
         finished = self.metrics.finish(done, completed=time_out)
+        self.last_done = done
+        """Which worlds' episodes ended in the last step [N]."""
+        self.last_episode_metrics = finished
+        """Metrics of the episodes that ended in the last step ({name: [N]}, NaN elsewhere)."""
         self.per_object.add(finished, done, self.world_object)
         self._log_window.add(finished, done, torch.zeros_like(self.world_object))
         self.episodes_finished += done.sum()

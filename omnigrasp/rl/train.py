@@ -108,12 +108,34 @@ class TrainCfg:
 
 
 class Runner(OnPolicyRunner):
-    """rsl-rl's runner with atomic checkpoints: written to a temporary file, then renamed."""
+    """rsl-rl's runner with atomic, self-describing checkpoints: written to a temporary file, then renamed,
+    with the run's configuration under ``infos["omnigrasp"]`` so a checkpoint loads on its own."""
+
+    omnigrasp_cfg: dict | None = None
 
     def save(self, path: str, infos: dict | None = None) -> None:
+        infos = {**(infos or {}), "omnigrasp": self.omnigrasp_cfg}
         tmp = f"{path}.tmp"
         super().save(tmp, infos)
         os.replace(tmp, path)
+
+
+def load_policy(checkpoint: str | Path, env: GraspEnv):
+    """The deterministic policy of a checkpoint, for ``env`` (its network rebuilt from the checkpoint's config).
+
+    Returns the actor model: call ``policy(obs)`` for actions and ``policy.reset(dones)`` after each step.
+    """
+    path = Path(checkpoint)
+    if not path.is_file():
+        raise FileNotFoundError(f"checkpoint {path} does not exist")
+    data = torch.load(path, map_location="cpu", weights_only=False)
+    cfg = (data.get("infos") or {}).get("omnigrasp")
+    if not cfg:
+        raise ValueError(f"{path} holds no omnigrasp config (infos['omnigrasp']); was it written by omnigrasp train?")
+    ppo = PPOCfg(**{k: tuple(v) if isinstance(v, list) else v for k, v in cfg["ppo"].items()})
+    runner = Runner(env, ppo.runner_dict(env.num_envs), log_dir=None, device=str(env.device))
+    runner.load(str(path), map_location=str(env.device))
+    return runner.get_inference_policy(device=str(env.device))
 
 
 def latest_checkpoint(run_dir: str | Path) -> Path | None:
@@ -159,6 +181,7 @@ def train_grasp(cfg: TrainCfg, *, env: GraspEnv | None = None) -> tuple[Runner, 
     torch.manual_seed(cfg.env.seed)
     env = env or GraspEnv(cfg.env)
     runner = Runner(env, cfg.ppo.runner_dict(env.num_envs), log_dir=str(run_dir), device=str(env.device))
+    runner.omnigrasp_cfg = to_yaml_dict(cfg)
     if resume is not None:
         runner.load(str(resume))
         runner.current_learning_iteration += 1  # the checkpoint's iteration is done

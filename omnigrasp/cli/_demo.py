@@ -1,0 +1,70 @@
+"""``omnigrasp demo``: the main job on the shipped defaults, on a CPU in a few minutes."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+
+def shipped_policy() -> Path | None:
+    """The policy checkpoint shipped in assets/policies/, if there is one."""
+    from .._paths import assets_dir
+
+    path = assets_dir() / "policies" / "grasp_lift.pt"
+    return path if path.is_file() else None
+
+
+def _run(args) -> int:
+    import warp as wp
+
+    from ..export import write_usd
+    from ..objects import load_objects
+    from ..rl.evaluate import EvalCfg, results_markdown, summarize
+    from ..rl.grasp_env import GraspEnv, GraspEnvCfg, eval_grasp_env_cfg
+    from ..rl.metrics import METRIC_NAMES
+    from ..rl.rollout import plot_trajectory, record_episode
+    from ..rl.train import PPOCfg, TrainCfg, latest_checkpoint, load_policy, train_grasp
+
+    wp.config.quiet = True
+    t0 = time.perf_counter()
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    print(f"[demo] loading {args.objects} procedural objects (built once, then cached)")
+    objects = load_objects("procedural", "train", limit=args.objects, device=args.device)
+    checkpoint = Path(args.policy) if args.policy else shipped_policy()
+    if checkpoint is None:
+        print(f"[demo] no shipped policy: a short training run ({args.iterations} PPO iterations, small network)")
+        env_cfg = GraspEnvCfg(num_envs=args.objects, device=args.device, protocol="lift", max_objects=args.objects)
+        ppo = PPOCfg(num_steps_per_env=16, mlp_hidden_dims=(256, 128, 64), rnn_hidden_dim=128, save_interval=10**6)
+        cfg = TrainCfg(env=env_cfg, ppo=ppo, max_iterations=args.iterations, run_dir=str(out / "train"))
+        train_grasp(cfg, env=GraspEnv(env_cfg, objects=objects))
+        checkpoint = latest_checkpoint(out / "train")
+    print(f"[demo] policy {checkpoint}; lift protocol (lift 30 cm, hold 3 s), one episode per object")
+    env = GraspEnv(
+        eval_grasp_env_cfg(num_envs=len(objects), device=args.device, protocol="lift", seed=args.seed),
+        objects=objects,
+        object_ids=list(range(len(objects))),
+    )
+    recording, metrics = record_episode(env, load_policy(checkpoint, env), world=0)
+    import numpy as np
+
+    values = np.stack([metrics[k] for k in METRIC_NAMES])[:, :, None]  # [metric, object, 1 repeat]
+    result = summarize(values, [o.name for o in objects], EvalCfg(repeats=1, protocol="lift"))
+    print(results_markdown(result, f"procedural train ({len(objects)} objects, lift)"))
+    usd = write_usd(recording, out / "demo.usdc")
+    png = plot_trajectory(recording, out / "trajectory.png", title=f"{recording.meta.get('object', '')}: object vs reference")
+    recording.save(out / "episode.npz")
+    (out / "results.md").write_text(results_markdown(result, "demo"))
+    print(f"[demo] wrote {usd}, {png}, {out / 'episode.npz'}, {out / 'results.md'} in {time.perf_counter() - t0:.0f} s")
+    return 0
+
+
+def register(sub) -> None:
+    p = sub.add_parser("demo", help="the main job on the shipped defaults (CPU, a few minutes)", description=__doc__)
+    p.add_argument("--device", default="cpu")
+    p.add_argument("--objects", type=int, default=4, help="procedural objects (one world each)")
+    p.add_argument("--policy", default=None, help="a checkpoint to use instead of the shipped one")
+    p.add_argument("--iterations", type=int, default=5, help="PPO iterations when no policy is shipped")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", default="runs/demo", help="output folder")
+    p.set_defaults(func=_run)

@@ -78,6 +78,38 @@ def run_physics_bench(
     }
 
 
+def profile_physics(num_worlds: int, steps: int, device: str, top: int = 15, **scene_overrides) -> dict:
+    """Per-kernel GPU time of the physics step (run without the CUDA graph, so kernels are timed one by one)."""
+    from omnigrasp.sim import Scene, SceneCfg
+
+    wp.config.quiet = True
+    scene = Scene(SceneCfg(num_worlds=num_worlds, device=device, cuda_graph=False, health_check_interval=0, **scene_overrides))
+    targets = torch.zeros(num_worlds, 153, device=scene.torch_device)
+    for _ in range(3):
+        scene.step(targets)
+    wp.timing_begin(cuda_filter=wp.TIMING_KERNEL)
+    for _ in range(steps):
+        scene.step(targets)
+    results = wp.timing_end()
+    totals: dict[str, list[float]] = {}
+    for r in results:
+        name = r.name.split("<")[0].split("(")[0]
+        entry = totals.setdefault(name, [0.0, 0])
+        entry[0] += r.elapsed
+        entry[1] += 1
+    total = sum(v[0] for v in totals.values())
+    rows = sorted(totals.items(), key=lambda kv: -kv[1][0])[:top]
+    return {
+        "num_worlds": num_worlds,
+        "steps": steps,
+        "kernel_ms_per_policy_step": total / steps,
+        "top_kernels": [
+            {"kernel": k, "ms_per_policy_step": v[0] / steps, "launches_per_step": v[1] / steps, "share": v[0] / total}
+            for k, v in rows
+        ],
+    }
+
+
 def format_result(r: dict) -> str:
     return (
         f"{r['num_worlds']:>6} worlds on {r['device']}: {r['policy_steps_per_s']:>12,.0f} policy-steps/s, "
@@ -97,6 +129,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--ls-iterations", type=int, default=None, help="line-search iterations")
     p.add_argument("--no-self-collision", action="store_true", help="disable humanoid self-collision")
     p.add_argument("--json", action="store_true", help="print JSON lines instead of text")
+    p.add_argument("--profile", action="store_true", help="also time every kernel (CUDA only, first --envs size)")
 
 
 def run_from_args(args) -> list[dict]:
@@ -114,6 +147,15 @@ def run_from_args(args) -> list[dict]:
         r = run_physics_bench(n, args.steps, args.device, **overrides)
         results.append(r)
         print(json.dumps(r) if args.json else format_result(r), flush=True)
+    if args.profile:
+        prof = profile_physics(args.envs[0], min(args.steps, 10), args.device, **overrides)
+        results.append(prof)
+        if args.json:
+            print(json.dumps(prof), flush=True)
+        else:
+            print(f"profile at {prof['num_worlds']} worlds: {prof['kernel_ms_per_policy_step']:.2f} ms of kernels per policy step")
+            for row in prof["top_kernels"]:
+                print(f"  {100 * row['share']:5.1f}%  {row['ms_per_policy_step']:7.3f} ms  x{row['launches_per_step']:5.1f}  {row['kernel']}")
     return results
 
 

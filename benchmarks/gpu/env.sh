@@ -1,0 +1,4 @@
+# Sourced by the GPU scripts: where Python finds the bundle and where caches go on the device machine.
+export PYTHONPATH=/tmp/site:$PWD PYTHONUNBUFFERED=1 OMNIGRASP_CACHE=/tmp/ogcache
+OUT=${OUT:-/tmp/out}
+mkdir -p "$OUT"

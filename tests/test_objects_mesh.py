@@ -1,5 +1,6 @@
 """Mesh ingestion: readers, checks with clear errors, decimation, the canonical frame of a file."""
 
+import sys
 import warnings
 
 import numpy as np
@@ -83,15 +84,16 @@ def test_open_mesh_is_accepted_with_a_warning():
         check_mesh(open_box, "open.obj")
 
 
-def test_decimation_caps_vertices_with_both_methods():
+@pytest.mark.parametrize("method", ["quadric", "cluster", "auto"])
+def test_decimation_caps_vertices(method):
+    if method == "quadric":
+        pytest.importorskip("fast_simplification")  # trimesh's quadric decimation needs it
     sphere = trimesh.creation.icosphere(subdivisions=4, radius=0.05)  # 2562 vertices
-    quadric = decimate_mesh(sphere, 500, method="quadric")
-    clustered = decimate_mesh(sphere, 500, method="cluster")
-    for m in (quadric, clustered):
-        assert 100 < len(m.vertices) <= 500
-        # still a 10 cm ball: every vertex within 3 mm of the sphere of radius 5 cm
-        assert np.abs(np.linalg.norm(m.vertices, axis=1) - 0.05).max() < 3e-3
-    assert decimate_mesh(sphere, 5000) is sphere  # under the cap: untouched
+    m = decimate_mesh(sphere, 500, method=method)
+    assert 100 < len(m.vertices) <= 500
+    # still a 10 cm ball: every vertex within 3 mm of the sphere of radius 5 cm
+    assert np.abs(np.linalg.norm(m.vertices, axis=1) - 0.05).max() < 3e-3
+    assert decimate_mesh(sphere, 5000, method=method) is sphere  # under the cap: untouched
 
 
 def test_cluster_decimation_keeps_planes_exact():
@@ -118,3 +120,11 @@ def test_stable_up_axis_lays_a_tall_plank_flat(tmp_path):
     _box((0.02, 0.1, 0.2)).export(path)  # standing on its 2 x 10 cm end
     asset = asset_from_file(path, cfg=ProcessCfg(up_axis="stable"))
     assert asset.extents[2] == pytest.approx(0.02, abs=1e-6)  # lies on its largest face
+
+
+def test_without_fast_simplification_auto_falls_back_to_clustering(monkeypatch):
+    monkeypatch.setitem(sys.modules, "fast_simplification", None)  # as if not installed
+    sphere = trimesh.creation.icosphere(subdivisions=4, radius=0.05)
+    assert len(decimate_mesh(sphere, 500, method="auto").vertices) <= 500
+    with pytest.raises(ImportError):
+        decimate_mesh(sphere, 500, method="quadric")

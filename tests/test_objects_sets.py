@@ -103,6 +103,9 @@ def test_folder_becomes_a_named_set_with_fixed_splits(tmp_path):
     # the split is stored, not recomputed: the same answer after a fresh read of the registry
     assert [o.name for o in load_objects("mine", "test")] == [test[0].name]
     assert describe_object_set("mine", "train")["count"] == 10
+    # the folder may go away: registered objects are found in the cache by the content hash taken at `add`
+    (tmp_path / "meshes").rename(tmp_path / "moved")
+    assert [o.name for o in load_objects("mine", "all")] == [o.name for o in object_sources("mine")]
     with pytest.raises(ObjectSetError, match="exists"):
         add_object_set("mine", tmp_path / "meshes")
     with pytest.raises(ObjectSetError, match="shipped set"):

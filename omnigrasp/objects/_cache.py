@@ -47,6 +47,8 @@ class ObjectSource:
     """The mesh file of a user object."""
     cfg: ProcessCfg = field(default_factory=ProcessCfg)
     """Processing settings of a mesh file."""
+    digest: str | None = None
+    """sha256 of :meth:`content` when already known (a registered file that did not change)."""
 
     def content(self) -> bytes:
         """The bytes that determine the object (recipe text, or the file and its glTF buffers)."""
@@ -75,8 +77,12 @@ class ObjectSource:
         settings = {} if self.recipe is not None else self.cfg.to_dict()
         head = {"v": PIPELINE_VERSION, "bps": basis_digest, "name": self.name, "family": self.family, "cfg": settings}
         h.update(json.dumps(head, sort_keys=True).encode())
-        h.update(hashlib.sha256(self.content()).digest())
+        h.update(bytes.fromhex(self.content_digest()))
         return h.hexdigest()
+
+    def content_digest(self) -> str:
+        """sha256 (hex) of the source content; reads the file only when :attr:`digest` is unknown."""
+        return self.digest or hashlib.sha256(self.content()).hexdigest()
 
     def build(self) -> ObjectAsset:
         """Process the source into an asset (no shape code): may take seconds (CoACD)."""

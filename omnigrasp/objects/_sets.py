@@ -18,8 +18,9 @@ from pathlib import Path
 import numpy as np
 
 from ._asset import ObjectAsset
+from ._bps import bps_basis_digest
 from ._cache import ObjectSource, build_objects, cache_path, objects_cache_dir
-from ._errors import ObjectSetError
+from ._errors import MeshError, ObjectSetError
 from ._mesh import MESH_SUFFIXES
 from ._procedural import PROCEDURAL_SEED, family_splits, procedural_recipes
 from ._process import ProcessCfg
@@ -69,7 +70,8 @@ def object_sources(name: str = PROCEDURAL, split: str = "all") -> list[ObjectSou
         cfg = ProcessCfg(**entry["cfg"])
         root = Path(entry["folder"])
         sources = [
-            ObjectSource(name=o["name"], family=o["family"], split=o["split"], path=str(root / o["file"]), cfg=cfg)
+            ObjectSource(name=o["name"], family=o["family"], split=o["split"], path=str(root / o["file"]), cfg=cfg,
+                         digest=_known_digest(root / o["file"], o))
             for o in entry["objects"]
         ]
     return [s for s in sources if split == "all" or s.split == split]
@@ -113,6 +115,18 @@ def load_objects(
     return [a for a in report.assets if a is not None]
 
 
+def _known_digest(path: Path, record: dict) -> str | None:
+    """The content hash taken when the file was added, while the file is unchanged (same size and
+    modification time) or gone (its cached object still serves); None when it changed: hash it again."""
+    try:
+        st = path.stat()
+    except OSError:
+        return record.get("sha256")
+    if st.st_size == record.get("bytes") and st.st_mtime_ns == record.get("mtime_ns"):
+        return record.get("sha256")
+    return None
+
+
 def round_robin(sources: Sequence[ObjectSource], limit: int) -> list[ObjectSource]:
     """Up to ``limit`` sources, one family at a time in turn, keeping each family's order."""
     by_family: dict[str, list[ObjectSource]] = {}
@@ -139,10 +153,11 @@ def describe_object_set(name: str = PROCEDURAL, split: str = "all") -> dict:
     if name == PROCEDURAL:
         kind, where = "procedural", f"recipes (seed {PROCEDURAL_SEED}), built into {objects_cache_dir()}"
         rows = []
+        digest = bps_basis_digest()
         for s in sources:
             r = s.recipe
             hulls = r.part_count()
-            path = cache_path(s)
+            path = cache_path(s, digest)
             cached = path.is_file()
             if hulls is None and cached:
                 with np.load(path, allow_pickle=False) as z:
@@ -153,8 +168,9 @@ def describe_object_set(name: str = PROCEDURAL, split: str = "all") -> dict:
         entry = _entry(name)
         kind, where = "folder", entry["folder"]
         summary = {o["name"]: o for o in entry["objects"]}
+        digest = bps_basis_digest()
         rows = [{"name": s.name, "family": s.family, "split": s.split, "size": summary[s.name]["size"],
-                 "hulls": summary[s.name]["hulls"], "cached": cache_path(s).is_file()} for s in sources]
+                 "hulls": summary[s.name]["hulls"], "cached": _is_cached(s, digest)} for s in sources]
     out = {"name": name, "kind": kind, "source": where, "split": split, "count": len(rows)}
     out["splits"] = dict(Counter(r["split"] for r in rows))
     out["cached"] = sum(r["cached"] for r in rows)
@@ -166,6 +182,13 @@ def describe_object_set(name: str = PROCEDURAL, split: str = "all") -> dict:
     if name != PROCEDURAL:
         out["failed"] = _entry(name).get("failed", {})
     return out
+
+
+def _is_cached(source: ObjectSource, digest: str) -> bool:
+    try:
+        return cache_path(source, digest).is_file()
+    except MeshError:  # a changed file that can no longer be read
+        return False
 
 
 def _stats(rows: list[dict]) -> dict:
@@ -226,8 +249,10 @@ def add_object_set(
         if asset is None:
             failed[r.as_posix()] = report.failures.get(src.name, "failed")
             continue
+        st = Path(src.path).stat()
         objects.append({"name": src.name, "file": r.as_posix(), "family": src.family, "size": float(asset.extents.max()),
-                        "hulls": asset.hull_count})
+                        "hulls": asset.hull_count, "sha256": src.content_digest(), "bytes": st.st_size,
+                        "mtime_ns": st.st_mtime_ns})
     if not objects:
         first = next(iter(failed.values()))
         raise ObjectSetError(f"{root}: none of {len(files)} mesh files could be processed; first error: {first}")

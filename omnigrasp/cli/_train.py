@@ -28,7 +28,12 @@ def _grasp(args) -> int:
         ppo = PPOCfg(
             num_steps_per_env=args.horizon, save_interval=args.save_interval, mlp_hidden_dims=(256, 128, 64), rnn_hidden_dim=128
         )
-    cfg = TrainCfg(env=env, ppo=ppo, max_iterations=args.max_iterations, run_dir=args.run_dir, resume=args.resume)
+    from ..rl.mining import MiningCfg
+
+    cfg = TrainCfg(
+        env=env, ppo=ppo, max_iterations=args.max_iterations, run_dir=args.run_dir, resume=args.resume,
+        mining=MiningCfg(interval=args.mining_interval, seed=args.seed),
+    )
     if args.action == "latent":
         from ..motion_prior import latent_action_decoder
 
@@ -60,6 +65,8 @@ def register(sub) -> None:
     g.add_argument("--substeps", type=int, default=2, help="integrator substeps per 1/60 s sim step")
     g.add_argument("--save-interval", type=int, default=50, help="iterations between checkpoints")
     g.add_argument("--small-net", action="store_true", help="a small network (quick CPU runs)")
+    g.add_argument("--mining-interval", type=int, default=0,
+                   help="hard-negative mining: reassign objects to worlds every N iterations (0: off)")
     g.add_argument("--seed", type=int, default=0)
     g.add_argument("--run-dir", default=None, help="run folder (default runs/grasp/<date_time>)")
     g.add_argument("--resume", default=None, help='checkpoint to resume from, or "auto" (latest in --run-dir)')

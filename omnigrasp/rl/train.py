@@ -10,11 +10,13 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
 import torch
 import yaml
 from rsl_rl.runners import OnPolicyRunner
 
 from .grasp_env import GraspEnv, GraspEnvCfg
+from .mining import HardNegativeMiner, MiningCfg, failures_from_summary
 
 
 @dataclass(kw_only=True)
@@ -105,6 +107,8 @@ class TrainCfg:
     """Folder of the run (config, TensorBoard logs, checkpoints); None: runs/grasp/<date_time>."""
     resume: str | None = None
     """A checkpoint to continue from, or "auto": the latest checkpoint in ``run_dir``."""
+    mining: MiningCfg = field(default_factory=MiningCfg)
+    """Hard-negative mining: reassign objects to worlds every ``mining.interval`` iterations."""
 
 
 class Runner(OnPolicyRunner):
@@ -186,5 +190,44 @@ def train_grasp(cfg: TrainCfg, *, env: GraspEnv | None = None) -> tuple[Runner, 
         runner.load(str(resume))
         runner.current_learning_iteration += 1  # the checkpoint's iteration is done
         print(f"resumed from {resume} at iteration {runner.current_learning_iteration}")
-    runner.learn(cfg.max_iterations)
+    if cfg.mining.interval <= 0:
+        runner.learn(cfg.max_iterations)
+        return runner, run_dir
+    miner = HardNegativeMiner(len(env.objects), cfg.mining)
+    done = 0
+    with (run_dir / "mining.jsonl").open("a") as log:
+        while done < cfg.max_iterations:
+            chunk = min(cfg.mining.interval, cfg.max_iterations - done)
+            runner.learn(chunk)
+            runner.current_learning_iteration += 1  # learn() leaves it at its last, finished iteration
+            done += chunk
+            if done >= cfg.max_iterations:
+                break
+            runner.env, record = remine(runner.env, miner, cfg.mining.failure_metric)
+            with torch.inference_mode():  # the hidden states were made in the rollout's inference mode
+                every = torch.ones(runner.env.num_envs, dtype=torch.bool, device=runner.env.device)
+                runner.alg.actor.reset(every)
+                runner.alg.critic.reset(every)
+            log.write(yaml.safe_dump({"iteration": runner.current_learning_iteration, **record}, default_flow_style=True))
+            log.flush()
     return runner, run_dir
+
+
+def remine(env: GraspEnv, miner: HardNegativeMiner, metric: str = "succ_grasp") -> tuple[GraspEnv, dict]:
+    """Count the env's failures per object, draw a new world → object assignment and rebuild the env with it
+    (per-world meshes are fixed when Newton builds its model). Returns the new env and a log record."""
+    failures, episodes = failures_from_summary(env.per_object.summary().per_object, metric)
+    miner.add(failures, episodes)
+    ids = miner.assign(env.num_envs)
+    t = time.perf_counter()
+    cfg, objects = env.cfg, env.objects
+    del env
+    new_env = GraspEnv(cfg, objects=objects, object_ids=ids)
+    counts = np.bincount(ids, minlength=len(objects))
+    record = {
+        "rebuild_s": round(time.perf_counter() - t, 3),
+        "failures_total": [int(x) for x in miner.failures],
+        "worlds_per_object": [int(x) for x in counts],
+    }
+    print(f"[mining] worlds per object {record['worlds_per_object'][:12]}..., env rebuilt in {record['rebuild_s']} s")
+    return new_env, record

@@ -33,7 +33,9 @@ class ObjectAsset:
     bps: np.ndarray | None = None
     """512-d basis-point-set shape code, once computed."""
     meta: dict = field(default_factory=dict)
-    """Free-form provenance (source file, recipe, CoACD parameters, ...)."""
+    """Provenance and mass properties (JSON-serialisable): ``mass`` [kg], ``volume`` [m³], ``inertia``
+    [kg·m²] about the centre of mass, ``origin_in_source`` [m], ``source`` or ``recipe``, ``process``
+    (the settings used), ``warnings``."""
 
     @property
     def rest_height(self) -> float:
@@ -48,6 +50,7 @@ class ObjectAsset:
 
     @property
     def hull_count(self) -> int:
+        """Number of convex collision parts."""
         return len(self.hulls)
 
 

@@ -5,9 +5,35 @@ from __future__ import annotations
 import importlib
 
 
+def _launch_ranks(args) -> int:
+    """Re-run this command under torch.distributed (torchrun), one rank per GPU."""
+    import sys
+    import time
+
+    from torch.distributed.run import main as torchrun
+
+    run_dir = args.run_dir or f"runs/grasp/{time.strftime('%Y-%m-%d_%H-%M-%S')}"
+    argv = [a for a in sys.argv[1:]]
+    i = argv.index("--gpus")
+    del argv[i : i + 2]
+    if "--run-dir" not in argv:
+        argv += ["--run-dir", run_dir]
+    torchrun(["--standalone", f"--nproc_per_node={args.gpus}", "-m", "omnigrasp.cli", *argv])
+    return 0
+
+
 def _grasp(args) -> int:
+    import os
+
     import warp as wp
 
+    if args.gpus > 1 and "LOCAL_RANK" not in os.environ:
+        return _launch_ranks(args)
+    if "LOCAL_RANK" in os.environ:  # one rank of torchrun: its own GPU, its own seed
+        rank = int(os.environ["RANK"])
+        if args.device.startswith("cuda"):
+            args.device = f"cuda:{os.environ['LOCAL_RANK']}"
+        args.seed += rank
     from ..rl.grasp_env import GraspEnvCfg
     from ..rl.train import PPOCfg, TrainCfg, train_grasp
     from ..sim import SceneCfg
@@ -67,6 +93,8 @@ def register(sub) -> None:
     g.add_argument("--small-net", action="store_true", help="a small network (quick CPU runs)")
     g.add_argument("--mining-interval", type=int, default=0,
                    help="hard-negative mining: reassign objects to worlds every N iterations (0: off)")
+    g.add_argument("--gpus", type=int, default=1,
+                   help="GPUs (ranks) to train on through torch.distributed; same as torchrun --nproc_per_node N -m omnigrasp.cli train grasp ...")
     g.add_argument("--seed", type=int, default=0)
     g.add_argument("--run-dir", default=None, help="run folder (default runs/grasp/<date_time>)")
     g.add_argument("--resume", default=None, help='checkpoint to resume from, or "auto" (latest in --run-dir)')

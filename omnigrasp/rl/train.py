@@ -117,6 +117,24 @@ class Runner(OnPolicyRunner):
 
     omnigrasp_cfg: dict | None = None
 
+    def _configure_multi_gpu(self) -> None:
+        """rsl-rl's torchrun setup (NCCL, one GPU per rank), plus CPU ranks over gloo for tests and laptops."""
+        world = int(os.getenv("WORLD_SIZE", "1"))
+        if world > 1 and not str(self.device).startswith("cuda"):
+            self.gpu_world_size = world
+            self.is_distributed = True
+            self.gpu_local_rank = int(os.getenv("LOCAL_RANK", "0"))
+            self.gpu_global_rank = int(os.getenv("RANK", "0"))
+            self.cfg["multi_gpu"] = {
+                "global_rank": self.gpu_global_rank,
+                "local_rank": self.gpu_local_rank,
+                "world_size": world,
+            }
+            if not torch.distributed.is_initialized():
+                torch.distributed.init_process_group(backend="gloo", rank=self.gpu_global_rank, world_size=world)
+            return
+        super()._configure_multi_gpu()
+
     def save(self, path: str, infos: dict | None = None) -> None:
         infos = {**(infos or {}), "omnigrasp": self.omnigrasp_cfg}
         tmp = f"{path}.tmp"
@@ -171,8 +189,20 @@ def make_run_dir(cfg: TrainCfg) -> Path:
     return run_dir
 
 
+def distributed_rank() -> tuple[int, int]:
+    """(rank, world size) of this process under torchrun (0, 1 without it)."""
+    return int(os.getenv("RANK", "0")), int(os.getenv("WORLD_SIZE", "1"))
+
+
 def train_grasp(cfg: TrainCfg, *, env: GraspEnv | None = None) -> tuple[Runner, Path]:
-    """Train (or resume) a grasp policy; returns the runner and the run directory."""
+    """Train (or resume) a grasp policy; returns the runner and the run directory.
+
+    Under torchrun (``WORLD_SIZE`` > 1) every rank runs its own env on its own device (``cuda:<LOCAL_RANK>``,
+    seed + rank); rsl-rl averages the gradients, and rank 0 alone logs and writes checkpoints.
+    """
+    rank, world = distributed_rank()
+    if world > 1 and cfg.run_dir is None:
+        raise ValueError("distributed training needs an explicit run_dir shared by all ranks (--run-dir)")
     run_dir = make_run_dir(cfg)
     resume = None
     if cfg.resume == "auto":
@@ -181,8 +211,9 @@ def train_grasp(cfg: TrainCfg, *, env: GraspEnv | None = None) -> tuple[Runner, 
         resume = Path(cfg.resume)
         if not resume.is_file():
             raise FileNotFoundError(f"checkpoint {resume} does not exist; pass a model_<it>.pt or --resume auto")
-    (run_dir / "config.yaml").write_text(yaml.safe_dump(to_yaml_dict(cfg), sort_keys=False))
-    torch.manual_seed(cfg.env.seed)
+    if rank == 0:
+        (run_dir / "config.yaml").write_text(yaml.safe_dump(to_yaml_dict(cfg), sort_keys=False))
+    torch.manual_seed(cfg.env.seed + rank)
     env = env or GraspEnv(cfg.env)
     runner = Runner(env, cfg.ppo.runner_dict(env.num_envs), log_dir=str(run_dir), device=str(env.device))
     runner.omnigrasp_cfg = to_yaml_dict(cfg)

@@ -1,0 +1,5 @@
+import sys
+
+from omnigrasp.cli import main
+
+sys.exit(main())

@@ -77,11 +77,18 @@ def test_nonfinite_flat_and_absurd_sizes_fail_with_the_fix(tmp_path):
     np.testing.assert_allclose(scaled.extents, [0.04, 0.06, 0.1], atol=1e-9)
 
 
-def test_open_mesh_is_accepted_with_a_warning():
+def test_open_mesh_is_accepted_with_a_warning_and_capped():
     box = _box()
     open_box = trimesh.Trimesh(box.vertices, box.faces[:-1])  # one triangle missing: 3 open edges
-    with pytest.warns(MeshWarning, match=r"open\.obj: mesh is not watertight \(3 open edges\)"):
-        check_mesh(open_box, "open.obj")
+    with pytest.warns(MeshWarning, match=r"open\.obj: mesh is not watertight \(3 open edges\); accepted: its holes were capped"):
+        mesh = check_mesh(open_box, "open.obj")
+    # the cap is flat, so the solid is the whole box again: 0.04·0.06·0.1 = 2.4e-4 m³
+    assert mesh.is_watertight and mesh.volume == pytest.approx(2.4e-4, rel=1e-6)
+    cyl = trimesh.creation.cylinder(radius=0.03, height=0.1, sections=16)
+    cup = trimesh.Trimesh(cyl.vertices, cyl.faces[cyl.face_normals[:, 2] < 0.99])  # its top removed: a 16-edge hole
+    with pytest.warns(MeshWarning, match=r"16 open edges"):
+        mesh = check_mesh(cup, "cup.obj")
+    assert mesh.is_watertight and mesh.volume == pytest.approx(cyl.volume, rel=1e-9)
 
 
 @pytest.mark.parametrize("method", ["quadric", "cluster", "auto"])

@@ -110,13 +110,57 @@ def check_mesh(mesh: trimesh.Trimesh, source: str, *, scale: float | None = None
             )
     else:
         open_edges = len(trimesh.grouping.group_rows(mesh.edges_sorted, require_count=1))
+        closed = close_holes(mesh)
+        if closed is not None and closed.is_watertight and closed.volume > 1e-3 * hull_volume:
+            warnings.warn(
+                f"{source}: mesh is not watertight ({open_edges} open edges); accepted: its holes were capped "
+                "(a fan per hole) to make it a closed solid",
+                MeshWarning,
+                stacklevel=2,
+            )
+            return closed
         warnings.warn(
-            f"{source}: mesh is not watertight ({open_edges} open edges); accepted: its collision parts come from "
-            "convex decomposition and its mass from those parts, close the holes for an exact volume",
+            f"{source}: mesh is not watertight ({open_edges} open edges) and its holes could not be capped; accepted: "
+            "CoACD remeshes it as a thin shell (slower, and its mass is the shell's); close it for an exact solid",
             MeshWarning,
             stacklevel=2,
         )
     return mesh
+
+
+def close_holes(mesh: trimesh.Trimesh) -> trimesh.Trimesh | None:
+    """Cap every hole of a mesh whose boundary forms simple loops: a fan of triangles to each loop's
+    centroid, wound to match the neighbouring faces. None when the boundary is not a set of simple loops."""
+    faces = np.asarray(mesh.faces, dtype=np.int64)
+    directed = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
+    once = trimesh.grouping.group_rows(np.sort(directed, axis=1), require_count=1)
+    boundary = directed[once]
+    if len(boundary) == 0:
+        return mesh
+    nxt: dict[int, int] = {}
+    for a, b in boundary:  # the cap runs against each boundary edge: b -> a
+        if b in nxt:
+            return None  # a vertex where two holes touch: not a simple loop
+        nxt[int(b)] = int(a)
+    verts = [np.asarray(mesh.vertices, dtype=np.float64)]
+    new_faces = [faces]
+    count = len(verts[0])
+    while nxt:
+        start = next(iter(nxt))
+        loop = [start]
+        while True:
+            v = nxt.pop(loop[-1], None)
+            if v is None:
+                return None  # an open chain
+            if v == start:
+                break
+            loop.append(v)
+        centre = verts[0][loop].mean(axis=0)
+        verts.append(centre[None])
+        ring = np.asarray(loop)
+        new_faces.append(np.stack([ring, np.roll(ring, -1), np.full(len(ring), count)], axis=1))
+        count += 1
+    return trimesh.Trimesh(np.concatenate(verts), np.concatenate(new_faces), process=True)
 
 
 def decimate_mesh(mesh: trimesh.Trimesh, max_vertices: int = MAX_VERTICES, *, method: str = "auto") -> trimesh.Trimesh:

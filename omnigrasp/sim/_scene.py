@@ -398,7 +398,9 @@ class Scene:
         newton.eval_fk(self.model, self.state_0.joint_q, self.state_0.joint_qd, self.state_0, mask=self._articulation_mask)
 
     def _capture(self) -> None:
-        # torch work must be ordered with the captured graph: run torch on Warp's stream.
+        # torch work must be ordered with the captured graph: run torch on Warp's stream from now on
+        # (after finishing what torch queued on its own stream so far)
+        torch.cuda.synchronize(self.torch_device)
         torch.cuda.set_stream(wp.stream_to_torch(wp.get_stream(self.device)))
         with wp.ScopedDevice(self.device):
             self._simulate()  # warm-up: compiles every kernel outside the capture

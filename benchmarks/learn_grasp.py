@@ -33,7 +33,7 @@ def run(args) -> dict:
     objects = load_objects("procedural", "train", limit=args.objects)
     env_cfg = GraspEnvCfg(num_envs=args.envs, device=args.device, protocol=args.protocol, seed=args.seed)
     env = GraspEnv(env_cfg, objects=objects)
-    ppo = PPOCfg(num_steps_per_env=args.horizon, save_interval=10**9)
+    ppo = PPOCfg(num_steps_per_env=args.horizon, save_interval=10**9, logger="jsonl")
     runner = Runner(env, ppo.runner_dict(args.envs), log_dir=str(out / "tb"), device=args.device)
     curve_file = (out / "curve.jsonl").open("w")
     t_start = time.perf_counter()
@@ -78,7 +78,10 @@ def run(args) -> dict:
         "object_metrics": env.object_metrics(),
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
-    plot(records, out / "curve.png", title=f"grasp training, {args.envs} envs, {len(objects)} objects ({args.protocol})")
+    try:
+        plot(records, out / "curve.png", title=f"grasp training, {args.envs} envs, {len(objects)} objects ({args.protocol})")
+    except ImportError:
+        print("matplotlib missing: plot later with python -m benchmarks.learn_grasp --plot DIR")
     return summary
 
 
@@ -117,7 +120,15 @@ def main() -> None:
     p.add_argument("--chunk", type=int, default=5, help="iterations per learn() call between time checks")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default="runs/learn_grasp")
+    p.add_argument("--plot", metavar="DIR", help="only draw DIR/curve.png from DIR/curve.jsonl")
     args = p.parse_args()
+    if args.plot:
+        d = Path(args.plot)
+        records = [json.loads(line) for line in (d / "curve.jsonl").read_text().splitlines()]
+        s = json.loads((d / "summary.json").read_text()) if (d / "summary.json").is_file() else {}
+        title = f"grasp training, {s.get('envs', '?')} envs, {len(s.get('objects', []))} objects ({s.get('protocol', '')})"
+        plot(records, d / "curve.png", title=title)
+        return
     wp.config.quiet = True
     summary = run(args)
     print(json.dumps({k: v for k, v in summary.items() if k != "object_metrics"}, indent=2))

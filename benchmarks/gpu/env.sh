@@ -2,3 +2,4 @@
 export PYTHONPATH=/tmp/site:$PWD PYTHONUNBUFFERED=1 OMNIGRASP_CACHE=/tmp/ogcache
 OUT=${OUT:-/tmp/out}
 mkdir -p "$OUT"
+export GIT_PYTHON_REFRESH=quiet

@@ -51,6 +51,8 @@ class PPOCfg:
     """Iterations between checkpoints (one is always written at the end)."""
     check_for_nan: bool = False
     """rsl-rl's per-step NaN check syncs the host; the scene already resets non-finite worlds."""
+    logger: str = "tensorboard"
+    """"tensorboard", or "jsonl" (scalars.jsonl in the run folder; needs no TensorBoard install)."""
 
     def runner_dict(self, num_envs: int) -> dict:
         """The nested dict rsl-rl 5.5 takes (the typed config stays on our side)."""
@@ -69,7 +71,7 @@ class PPOCfg:
             "save_interval": self.save_interval,
             "check_for_nan": self.check_for_nan,
             "obs_groups": {"actor": ["policy"], "critic": ["critic"]},
-            "logger": "tensorboard",
+            "logger": "tensorboard" if self.logger == "tensorboard" else {"class_name": "omnigrasp.rl._log_writer:JsonlLogWriter"},
             "algorithm": {
                 "class_name": "PPO",
                 "learning_rate": self.learning_rate,

@@ -36,8 +36,8 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--settle", type=float, default=0.3, help="time allowed to settle before drift is measured [s]")
     p.add_argument("--drop", type=float, default=0.002, help="start height above the resting height [m]")
     p.add_argument("--drift", type=float, default=0.005, help="largest drift after settling that counts as stable [m]")
-    p.add_argument("--self-collision", action="store_true",
-                   help="humanoid self-collision (Newton 1.8 rejects it with differing per-world meshes; see README)")
+    p.add_argument("--self-collision", action=argparse.BooleanOptionalAction, default=True,
+                   help="humanoid self-collision (default on)")
     p.add_argument("--json", metavar="FILE", help="write the result as JSON")
     return p.parse_args(argv)
 

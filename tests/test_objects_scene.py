@@ -21,8 +21,7 @@ def test_objects_of_different_heights_settle_at_their_own_heights():
     assert [o.hull_count for o in objs] == [1, 19, 3]
     rest = np.array([o.rest_height for o in objs])
     assert rest.max() - rest.min() > 0.05
-    # heterogeneous worlds need self_collision=False with Newton 1.8's native MuJoCo contacts (see the report)
-    scene = Scene(SceneCfg(num_worlds=3, device="cpu", self_collision=False), objects=objs, object_ids=[0, 1, 2])
+    scene = Scene(SceneCfg(num_worlds=3, device="cpu"), objects=objs, object_ids=[0, 1, 2])
     q = scene.default_joint_q.clone()
     q[:, scene.object_q_slice.start + 2] += 0.01  # drop each object from 1 cm above its resting height
     scene.reset_worlds(torch.ones(3, dtype=torch.bool), joint_q=q)

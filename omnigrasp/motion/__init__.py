@@ -1,0 +1,65 @@
+"""Motion data for the motion prior: AMASS-format SMPL-X reading, a procedural dexterous motion set, and a
+batched motion library on the device.
+
+* :func:`read_amass_npz` / :func:`read_amass_folder` map AMASS-format SMPL-X files onto the humanoid's
+  hinges (Euler x-y-z per joint, clamped to the limits and reported), resampled to 30 Hz.
+* :func:`generate_procedural_motions` writes about an hour of standing, reaching, bending, squatting,
+  stepping, walking and carrying motion with grasp-synergy hands, by seeded code on the CPU.
+* :class:`MotionLib` holds clips as flat tensors and samples reference frames for thousands of worlds.
+* :func:`check_motion_lib` measures a library against physical plausibility criteria.
+"""
+
+from ._amass import (
+    SMPLX_JOINT_NAMES,
+    AmassFolderResult,
+    AmassFormatError,
+    AmassReadCfg,
+    humanoid_to_smplx,
+    read_amass_folder,
+    read_amass_npz,
+    smplx_to_humanoid,
+    write_amass_npz,
+)
+from ._checks import PlausibilityReport, check_motion_lib
+from ._clip import MotionClip, RetargetReport, resample_clip
+from ._geometry import BodyGeometry, segment_distance
+from ._motion_lib import MotionFrame, MotionLib
+from ._procedural import MOTION_KINDS, ProceduralMotionCfg, generate_procedural_motions
+from ._synergies import (
+    FINGER_TEMPLATES,
+    GRASP_SYNERGIES,
+    THUMB_TEMPLATES,
+    hand_dof_indices,
+    mirror_angles,
+    synergy_templates,
+)
+
+__all__ = [
+    "FINGER_TEMPLATES",
+    "GRASP_SYNERGIES",
+    "MOTION_KINDS",
+    "SMPLX_JOINT_NAMES",
+    "THUMB_TEMPLATES",
+    "AmassFolderResult",
+    "AmassFormatError",
+    "AmassReadCfg",
+    "BodyGeometry",
+    "MotionClip",
+    "MotionFrame",
+    "MotionLib",
+    "PlausibilityReport",
+    "ProceduralMotionCfg",
+    "RetargetReport",
+    "check_motion_lib",
+    "generate_procedural_motions",
+    "hand_dof_indices",
+    "humanoid_to_smplx",
+    "mirror_angles",
+    "read_amass_folder",
+    "read_amass_npz",
+    "resample_clip",
+    "segment_distance",
+    "smplx_to_humanoid",
+    "synergy_templates",
+    "write_amass_npz",
+]

@@ -115,7 +115,9 @@ def main() -> None:
     p.add_argument("--train-iterations", type=int, default=3)
     p.add_argument("--out", default=None, help="append JSON lines here as results come")
     args = p.parse_args()
-    wp.config.quiet = True
+    from omnigrasp._warp import quiet_warp
+
+    quiet_warp()
     objects = _objects(args.objects)
 
     def emit(r: dict) -> None:

@@ -13,7 +13,6 @@ import time
 from pathlib import Path
 
 import torch
-import warp as wp
 
 CURVE_KEYS = ("/reward/total", "/metrics/succ_grasp", "/metrics/succ_traj", "/task/contact_rate", "/metrics/episodes")
 
@@ -129,7 +128,9 @@ def main() -> None:
         title = f"grasp training, {s.get('envs', '?')} envs, {len(s.get('objects', []))} objects ({s.get('protocol', '')})"
         plot(records, d / "curve.png", title=title)
         return
-    wp.config.quiet = True
+    from omnigrasp._warp import quiet_warp
+
+    quiet_warp()
     summary = run(args)
     print(json.dumps({k: v for k, v in summary.items() if k != "object_metrics"}, indent=2))
 

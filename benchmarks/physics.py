@@ -26,9 +26,10 @@ def run_physics_bench(
     **scene_overrides,
 ) -> dict:
     """Build the scene, step it ``steps`` policy steps with PD targets at the rest pose, and time it."""
+    from omnigrasp._warp import quiet_warp
     from omnigrasp.sim import Scene, SceneCfg
 
-    wp.config.quiet = True
+    quiet_warp()
     t0 = time.perf_counter()
     cfg = SceneCfg(num_worlds=num_worlds, device=device, health_check_interval=0, **scene_overrides)
     scene = Scene(cfg)
@@ -80,9 +81,10 @@ def run_physics_bench(
 
 def profile_physics(num_worlds: int, steps: int, device: str, top: int = 15, **scene_overrides) -> dict:
     """Per-kernel GPU time of the physics step (run without the CUDA graph, so kernels are timed one by one)."""
+    from omnigrasp._warp import quiet_warp
     from omnigrasp.sim import Scene, SceneCfg
 
-    wp.config.quiet = True
+    quiet_warp()
     scene = Scene(SceneCfg(num_worlds=num_worlds, device=device, cuda_graph=False, health_check_interval=0, **scene_overrides))
     targets = torch.zeros(num_worlds, 153, device=scene.torch_device)
     for _ in range(3):

@@ -5,7 +5,9 @@ import os
 import pytest
 import warp as wp
 
-wp.config.quiet = True
+from omnigrasp._warp import quiet_warp
+
+quiet_warp()
 wp.init()
 
 

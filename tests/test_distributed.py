@@ -20,9 +20,10 @@ def _rank(rank: int, world: int, port: int, run_dir: str, out: str) -> None:
          "MASTER_ADDR": "127.0.0.1", "MASTER_PORT": str(port)}
     )
     torch.set_num_threads(1)
-    import warp as wp
 
-    wp.config.quiet = True
+    from omnigrasp._warp import quiet_warp
+
+    quiet_warp()
     from omnigrasp.objects._asset import box_asset
     from omnigrasp.rl.grasp_env import GraspEnv, GraspEnvCfg
     from omnigrasp.rl.train import PPOCfg, TrainCfg, train_grasp

@@ -15,8 +15,7 @@ def shipped_policy() -> Path | None:
 
 
 def _run(args) -> int:
-    import warp as wp
-
+    from .._warp import quiet_warp
     from ..export import write_usd
     from ..objects import load_objects
     from ..rl.evaluate import EvalCfg, results_markdown, summarize
@@ -25,7 +24,7 @@ def _run(args) -> int:
     from ..rl.rollout import plot_trajectory, record_episode
     from ..rl.train import PPOCfg, TrainCfg, latest_checkpoint, load_policy, train_grasp
 
-    wp.config.quiet = True
+    quiet_warp()
     t0 = time.perf_counter()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

@@ -6,13 +6,12 @@ from pathlib import Path
 
 
 def _run(args) -> int:
-    import warp as wp
-
+    from .._warp import quiet_warp
     from ..objects import load_objects
     from ..rl.evaluate import EvalCfg, evaluate, results_markdown, write_results
     from ..rl.train import load_policy
 
-    wp.config.quiet = True
+    quiet_warp()
     objects = load_objects(args.objects, args.split, limit=args.max_objects, device=args.device)
     cfg = EvalCfg(
         repeats=args.repeats,

@@ -6,14 +6,13 @@ from pathlib import Path
 
 
 def _run(args) -> int:
-    import warp as wp
-
+    from .._warp import quiet_warp
     from ..objects import load_objects
     from ..rl.grasp_env import GraspEnv, eval_grasp_env_cfg
     from ..rl.rollout import plot_trajectory, record_episode
     from ..rl.train import load_policy
 
-    wp.config.quiet = True
+    quiet_warp()
     objects = load_objects(args.objects, args.split, limit=args.max_objects, device=args.device)
     if args.object:
         names = [o.name for o in objects]

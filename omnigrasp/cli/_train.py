@@ -25,7 +25,7 @@ def _launch_ranks(args) -> int:
 def _grasp(args) -> int:
     import os
 
-    import warp as wp
+    from .._warp import quiet_warp
 
     if args.gpus > 1 and "LOCAL_RANK" not in os.environ:
         return _launch_ranks(args)
@@ -38,7 +38,7 @@ def _grasp(args) -> int:
     from ..rl.train import PPOCfg, TrainCfg, train_grasp
     from ..sim import SceneCfg
 
-    wp.config.quiet = True
+    quiet_warp()
     env = GraspEnvCfg(
         num_envs=args.envs,
         device=args.device,

@@ -310,6 +310,8 @@ class Scene:
         self._table_target = wp.clone(self._table_home)
         self._table_target_t = wp.to_torch(self._table_target).view(n, 7)
         self._make_views()
+        self.nonfinite_worlds = wp.to_torch(self._nonfinite_mask)[:n]
+        """Worlds that turned non-finite in the last step (and were reset to their start state) [N] bool."""
 
     def _make_views(self) -> None:
         n, s, c = self.cfg.num_worlds, self.state_0, self.control

@@ -1,0 +1,88 @@
+"""The motion prior (SPEC §6): PHC-X imitation, PULSE-X distillation, and its frozen decoder + prior as the
+grasp policy's 48-d latent action space.
+
+* :func:`train_imitation` trains the imitator PHC-X with PPO on :class:`~omnigrasp.rl.imitation_env.ImitationEnv`;
+  :func:`evaluate_imitation` reports success, E_g-mpjpe, E_mpjpe, E_acc and E_vel over clips.
+* :func:`train_distillation` distils a PHC-X checkpoint into :class:`PulseX` (encoder, prior, decoder) by
+  DAgger and writes a self-contained prior file.
+* :func:`latent_action_decoder` reads a prior file into a frozen :class:`LatentActionDecoder`, the
+  ``action_decoder`` of :class:`~omnigrasp.rl.grasp_env.GraspEnv`; ``None`` gives the shipped prior.
+
+The decoder side (``LatentActionDecoder``, ``latent_action_decoder``, ``read_prior_file``, ``PulseX``) needs
+torch only; the training side loads the simulator and rsl-rl on first use.
+"""
+
+from __future__ import annotations
+
+import importlib
+
+from ._decoder import (
+    PRIOR_FORMAT,
+    PRIOR_VERSION,
+    LatentActionDecoder,
+    default_prior_path,
+    latent_action_decoder,
+    read_prior_file,
+)
+from ._pulse import PulseX, PulseXCfg, RunningNorm, gaussian_kl
+
+_LAZY = {
+    "PHC_X_HIDDEN_DIMS": "._imitation",
+    "ImitationPPOCfg": "._imitation",
+    "ImitationTrainCfg": "._imitation",
+    "behaviour_cloning_warmstart": "._imitation",
+    "load_imitation_policy": "._imitation",
+    "read_imitation_checkpoint": "._imitation",
+    "train_imitation": "._imitation",
+    "DistillCfg": "._distill",
+    "DistillResult": "._distill",
+    "load_pulsex": "._distill",
+    "pulsex_policy": "._distill",
+    "train_distillation": "._distill",
+    "ImitationEvalCfg": "._evaluate",
+    "evaluate_imitation": "._evaluate",
+    "imitation_results_markdown": "._evaluate",
+    "summarize_imitation": "._evaluate",
+    "write_imitation_results": "._evaluate",
+}
+
+
+def __getattr__(name: str):
+    """Training-side names, imported on first use (they pull in the simulator and rsl-rl)."""
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(module, __name__), name)
+    globals()[name] = value
+    return value
+
+
+__all__ = [
+    "PHC_X_HIDDEN_DIMS",
+    "PRIOR_FORMAT",
+    "PRIOR_VERSION",
+    "DistillCfg",
+    "DistillResult",
+    "ImitationEvalCfg",
+    "ImitationPPOCfg",
+    "ImitationTrainCfg",
+    "LatentActionDecoder",
+    "PulseX",
+    "PulseXCfg",
+    "RunningNorm",
+    "behaviour_cloning_warmstart",
+    "default_prior_path",
+    "evaluate_imitation",
+    "gaussian_kl",
+    "imitation_results_markdown",
+    "latent_action_decoder",
+    "load_imitation_policy",
+    "load_pulsex",
+    "pulsex_policy",
+    "read_imitation_checkpoint",
+    "read_prior_file",
+    "summarize_imitation",
+    "train_distillation",
+    "train_imitation",
+    "write_imitation_results",
+]

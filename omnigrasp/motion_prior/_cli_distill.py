@@ -1,0 +1,89 @@
+"""``omnigrasp train distill``: PULSE-X by online distillation (DAgger) of a PHC-X checkpoint."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+from ._cli_imitate import _dims
+
+
+def _run(args) -> int:
+    import warp as wp
+
+    from ..rl.imitation_env import ImitationEnvCfg
+    from ..sim import SceneCfg
+    from ._distill import DistillCfg, train_distillation
+    from ._imitation import read_imitation_checkpoint
+    from ._pulse import PulseXCfg
+
+    wp.config.quiet = True
+    teacher_cfg, _ = read_imitation_checkpoint(args.teacher)
+    t_env = teacher_cfg.get("env", {})
+    env = ImitationEnvCfg(
+        num_envs=args.envs,
+        device=args.device,
+        seed=args.seed,
+        motions=args.motions or t_env.get("motions", "procedural"),
+        procedural_clips=args.clips or t_env.get("procedural_clips", 400),
+        motion_seed=t_env.get("motion_seed", 0),
+        max_clips=args.max_clips if args.max_clips is not None else t_env.get("max_clips"),
+        scene=SceneCfg(substeps=args.substeps),
+    )
+    hidden = (256, 256) if args.small_net else _dims(args.hidden)
+    pulse = PulseXCfg(
+        latent_dim=args.latent_dim, encoder_hidden_dims=hidden, prior_hidden_dims=hidden, decoder_hidden_dims=hidden
+    )
+    cfg = DistillCfg(
+        teacher=args.teacher,
+        env=env,
+        pulse=pulse,
+        num_steps_per_env=args.horizon,
+        learning_rate=args.lr,
+        kl_coef_min=args.kl_min,
+        kl_coef_max=args.kl_max,
+        kl_anneal_iterations=args.kl_anneal,
+        max_iterations=args.max_iterations,
+        save_interval=args.save_interval,
+        run_dir=args.run_dir,
+        resume=args.resume,
+        seed=args.seed,
+    )
+    result = train_distillation(cfg)
+    print(f"run directory: {result.run_dir}")
+    prior = result.prior_path
+    if args.out:
+        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+        prior = Path(shutil.copyfile(result.prior_path, args.out))
+    print(f"motion prior (decoder + prior): {prior}  -> omnigrasp train grasp --action latent --prior {prior}")
+    return 0
+
+
+def register(tasks) -> None:
+    """Add ``distill`` to the ``omnigrasp train`` tasks."""
+    p = tasks.add_parser(
+        "distill", help="distil PHC-X into the PULSE-X motion prior",
+        description="Online distillation (DAgger) of a PHC-X checkpoint into PULSE-X: encoder, prior, decoder.",
+    )
+    p.add_argument("--teacher", required=True, metavar="CKPT", help="PHC-X checkpoint (omnigrasp train imitate)")
+    p.add_argument("--envs", type=int, default=4096, help="parallel worlds")
+    p.add_argument("--device", default="cuda:0", help='"cuda:0" or "cpu"')
+    p.add_argument("--motions", default=None, help="motion data (default: the teacher's)")
+    p.add_argument("--clips", type=int, default=None, help="clips of the procedural set (default: the teacher's)")
+    p.add_argument("--max-clips", type=int, default=None, help="use only the first N clips (default: the teacher's)")
+    p.add_argument("--max-iterations", type=int, default=1000)
+    p.add_argument("--horizon", type=int, default=32, help="rollout steps per iteration")
+    p.add_argument("--latent-dim", type=int, default=48, help="latent size (paper 48)")
+    p.add_argument("--hidden", default="3096,2048,1024", help="encoder, prior and decoder MLP sizes (paper)")
+    p.add_argument("--small-net", action="store_true", help="MLPs 256,256 (quick CPU runs)")
+    p.add_argument("--lr", type=float, default=5.0e-4, help="learning rate (paper 5e-4)")
+    p.add_argument("--kl-min", type=float, default=1.0e-3, help="KL weight β at the start of the warm-up")
+    p.add_argument("--kl-max", type=float, default=1.0e-2, help="KL weight β after the warm-up")
+    p.add_argument("--kl-anneal", type=int, default=1000, help="iterations of the linear β warm-up")
+    p.add_argument("--substeps", type=int, default=2, help="integrator substeps per 1/60 s sim step")
+    p.add_argument("--save-interval", type=int, default=50, help="iterations between checkpoints")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--run-dir", default=None, help="run folder (default runs/distill/<date_time>)")
+    p.add_argument("--resume", default=None, help='checkpoint to resume from, or "auto" (latest in --run-dir)')
+    p.add_argument("--out", default=None, help="also copy the prior file here (e.g. assets/priors/mine.pt)")
+    p.set_defaults(func=_run)

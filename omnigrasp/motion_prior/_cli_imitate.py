@@ -1,0 +1,110 @@
+"""``omnigrasp train imitate``: PHC-X, the motion imitator (PPO), and its evaluation over clips."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+
+def _dims(text: str) -> tuple[int, ...]:
+    try:
+        dims = tuple(int(x) for x in text.split(",") if x.strip())
+    except ValueError:
+        raise ValueError(f"layer sizes must be comma-separated integers like 2048,1024,512; got {text!r}") from None
+    if not dims:
+        raise ValueError(f"layer sizes must name at least one layer; got {text!r}")
+    return dims
+
+
+def _env_cfg(args):
+    from ..rl.imitation_env import ImitationEnvCfg
+    from ..sim import SceneCfg
+
+    return ImitationEnvCfg(
+        num_envs=args.envs,
+        device=args.device,
+        seed=args.seed,
+        motions=args.motions,
+        procedural_clips=args.clips,
+        max_clips=args.max_clips,
+        scene=SceneCfg(substeps=args.substeps),
+    )
+
+
+def _run(args) -> int:
+    import warp as wp
+
+    wp.config.quiet = True
+    if args.evaluate:
+        return _evaluate(args, Path(args.evaluate))
+    from ._imitation import ImitationPPOCfg, ImitationTrainCfg, train_imitation
+
+    hidden = (256, 256, 128) if args.small_net else _dims(args.hidden)
+    ppo = ImitationPPOCfg(
+        num_steps_per_env=args.horizon,
+        save_interval=args.save_interval,
+        learning_rate=args.lr,
+        init_std=args.std,
+        actor_hidden_dims=hidden,
+        critic_hidden_dims=hidden,
+    )
+    cfg = ImitationTrainCfg(
+        env=_env_cfg(args), ppo=ppo, max_iterations=args.max_iterations, run_dir=args.run_dir, resume=args.resume,
+        bc_iterations=args.bc_iterations,
+    )
+    runner, run_dir = train_imitation(cfg)
+    print(f"run directory: {run_dir}")
+    if args.eval_clips > 0:
+        from ..rl.train import latest_checkpoint
+
+        args.max_clips = args.eval_clips
+        return _evaluate(args, latest_checkpoint(run_dir), env=runner.env)
+    return 0
+
+
+def _evaluate(args, checkpoint: Path, env=None) -> int:
+    from ..rl.imitation_env import load_motion_lib
+    from ._evaluate import ImitationEvalCfg, evaluate_imitation, imitation_results_markdown, write_imitation_results
+    from ._imitation import load_imitation_policy
+
+    lib = env.motion_lib if env is not None else load_motion_lib(
+        args.motions, device=args.device, procedural_clips=args.clips, seed=0
+    )
+    cfg = ImitationEvalCfg(device=args.device, max_clips=args.max_clips, max_worlds=args.envs)
+    result = evaluate_imitation(lambda e: load_imitation_policy(checkpoint, e), lib, cfg)
+    title = f"{args.motions} ({result['overall']['clips']} clips)"
+    js, md = write_imitation_results(result, Path(args.out or checkpoint.parent), title)
+    print(imitation_results_markdown(result, title))
+    print(f"wrote {js} and {md}")
+    return 0
+
+
+def register(tasks) -> None:
+    """Add ``imitate`` to the ``omnigrasp train`` tasks."""
+    p = tasks.add_parser(
+        "imitate", help="train the motion imitator PHC-X (PPO)",
+        description="Train PHC-X, the dexterous motion imitator, with PPO; or evaluate a checkpoint (--evaluate).",
+    )
+    p.add_argument("--envs", type=int, default=4096, help="parallel worlds (evaluation: worlds per batch)")
+    p.add_argument("--device", default="cuda:0", help='"cuda:0" or "cpu"')
+    p.add_argument("--motions", default="procedural",
+                   help='"procedural" (the generated dexterous set), a folder of AMASS SMPL-X .npz files, or a MotionLib .pt')
+    p.add_argument("--clips", type=int, default=400, help="clips of the procedural set")
+    p.add_argument("--max-clips", type=int, default=None, help="use only the first N clips")
+    p.add_argument("--max-iterations", type=int, default=1000)
+    p.add_argument("--horizon", type=int, default=32, help="rollout steps per iteration")
+    p.add_argument("--hidden", default="2048,1536,1024,1024,512,512", help="actor and critic MLP sizes (paper)")
+    p.add_argument("--small-net", action="store_true", help="MLP 256,256,128 (quick CPU runs)")
+    p.add_argument("--lr", type=float, default=2.0e-5, help="learning rate (paper 2e-5)")
+    p.add_argument("--std", type=float, default=0.05, help="fixed action σ (paper 0.05)")
+    p.add_argument("--bc-iterations", type=int, default=0,
+                   help="behaviour-cloning warm start on the reference poses before PPO (0: off, as the paper)")
+    p.add_argument("--substeps", type=int, default=2, help="integrator substeps per 1/60 s sim step")
+    p.add_argument("--save-interval", type=int, default=50, help="iterations between checkpoints")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--run-dir", default=None, help="run folder (default runs/imitate/<date_time>)")
+    p.add_argument("--resume", default=None, help='checkpoint to resume from, or "auto" (latest in --run-dir)')
+    p.add_argument("--eval-clips", type=int, default=0, help="after training, evaluate on the first N clips (0: no)")
+    p.add_argument("--evaluate", metavar="CKPT", default=None,
+                   help="evaluate this checkpoint over the clips (success, E_g-mpjpe, E_mpjpe, E_acc, E_vel) instead of training")
+    p.add_argument("--out", default=None, help="evaluation output folder (default: next to the checkpoint)")
+    p.set_defaults(func=_run)

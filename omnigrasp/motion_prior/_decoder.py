@@ -1,0 +1,139 @@
+"""The frozen PULSE-X decoder and prior as a latent action space (SPEC §6), read from a self-contained file.
+
+This module needs torch only: a prior file is plain tensors, numbers and strings (``torch.load`` with
+``weights_only=True``), so it loads without omnigrasp's training code, the simulator or rsl-rl.
+
+Prior file (``format`` ``"omnigrasp.pulsex_prior"``, ``version`` 1), a dict:
+
+* ``config``: ``proprio_dim`` (778), ``action_dim`` (153), ``latent_dim`` (48), ``prior_hidden_dims`` and
+  ``decoder_hidden_dims`` (lists of ints), ``activation`` (``"silu"``, ``"elu"``, ``"relu"`` or ``"tanh"``),
+  ``obs_clip`` and ``norm_eps`` (floats);
+* ``proprio_mean``, ``proprio_std``: float32 [proprio_dim], the observation normaliser:
+  s_n = clamp((s_p − mean) / (std + norm_eps), −obs_clip, obs_clip);
+* ``prior``: state dict of an MLP s_n → (μ_p, log σ_p) [2·latent_dim] (Linear layers at ``layers.<2i>``,
+  activations between them, none after the last);
+* ``decoder``: state dict of an MLP (s_n, z) → a [action_dim], same layout, input s_n then z;
+* ``training``: what produced the file (free-form JSON-like record).
+
+The action a is in the normalised space that :class:`~omnigrasp.rl.grasp_env.PDActionMap` maps to PD targets.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import torch
+from torch import nn
+
+from .._paths import assets_dir
+
+PRIOR_FORMAT = "omnigrasp.pulsex_prior"
+"""The ``format`` tag of a prior file."""
+PRIOR_VERSION = 1
+"""The prior file version this code reads and writes."""
+
+_ACTIVATIONS = {"silu": nn.SiLU, "elu": nn.ELU, "relu": nn.ReLU, "tanh": nn.Tanh}
+
+
+class MLP(nn.Module):
+    """Linear layers with an activation between them (none after the last); parameters under ``layers``."""
+
+    def __init__(self, in_dim: int, hidden_dims: Sequence[int], out_dim: int, activation: str = "silu"):
+        super().__init__()
+        if activation not in _ACTIVATIONS:
+            raise ValueError(f"activation {activation!r} is not one of {sorted(_ACTIVATIONS)}")
+        dims = [int(in_dim), *[int(h) for h in hidden_dims], int(out_dim)]
+        mods: list[nn.Module] = []
+        for i in range(len(dims) - 1):
+            mods.append(nn.Linear(dims[i], dims[i + 1]))
+            if i < len(dims) - 2:
+                mods.append(_ACTIVATIONS[activation]())
+        self.layers = nn.Sequential(*mods)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.layers(x)
+
+
+def default_prior_path() -> Path:
+    """The prior shipped with the package: ``assets/priors/pulsex_small.pt`` (a CPU-budget prior; see its
+    ``pulsex_small.md`` record)."""
+    return assets_dir() / "priors" / "pulsex_small.pt"
+
+
+def read_prior_file(path: str | Path) -> dict:
+    """The validated content of a prior file (tensors on the CPU); raises with the fix on a bad file."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: no such motion prior; train one with `omnigrasp train distill --teacher CKPT`")
+    try:
+        data = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as err:  # an unreadable or pickled-object file
+        raise ValueError(f"{path}: not a readable motion prior file ({err}); write one with omnigrasp train distill") from None
+    if not isinstance(data, dict) or data.get("format") != PRIOR_FORMAT:
+        raise ValueError(f"{path}: not an omnigrasp motion prior (no format tag {PRIOR_FORMAT!r})")
+    if data.get("version") != PRIOR_VERSION:
+        raise ValueError(f"{path}: prior file version {data.get('version')}, this omnigrasp reads {PRIOR_VERSION}; re-export it")
+    missing = [k for k in ("config", "proprio_mean", "proprio_std", "prior", "decoder") if k not in data]
+    if missing:
+        raise ValueError(f"{path}: prior file lacks {missing}")
+    return data
+
+
+class LatentActionDecoder(nn.Module):
+    """PULSE-X's frozen decoder D and prior P as an action map for a downstream policy:
+    ``decoder(policy_obs, z_task)`` = D(s_p, z_task + μ_P(s_p)), s_p the first ``proprio_dim`` observation
+    values. Batched, on one device, without gradients or host synchronisation.
+    """
+
+    def __init__(self, data: dict, device: str | torch.device = "cpu"):
+        super().__init__()
+        c = data["config"]
+        self.config = dict(c)
+        self.proprio_dim = int(c["proprio_dim"])
+        self.action_dim = int(c["action_dim"])
+        self.latent_dim = int(c["latent_dim"])
+        """Size of the latent action the downstream policy outputs (48)."""
+        self.obs_clip = float(c["obs_clip"])
+        self.norm_eps = float(c["norm_eps"])
+        self.prior = MLP(self.proprio_dim, c["prior_hidden_dims"], 2 * self.latent_dim, c["activation"])
+        self.decoder = MLP(self.proprio_dim + self.latent_dim, c["decoder_hidden_dims"], self.action_dim, c["activation"])
+        self.prior.load_state_dict(data["prior"])
+        self.decoder.load_state_dict(data["decoder"])
+        self.register_buffer("proprio_mean", data["proprio_mean"].float().reshape(-1).clone())
+        self.register_buffer("proprio_std", data["proprio_std"].float().reshape(-1).clone())
+        if self.proprio_mean.numel() != self.proprio_dim or self.proprio_std.numel() != self.proprio_dim:
+            raise ValueError(f"prior normaliser has {self.proprio_mean.numel()} values, config proprio_dim {self.proprio_dim}")
+        self.training_record = data.get("training", {})
+        self.requires_grad_(False)
+        self.eval()
+        self.to(device)
+
+    @classmethod
+    def load(cls, path: str | Path, device: str | torch.device = "cpu") -> LatentActionDecoder:
+        """Read a prior file (see the module doc) onto ``device``."""
+        return cls(read_prior_file(path), device=device)
+
+    def normalize(self, proprio: torch.Tensor) -> torch.Tensor:
+        """The normalised proprioception s_n [B, proprio_dim]."""
+        return ((proprio - self.proprio_mean) / (self.proprio_std + self.norm_eps)).clamp(-self.obs_clip, self.obs_clip)
+
+    def prior_mean(self, proprio: torch.Tensor) -> torch.Tensor:
+        """μ_P(s_p) [B, latent_dim] of raw proprioception [B, proprio_dim]."""
+        with torch.no_grad():
+            return self.prior(self.normalize(proprio))[..., : self.latent_dim]
+
+    def forward(self, policy_obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+        """Normalised actions [B, action_dim] for latent residual actions [B, latent_dim]."""
+        with torch.no_grad():
+            s = self.normalize(policy_obs[..., : self.proprio_dim])
+            z = actions + self.prior(s)[..., : self.latent_dim]
+            return self.decoder(torch.cat([s, z], dim=-1))
+
+
+def latent_action_decoder(path: str | Path | None = None, device: str | torch.device = "cpu") -> LatentActionDecoder:
+    """The frozen decoder + prior of a prior file, for ``GraspEnv(cfg, action_decoder=...)``.
+
+    ``path`` None uses the shipped prior (:func:`default_prior_path`).
+    """
+    return LatentActionDecoder.load(default_prior_path() if path is None else path, device=device)

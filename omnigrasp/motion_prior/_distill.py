@@ -1,0 +1,285 @@
+"""PULSE-X by online distillation (DAgger) of a PHC-X teacher.
+
+Each iteration rolls out the student (encoder → z ~ q → decoder) in the imitation env for
+``num_steps_per_env`` steps, labels every visited state with the teacher's deterministic action, then
+minimises over minibatches of whole world rollouts
+
+    L = mean ‖D(s_p, z) − a_teacher‖²  +  β · mean KL(q(z | s_p, s_g) ‖ p(z | s_p))  +  c · mean ‖μ_q,t − μ_q,t−1‖² / 48
+
+with z = μ_q + σ_q·ε drawn by reparameterisation. β follows a KL warm-up, linearly from
+``kl_coef_min`` (0.001) to ``kl_coef_max`` (0.01) over ``kl_anneal_iterations`` and constant after (the
+PULSE family's ``kld_coefficient_min`` / ``_max``); the last term (c = 0.005, the PULSE family's AR(1)
+coefficient) keeps consecutive latent means of one episode close. Adam at lr 5e-4 (paper).
+
+The run directory holds ``config.yaml``, ``distill.jsonl`` (one record per iteration), TensorBoard logs,
+``model_<it>.pt`` checkpoints (full model + optimiser, atomic) and ``prior.pt``, the self-contained
+decoder + prior file (:mod:`omnigrasp.motion_prior._decoder`).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import torch
+import yaml
+
+from ..rl.imitation_env import ImitationEnv, ImitationEnvCfg
+from ..rl.train import latest_checkpoint, to_yaml_dict
+from ._imitation import load_imitation_policy
+from ._pulse import PulseX, PulseXCfg, gaussian_kl
+
+_CKPT_FORMAT = "omnigrasp.pulsex_distill"
+
+
+@dataclass(kw_only=True)
+class DistillCfg:
+    """One PULSE-X distillation run."""
+
+    teacher: str = ""
+    """The PHC-X checkpoint (a model_<it>.pt of ``omnigrasp train imitate``)."""
+    env: ImitationEnvCfg = field(default_factory=ImitationEnvCfg)
+    pulse: PulseXCfg = field(default_factory=PulseXCfg)
+    num_steps_per_env: int = 32
+    """Rollout horizon per iteration."""
+    learning_rate: float = 5.0e-4
+    """Adam learning rate (paper)."""
+    num_learning_epochs: int = 5
+    """Passes over each rollout."""
+    minibatch_size: int = 16384
+    """Samples per minibatch (whole world rollouts are kept together)."""
+    kl_coef_min: float = 1.0e-3
+    """β at iteration 0."""
+    kl_coef_max: float = 1.0e-2
+    """β after the warm-up."""
+    kl_anneal_iterations: int = 1000
+    """Iterations of the linear warm-up of β."""
+    smooth_coef: float = 5.0e-3
+    """Weight c of the latent smoothness term."""
+    max_grad_norm: float = 50.0
+    """Gradient norm clip."""
+    rollout_sample: bool = True
+    """Roll out z drawn from q (False: its mean)."""
+    max_iterations: int = 1000
+    """Iterations of this call (a resumed run continues its count)."""
+    save_interval: int = 50
+    """Iterations between checkpoints (one is always written at the end)."""
+    run_dir: str | None = None
+    """Folder of the run; None: runs/distill/<date_time>."""
+    resume: str | None = None
+    """A checkpoint to continue from, or "auto": the latest in ``run_dir``."""
+    seed: int = 0
+    """Seed of torch (weights, latent draws)."""
+
+    def beta(self, iteration: int) -> float:
+        """The KL weight of an iteration."""
+        if self.kl_anneal_iterations <= 0:
+            return self.kl_coef_max
+        f = min(1.0, iteration / self.kl_anneal_iterations)
+        return self.kl_coef_min + f * (self.kl_coef_max - self.kl_coef_min)
+
+
+@dataclass
+class DistillResult:
+    """What :func:`train_distillation` produced."""
+
+    model: PulseX
+    run_dir: Path
+    prior_path: Path
+    """The exported decoder + prior file."""
+    records: list[dict]
+    """One record per iteration of this call (also in ``distill.jsonl``)."""
+
+
+def _save_atomic(obj: dict, path: Path) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    torch.save(obj, tmp)
+    os.replace(tmp, path)
+
+
+def load_pulsex(checkpoint: str | Path, device: str = "cpu") -> PulseX:
+    """The PULSE-X model (encoder, prior, decoder, normalisers) of a distillation checkpoint."""
+    path = Path(checkpoint)
+    if not path.is_file():
+        raise FileNotFoundError(f"checkpoint {path} does not exist")
+    data = torch.load(path, map_location="cpu", weights_only=True)
+    if not isinstance(data, dict) or data.get("format") != _CKPT_FORMAT:
+        raise ValueError(f"{path} is not a PULSE-X distillation checkpoint (written by `omnigrasp train distill`)")
+    mc = data["model_config"]
+    pulse = PulseXCfg(**{k: tuple(v) if isinstance(v, list) else v for k, v in mc["pulse"].items()})
+    model = PulseX(mc["proprio_dim"], mc["goal_dim"], mc["action_dim"], pulse)
+    model.load_state_dict(data["model"])
+    return model.to(device).eval()
+
+
+def pulsex_policy(model: PulseX):
+    """The deterministic encoder → decoder imitation policy of a PULSE-X model (for evaluation)."""
+
+    def policy(obs):
+        with torch.no_grad():
+            return model.act(obs["policy"])
+
+    return policy
+
+
+def train_distillation(cfg: DistillCfg, *, env: ImitationEnv | None = None, teacher=None) -> DistillResult:
+    """Distil a PHC-X checkpoint into PULSE-X (module doc); returns the model, the run folder and the prior file.
+
+    Args:
+        env: the imitation env to roll out in (default: built from ``cfg.env``).
+        teacher: a policy obs → actions (default: loaded from ``cfg.teacher``).
+    """
+    run_dir = Path(cfg.run_dir or Path("runs") / "distill" / time.strftime("%Y-%m-%d_%H-%M-%S"))
+    run_dir.mkdir(parents=True, exist_ok=True)
+    resume = None
+    if cfg.resume == "auto":
+        resume = latest_checkpoint(run_dir)
+    elif cfg.resume:
+        resume = Path(cfg.resume)
+        if not resume.is_file():
+            raise FileNotFoundError(f"checkpoint {resume} does not exist; pass a model_<it>.pt or --resume auto")
+    (run_dir / "config.yaml").write_text(yaml.safe_dump(to_yaml_dict(cfg), sort_keys=False))
+    torch.manual_seed(cfg.seed)
+    env = env or ImitationEnv(cfg.env)
+    if teacher is None:
+        if not cfg.teacher:
+            raise ValueError("distillation needs a teacher: DistillCfg.teacher = a PHC-X model_<it>.pt (--teacher)")
+        teacher = load_imitation_policy(cfg.teacher, env)
+    dev = env.device
+    model = PulseX(env.layout.proprio, env.goal_dim, env.num_actions, cfg.pulse).to(dev)
+    opt = torch.optim.Adam(model.parameters(), lr=cfg.learning_rate)
+    start = 0
+    if resume is not None:
+        data = torch.load(resume, map_location=dev, weights_only=True)
+        model.load_state_dict(data["model"])
+        opt.load_state_dict(data["optimizer"])
+        start = int(data["iter"]) + 1
+        print(f"resumed from {resume} at iteration {start}")
+    else:
+        norm = getattr(teacher, "obs_normalizer", None)
+        if hasattr(norm, "mean") and hasattr(norm, "std") and hasattr(norm, "count"):
+            p = env.layout.proprio
+            model.proprio_norm.set(norm.mean[:p], norm.std[:p], float(norm.count))
+            model.goal_norm.set(norm.mean[p:], norm.std[p:], float(norm.count))
+
+    writer = _tensorboard(run_dir)
+    records: list[dict] = []
+    t_start = time.perf_counter()
+    horizon, n = cfg.num_steps_per_env, env.num_envs
+    worlds_per_mb = max(1, min(n, cfg.minibatch_size // horizon))
+    log_file = (run_dir / "distill.jsonl").open("a")
+    it = start
+    for it in range(start, start + cfg.max_iterations):
+        t_it = time.perf_counter()
+        obs_buf = torch.empty(horizon, n, env.num_obs, device=dev)
+        label_buf = torch.empty(horizon, n, env.num_actions, device=dev)
+        cont = torch.empty(horizon, n, dtype=torch.bool, device=dev)
+        rew_sum = torch.zeros((), device=dev)
+        err_sum = torch.zeros((), device=dev)
+        ep = torch.zeros(2, device=dev)  # finished episodes, successes
+        model.eval()
+        with torch.no_grad():
+            for t in range(horizon):
+                obs = env.get_observations()
+                x = obs["policy"]
+                model.update_normalization(x)
+                obs_buf[t] = x
+                label_buf[t] = teacher(obs)
+                _, rew, done, _ = env.step(model.act(x, sample=cfg.rollout_sample))
+                cont[t] = ~done
+                rew_sum += rew.mean()
+                err_sum += env.last_errors["e_mpjpe"].mean()
+                ep += torch.stack([done.float().sum(), torch.nan_to_num(env.last_episode["success"], nan=0.0).sum()])
+        model.train()
+        beta = cfg.beta(it)
+        sums = torch.zeros(4, device=dev)
+        batches = 0
+        for _ in range(cfg.num_learning_epochs):
+            perm = torch.randperm(n, device=dev)
+            for s in range(0, n, worlds_per_mb):
+                idx = perm[s : s + worlds_per_mb]
+                m = idx.numel()
+                x = obs_buf[:, idx].reshape(horizon * m, -1)
+                y = label_buf[:, idx].reshape(horizon * m, -1)
+                s_n, mu_q, ls_q, mu_p, ls_p = model.distributions(x)
+                z = mu_q + torch.exp(ls_q) * torch.randn_like(mu_q)
+                mse = (model.decode(s_n, z) - y).square().mean()
+                kl = gaussian_kl(mu_q, ls_q, mu_p, ls_p).mean()
+                mu_seq = mu_q.reshape(horizon, m, -1)
+                pairs = cont[:-1, idx].float()
+                step_diff = (mu_seq[1:] - mu_seq[:-1]).square().mean(dim=-1)
+                smooth = (step_diff * pairs).sum() / pairs.sum().clamp_min(1.0)
+                loss = mse + beta * kl + cfg.smooth_coef * smooth
+                opt.zero_grad()
+                loss.backward()
+                torch.nn.utils.clip_grad_norm_(model.parameters(), cfg.max_grad_norm)
+                opt.step()
+                sums += torch.stack([loss.detach(), mse.detach(), kl.detach(), smooth.detach()])
+                batches += 1
+        sums = (sums / max(batches, 1)).tolist()
+        episodes = float(ep[0])
+        rec = {
+            "iteration": it,
+            "beta": beta,
+            "loss": sums[0],
+            "action_mse": sums[1],
+            "kl": sums[2],
+            "smooth": sums[3],
+            "reward": float(rew_sum) / horizon,
+            "e_mpjpe_mm": float(err_sum) / horizon,
+            "episodes": episodes,
+            "success_rate": float(ep[1]) / episodes if episodes > 0 else None,
+            "iteration_s": time.perf_counter() - t_it,
+            "wall_s": time.perf_counter() - t_start,
+            "samples": (it - start + 1) * horizon * n,
+        }
+        records.append(rec)
+        log_file.write(json.dumps(rec) + "\n")
+        log_file.flush()
+        if writer is not None:
+            for k in ("loss", "action_mse", "kl", "smooth", "beta", "reward", "e_mpjpe_mm"):
+                writer.add_scalar(f"Distill/{k}", rec[k], it)
+        print(
+            f"[distill] it {it}: loss {rec['loss']:.4f} (mse {rec['action_mse']:.4f}, kl {rec['kl']:.3f}, β {beta:.4f}), "
+            f"reward {rec['reward']:.3f}, E_mpjpe {rec['e_mpjpe_mm']:.1f} mm, {rec['iteration_s']:.1f} s"
+        )
+        if cfg.save_interval > 0 and it % cfg.save_interval == 0:
+            _save_atomic(_checkpoint(model, opt, it, cfg), run_dir / f"model_{it}.pt")
+    log_file.close()
+    if writer is not None:
+        writer.close()
+    _save_atomic(_checkpoint(model, opt, it, cfg), run_dir / f"model_{it}.pt")
+    record = {
+        "teacher": str(cfg.teacher) if cfg.teacher else "given in code",
+        "motions": cfg.env.motions,
+        "iterations": it + 1,
+        "samples_this_call": len(records) * horizon * n,
+        "wall_s_this_call": time.perf_counter() - t_start,
+        "final": records[-1] if records else None,
+    }
+    prior_path = run_dir / "prior.pt"
+    _save_atomic(model.export(training=record), prior_path)
+    return DistillResult(model=model, run_dir=run_dir, prior_path=prior_path, records=records)
+
+
+def _checkpoint(model: PulseX, opt: torch.optim.Optimizer, it: int, cfg: DistillCfg) -> dict:
+    return {
+        "format": _CKPT_FORMAT,
+        "version": 1,
+        "iter": it,
+        "model": model.state_dict(),
+        "optimizer": opt.state_dict(),
+        "model_config": model.config_dict(),
+        "cfg": to_yaml_dict(cfg),
+    }
+
+
+def _tensorboard(run_dir: Path):
+    try:
+        from torch.utils.tensorboard import SummaryWriter
+    except ImportError:
+        return None
+    return SummaryWriter(log_dir=str(run_dir))

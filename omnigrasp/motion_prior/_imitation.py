@@ -1,0 +1,217 @@
+"""PHC-X: PPO training of the motion imitator with rsl-rl, run directories, atomic checkpoints and resume."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import torch
+import yaml
+from tensordict import TensorDict
+
+from ..rl.imitation_env import ImitationEnv, ImitationEnvCfg
+from ..rl.train import Runner, latest_checkpoint, to_yaml_dict
+
+PHC_X_HIDDEN_DIMS = (2048, 1536, 1024, 1024, 512, 512)
+"""The paper's PHC-X MLP."""
+
+
+@dataclass(kw_only=True)
+class ImitationPPOCfg:
+    """PPO and network settings of PHC-X. Paper: MLP [2048, 1536, 1024, 1024, 512, 512], fixed σ 0.05,
+    lr 2e-5, γ 0.99, clip 0.2; the rest (horizon, minibatch, epochs, λ, critic coefficient, grad norm) as the
+    ref impl's PPO settings."""
+
+    num_steps_per_env: int = 32
+    """Rollout horizon per iteration."""
+    learning_rate: float = 2.0e-5
+    """Adam learning rate (fixed schedule)."""
+    gamma: float = 0.99
+    """Discount factor."""
+    lam: float = 0.95
+    """GAE λ."""
+    clip_param: float = 0.2
+    """PPO clip range ε."""
+    num_learning_epochs: int = 6
+    """Passes over each rollout."""
+    minibatch_size: int = 16384
+    """Samples per minibatch; the number of minibatches is derived from it."""
+    value_loss_coef: float = 5.0
+    """Critic loss weight."""
+    entropy_coef: float = 0.0
+    """0: σ is fixed, so entropy is constant."""
+    max_grad_norm: float = 50.0
+    """Gradient norm clip."""
+    init_std: float = 0.05
+    """Fixed action standard deviation."""
+    learn_std: bool = False
+    """Whether σ is learned (paper: fixed)."""
+    actor_hidden_dims: tuple[int, ...] = PHC_X_HIDDEN_DIMS
+    """Actor MLP hidden layers."""
+    critic_hidden_dims: tuple[int, ...] = PHC_X_HIDDEN_DIMS
+    """Critic MLP hidden layers."""
+    activation: str = "swish"
+    """SiLU (= swish)."""
+    obs_normalization: bool = True
+    """Running mean / std normalisation of the observations (actor and critic)."""
+    save_interval: int = 50
+    """Iterations between checkpoints (one is always written at the end)."""
+    check_for_nan: bool = False
+    """rsl-rl's per-step NaN check syncs the host; the scene already resets non-finite worlds."""
+
+    def runner_dict(self, num_envs: int) -> dict:
+        """The nested dict rsl-rl 5.5 takes."""
+        batch = num_envs * self.num_steps_per_env
+
+        def model(hidden):
+            return {
+                "class_name": "MLPModel",
+                "hidden_dims": list(hidden),
+                "activation": self.activation,
+                "obs_normalization": self.obs_normalization,
+            }
+
+        return {
+            "num_steps_per_env": self.num_steps_per_env,
+            "save_interval": self.save_interval,
+            "check_for_nan": self.check_for_nan,
+            "obs_groups": {"actor": ["policy"], "critic": ["critic"]},
+            "logger": "tensorboard",
+            "algorithm": {
+                "class_name": "PPO",
+                "learning_rate": self.learning_rate,
+                "schedule": "fixed",
+                "gamma": self.gamma,
+                "lam": self.lam,
+                "clip_param": self.clip_param,
+                "num_learning_epochs": self.num_learning_epochs,
+                "num_mini_batches": max(1, batch // self.minibatch_size),
+                "value_loss_coef": self.value_loss_coef,
+                "entropy_coef": self.entropy_coef,
+                "max_grad_norm": self.max_grad_norm,
+                "use_clipped_value_loss": True,
+            },
+            "actor": {
+                **model(self.actor_hidden_dims),
+                "distribution_cfg": {
+                    "class_name": "GaussianDistribution",
+                    "init_std": self.init_std,
+                    "learn_std": self.learn_std,
+                },
+            },
+            "critic": model(self.critic_hidden_dims),
+        }
+
+
+@dataclass(kw_only=True)
+class ImitationTrainCfg:
+    """One PHC-X training run."""
+
+    env: ImitationEnvCfg = field(default_factory=ImitationEnvCfg)
+    ppo: ImitationPPOCfg = field(default_factory=ImitationPPOCfg)
+    max_iterations: int = 1000
+    """PPO iterations of this call (a resumed run continues its count)."""
+    run_dir: str | None = None
+    """Folder of the run (config, TensorBoard logs, checkpoints); None: runs/imitate/<date_time>."""
+    resume: str | None = None
+    """A checkpoint to continue from, or "auto": the latest checkpoint in ``run_dir``."""
+    bc_iterations: int = 0
+    """Behaviour-cloning warm start before PPO (0: off, the paper): iterations of rolling out the actor and
+    regressing it onto :meth:`ImitationEnv.reference_actions` (PD targets at the reference's next hinge
+    angles). Short CPU runs use it; it is skipped when resuming."""
+    bc_learning_rate: float = 1.0e-3
+    """Adam learning rate of the warm start."""
+    bc_epochs: int = 4
+    """Full-batch gradient steps per warm-start iteration."""
+
+
+def _rollout_obs(policy: torch.Tensor) -> TensorDict:
+    return TensorDict({"policy": policy, "critic": policy}, batch_size=[policy.shape[0]], device=policy.device)
+
+
+def behaviour_cloning_warmstart(runner: Runner, env: ImitationEnv, cfg: ImitationTrainCfg) -> list[float]:
+    """Regress the actor's mean onto the reference actions along its own rollouts (DAgger-style); returns
+    the loss of each iteration. Updates the actor's observation normaliser with the visited states."""
+    actor = runner.alg.actor
+    opt = torch.optim.Adam(actor.parameters(), lr=cfg.bc_learning_rate)
+    horizon = cfg.ppo.num_steps_per_env
+    losses = []
+    for it in range(cfg.bc_iterations):
+        obs_buf, target_buf = [], []
+        actor.train()
+        with torch.no_grad():
+            for _ in range(horizon):
+                obs = env.get_observations()
+                actor.update_normalization(obs)
+                obs_buf.append(obs["policy"].clone())
+                target_buf.append(env.reference_actions().clone())
+                env.step(actor(obs))
+        x = torch.cat(obs_buf)
+        y = torch.cat(target_buf)
+        batch = _rollout_obs(x)
+        for _ in range(cfg.bc_epochs):
+            loss = (actor(batch) - y).square().mean()
+            opt.zero_grad()
+            loss.backward()
+            torch.nn.utils.clip_grad_norm_(actor.parameters(), cfg.ppo.max_grad_norm)
+            opt.step()
+        losses.append(loss.item())
+        print(f"[bc warm start] iteration {it}: action MSE {losses[-1]:.4f}")
+    return losses
+
+
+def train_imitation(cfg: ImitationTrainCfg, *, env: ImitationEnv | None = None) -> tuple[Runner, Path]:
+    """Train (or resume) a PHC-X imitator; returns the runner and the run directory.
+
+    The run directory holds ``config.yaml``, TensorBoard logs and ``model_<it>.pt`` checkpoints whose
+    ``infos["omnigrasp"]`` carries the run's config (``"task": "imitate"``), so a checkpoint loads on its own
+    (:func:`load_imitation_policy`).
+    """
+    run_dir = Path(cfg.run_dir or Path("runs") / "imitate" / time.strftime("%Y-%m-%d_%H-%M-%S"))
+    run_dir.mkdir(parents=True, exist_ok=True)
+    resume = None
+    if cfg.resume == "auto":
+        resume = latest_checkpoint(run_dir)
+    elif cfg.resume:
+        resume = Path(cfg.resume)
+        if not resume.is_file():
+            raise FileNotFoundError(f"checkpoint {resume} does not exist; pass a model_<it>.pt or --resume auto")
+    (run_dir / "config.yaml").write_text(yaml.safe_dump(to_yaml_dict(cfg), sort_keys=False))
+    torch.manual_seed(cfg.env.seed)
+    env = env or ImitationEnv(cfg.env)
+    runner = Runner(env, cfg.ppo.runner_dict(env.num_envs), log_dir=str(run_dir), device=str(env.device))
+    runner.omnigrasp_cfg = {"task": "imitate", **to_yaml_dict(cfg)}
+    if resume is not None:
+        runner.load(str(resume))
+        runner.current_learning_iteration += 1  # the checkpoint's iteration is done
+        print(f"resumed from {resume} at iteration {runner.current_learning_iteration}")
+    elif cfg.bc_iterations > 0:
+        behaviour_cloning_warmstart(runner, env, cfg)
+    runner.learn(cfg.max_iterations)
+    return runner, run_dir
+
+
+def read_imitation_checkpoint(checkpoint: str | Path) -> tuple[dict, ImitationPPOCfg]:
+    """The run config stored in a PHC-X checkpoint and its PPO settings (raises if it is not one)."""
+    path = Path(checkpoint)
+    if not path.is_file():
+        raise FileNotFoundError(f"checkpoint {path} does not exist")
+    data = torch.load(path, map_location="cpu", weights_only=False)
+    cfg = (data.get("infos") or {}).get("omnigrasp")
+    if not cfg or cfg.get("task") != "imitate":
+        raise ValueError(f"{path} is not a PHC-X checkpoint (infos['omnigrasp']['task'] != 'imitate'); "
+                         "pass a model_<it>.pt written by `omnigrasp train imitate`")
+    ppo = ImitationPPOCfg(**{k: tuple(v) if isinstance(v, list) else v for k, v in cfg["ppo"].items()})
+    return cfg, ppo
+
+
+def load_imitation_policy(checkpoint: str | Path, env: ImitationEnv):
+    """The deterministic PHC-X policy of a checkpoint for ``env`` (network rebuilt from the checkpoint's config).
+
+    Returns rsl-rl's actor model (its observation normaliser included): ``policy(obs)`` → actions [N, 153].
+    """
+    _, ppo = read_imitation_checkpoint(checkpoint)
+    runner = Runner(env, ppo.runner_dict(env.num_envs), log_dir=None, device=str(env.device))
+    runner.load(str(checkpoint), map_location=str(env.device))
+    return runner.get_inference_policy(device=str(env.device))

@@ -1,0 +1,522 @@
+"""Motion imitation (PHC-X, SPEC §6) as an rsl-rl vectorized env on the batched Newton scene.
+
+Each world tracks a reference clip of a :class:`~omnigrasp.motion.MotionLib`. Episodes start by
+reference state initialisation (the humanoid is put exactly into the pose and velocities of a random
+clip at a random time) and end when any body drifts more than 0.25 m from its reference (terminated)
+or the clip has no next frame / the episode limit is reached (time-out). The table is parked below
+the ground and the object rests far away, so the humanoid meets neither.
+
+One ``step(actions)``: actions in [−1, 1] → PD targets (:class:`PDActionMap`) → physics → reward
+against the reference frame the goal aimed at → termination → auto-reset → the next frame's goal.
+Device work only: no host synchronisation, no Python loops over worlds.
+
+Observation (``policy`` and ``critic`` alike): the 778 proprioception values s_p exactly as the grasp
+env computes them (``ObsLayout.proprio``), then the goal for the next reference frame, 24 values per body
+(layout in :mod:`omnigrasp.kernels.imitation`): 778 + 1248 = 2026 values.
+
+Reward (PHC's definition, :func:`imitation_reward`):
+r = 0.5·e^{−100·Δp²} + 0.3·e^{−10·Δθ²} + 0.1·e^{−0.1·Δv²} + 0.1·e^{−0.1·Δω²}, where
+Δp² = mean over the 52 bodies and the 3 axes of (p̂ − p)² [m²] (so mean_b ‖p̂_b − p_b‖² / 3),
+Δθ² = mean over bodies of the squared angle of q̂_b·q_b⁻¹ [rad²], Δv² and Δω² like Δp² for body-origin
+linear velocities [m²/s²] and angular velocities [rad²/s²]; all in the world frame.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import torch
+import warp as wp
+from tensordict import TensorDict
+
+from .._paths import cache_dir
+from ..kernels.imitation import GOAL_VALUES_PER_BODY, compute_imitation_goal_kernel
+from ..kernels.observations import compute_proprioception_kernel
+from ..rotations import quat_apply, quat_conjugate, quat_mul, quat_to_axis_angle
+from ..sim import Scene, SceneCfg
+from .grasp_env import PDActionMap
+from .observations import ObsLayout
+
+__all__ = [
+    "IMITATION_ERROR_NAMES",
+    "ImitationEnv",
+    "ImitationEnvCfg",
+    "ImitationReward",
+    "ImitationRewardCfg",
+    "eval_imitation_env_cfg",
+    "imitation_reward",
+    "load_motion_lib",
+]
+
+IMITATION_ERROR_NAMES = ("e_g_mpjpe", "e_mpjpe", "e_acc", "e_vel")
+"""Per-frame tracking errors, all means over the 52 bodies [mm, mm, mm/frame², mm/frame]:
+global body position error ‖p − p̂‖, root-relative ‖(p − p_root) − (p̂ − p̂_root)‖, and the errors of the
+finite differences a_t = p_t − 2p_{t−1} + p_{t−2} and v_t = p_t − p_{t−1} of simulation minus reference."""
+
+
+@dataclass(kw_only=True)
+class ImitationRewardCfg:
+    """Weights and sharpness of the imitation reward terms (PHC / PULSE ref impl values)."""
+
+    w_pos: float = 0.5
+    """Weight of the body position term."""
+    w_rot: float = 0.3
+    """Weight of the body rotation term."""
+    w_vel: float = 0.1
+    """Weight of the linear velocity term."""
+    w_ang_vel: float = 0.1
+    """Weight of the angular velocity term."""
+    k_pos: float = 100.0
+    """Sharpness of the position term [1/m²]."""
+    k_rot: float = 10.0
+    """Sharpness of the rotation term [1/rad²]."""
+    k_vel: float = 0.1
+    """Sharpness of the linear velocity term [s²/m²]."""
+    k_ang_vel: float = 0.1
+    """Sharpness of the angular velocity term [s²/rad²]."""
+
+
+@dataclass(kw_only=True)
+class ImitationEnvCfg:
+    """The imitation task; defaults are PHC's training setting."""
+
+    num_envs: int = 4
+    """Parallel worlds."""
+    device: str = "cpu"
+    """Torch / Warp device."""
+    seed: int = 0
+    """Seed of the (clip, time) draws."""
+    scene: SceneCfg = field(default_factory=SceneCfg)
+    """Physics settings (its num_worlds / device are overridden by the two fields above)."""
+    motions: str = "procedural"
+    """Reference motions: "procedural" (the generated dexterous set), a folder of AMASS-format SMPL-X
+    ``.npz`` files, or a ``.pt`` written by ``MotionLib.save``."""
+    procedural_clips: int = 400
+    """Clips of the procedural set (400 clips of 5–15 s ≈ 1.1 h)."""
+    motion_seed: int = 0
+    """Seed of the procedural set."""
+    max_clips: int | None = None
+    """Use only the first clips of the motion data (a handful for quick runs)."""
+    reward: ImitationRewardCfg = field(default_factory=ImitationRewardCfg)
+    terminate_distance: float | None = 0.25
+    """Episode ends when a body is farther than this from its reference [m] (None: never)."""
+    terminate_on: str = "max"
+    """"max": the farthest body decides (training, PHC); "mean": the mean body distance (evaluation)."""
+    max_episode_length_s: float = 10.0
+    """Longest episode [s] (PHC: 300 steps at 30 Hz); a clip's end ends its episode sooner."""
+    start_margin_s: float = 2.0 / 30.0
+    """Start times are drawn from [0, duration − margin] so that at least this much clip is left [s]."""
+    object_park_xy: tuple[float, float] = (50.0, 0.0)
+    """Where the unused object rests on the ground, out of every clip's reach [m]."""
+    log_interval: int = 32
+    """Policy steps between emissions of episode statistics into ``extras["log"]``."""
+
+
+def eval_imitation_env_cfg(**overrides) -> ImitationEnvCfg:
+    """Evaluation setting (PHC / PULSE): a clip fails when the *mean* body distance exceeds 0.5 m; clips
+    play to their end (no episode limit)."""
+    base = {"terminate_distance": 0.5, "terminate_on": "mean", "max_episode_length_s": 1.0e6, "start_margin_s": 0.0}
+    return ImitationEnvCfg(**{**base, **overrides})
+
+
+@dataclass(frozen=True)
+class ImitationReward:
+    """Total reward [N] and its weighted terms {pos, rot, vel, ang_vel: [N]}."""
+
+    total: torch.Tensor
+    terms: dict[str, torch.Tensor]
+
+
+def imitation_reward(
+    *,
+    body_pos: torch.Tensor,
+    body_rot: torch.Tensor,
+    body_vel: torch.Tensor,
+    body_ang_vel: torch.Tensor,
+    ref_pos: torch.Tensor,
+    ref_rot: torch.Tensor,
+    ref_vel: torch.Tensor,
+    ref_ang_vel: torch.Tensor,
+    cfg: ImitationRewardCfg | None = None,
+) -> ImitationReward:
+    """PHC's imitation reward of N worlds from body states [N, B, 3|4] and their references (module doc).
+
+    Velocities are body-origin linear velocities [m/s] and angular velocities [rad/s], world frame.
+    """
+    cfg = cfg or ImitationRewardCfg()
+    dp2 = (ref_pos - body_pos).square().mean(dim=(-1, -2))
+    angle = quat_to_axis_angle(quat_mul(ref_rot, quat_conjugate(body_rot))).norm(dim=-1)
+    dth2 = angle.square().mean(dim=-1)
+    dv2 = (ref_vel - body_vel).square().mean(dim=(-1, -2))
+    dw2 = (ref_ang_vel - body_ang_vel).square().mean(dim=(-1, -2))
+    terms = {
+        "pos": cfg.w_pos * torch.exp(-cfg.k_pos * dp2),
+        "rot": cfg.w_rot * torch.exp(-cfg.k_rot * dth2),
+        "vel": cfg.w_vel * torch.exp(-cfg.k_vel * dv2),
+        "ang_vel": cfg.w_ang_vel * torch.exp(-cfg.k_ang_vel * dw2),
+    }
+    return ImitationReward(total=terms["pos"] + terms["rot"] + terms["vel"] + terms["ang_vel"], terms=terms)
+
+
+def load_motion_lib(
+    source: str = "procedural",
+    *,
+    device: str = "cpu",
+    procedural_clips: int = 400,
+    seed: int = 0,
+    max_clips: int | None = None,
+):
+    """A :class:`~omnigrasp.motion.MotionLib` from "procedural", a folder of AMASS ``.npz`` or a ``.pt`` file.
+
+    The procedural set is generated once per (seed, clip count) and cached (``MotionLib.save``) under
+    the omnigrasp cache folder; ``max_clips`` keeps the first clips only.
+    """
+    from ..motion import MotionLib, ProceduralMotionCfg, generate_procedural_motions, read_amass_folder
+
+    if source == "procedural":
+        pcfg = ProceduralMotionCfg(seed=seed, clip_count=procedural_clips)
+        key = hashlib.sha1(json.dumps(asdict(pcfg), sort_keys=True, default=str).encode()).hexdigest()[:12]
+        path = cache_dir() / "motions" / f"procedural_{seed}_{procedural_clips}_{key}.pt"
+        if path.is_file():
+            lib = MotionLib.load(path, device="cpu")
+        else:
+            lib = MotionLib(generate_procedural_motions(pcfg), device="cpu")
+            tmp = lib.save(path.with_suffix(".tmp"))
+            tmp.replace(path)
+        clips = [lib.clip(i) for i in range(lib.clip_count)]
+    else:
+        p = Path(source)
+        if p.is_file() and p.suffix == ".pt":
+            lib = MotionLib.load(p, device="cpu")
+            clips = [lib.clip(i) for i in range(lib.clip_count)]
+        elif p.is_dir():
+            result = read_amass_folder(p, progress=False)
+            if not result.clips:
+                reasons = "; ".join(f"{f.name}: {r}" for f, r in result.failures[:3])
+                raise ValueError(f"{p}: no readable AMASS .npz motion in the folder ({reasons or 'no .npz files'})")
+            clips = result.clips
+        else:
+            raise FileNotFoundError(
+                f"motions {source!r}: expected 'procedural', a folder of AMASS .npz files or a MotionLib .pt file"
+            )
+    if max_clips is not None:
+        clips = clips[:max_clips]
+    return MotionLib(clips, device=device)
+
+
+class ImitationEnv:
+    """rsl-rl ``VecEnv`` of motion imitation (duck-typed like :class:`~omnigrasp.rl.grasp_env.GraspEnv`).
+
+    Attributes read by tools: ``motion_lib``, ``clip_ids`` / ``clip_start_time`` [N] (the clip each world
+    plays and the time its episode started at), ``last_errors`` ({name: [N]} the tracking errors of the
+    last step, :data:`IMITATION_ERROR_NAMES`, before any reset), ``last_done`` / ``last_terminated`` [N]
+    and ``last_episode`` ({"success", "frames", *error names*: [N]}, NaN where no episode ended).
+    """
+
+    def __init__(self, cfg: ImitationEnvCfg | None = None, *, motion_lib=None):
+        self.cfg = cfg = cfg or ImitationEnvCfg()
+        if cfg.terminate_on not in ("max", "mean"):
+            raise ValueError(f"terminate_on must be 'max' or 'mean', got {cfg.terminate_on!r}")
+        self.num_envs = n = cfg.num_envs
+        self.device = dev = torch.device(cfg.device)
+        if motion_lib is None:
+            motion_lib = load_motion_lib(
+                cfg.motions, device=cfg.device, procedural_clips=cfg.procedural_clips, seed=cfg.motion_seed,
+                max_clips=cfg.max_clips,
+            )
+        if motion_lib.device != dev:
+            raise ValueError(f"motion_lib is on {motion_lib.device}, the env on {dev}; load it with device={cfg.device!r}")
+        self.motion_lib = motion_lib
+        scene_cfg = SceneCfg(**{**cfg.scene.__dict__, "num_worlds": n, "device": cfg.device, "contact_sensing": False})
+        if scene_cfg.fixed_root:
+            raise ValueError("ImitationEnv needs a free root (SceneCfg.fixed_root=False): the reference moves the pelvis")
+        self.scene = scene = Scene(scene_cfg)
+        self.spec = scene.spec
+        self.layout = ObsLayout()
+        nb = self.num_bodies = scene.HUMANOID_BODIES
+        self.goal_dim = GOAL_VALUES_PER_BODY * nb
+        self.num_obs = self.layout.proprio + self.goal_dim
+        self.action_map = PDActionMap(self.spec.dof_limits(), dev)
+        self.num_actions = self.spec.dof_count
+        self.dt = scene_cfg.policy_dt
+        self.max_episode_length = max(1, round(cfg.max_episode_length_s / self.dt))
+        self._rng = torch.Generator(device=dev)
+        self._rng.manual_seed(cfg.seed)
+
+        com = scene.model.body_com.numpy()[:nb].copy()
+        self._body_com_wp = wp.array(com, dtype=wp.vec3, device=scene.device)
+        self._body_com = torch.as_tensor(com, dtype=torch.float32, device=dev)
+        lib = motion_lib
+        w = lib.clip_duration.clamp_min(1e-6)
+        self._clip_cdf = torch.cumsum(w, 0) / w.sum()
+        self._clip_count = lib.clip_count
+        every = torch.ones(n, dtype=torch.bool, device=dev)
+        scene.set_table(every, present=False)
+        park = torch.zeros(7, device=dev)
+        park[0], park[1] = cfg.object_park_xy
+        park[2] = scene.objects[0].rest_height
+        park[6] = 1.0
+        self._object_park = park
+
+        # per-world buffers (allocated once)
+        self.clip_ids = torch.zeros(n, dtype=torch.long, device=dev)
+        self.clip_start_time = torch.zeros(n, device=dev)
+        self._episode_length = torch.zeros(n, dtype=torch.long, device=dev)
+        self._ref_pos = torch.zeros(n, nb, 3, device=dev)
+        self._ref_rot = torch.zeros(n, nb, 4, device=dev)
+        self._ref_vel = torch.zeros(n, nb, 3, device=dev)
+        self._ref_ang_vel = torch.zeros(n, nb, 3, device=dev)
+        self._ref_dof = torch.zeros(n, self.spec.dof_count, device=dev)
+        self._prev_pos = torch.zeros(n, 2, nb, 3, device=dev)
+        """Simulated body positions one and two steps ago."""
+        self._prev_ref = torch.zeros(n, 2, nb, 3, device=dev)
+        """Reference body positions one and two steps ago."""
+        self._err_sum = torch.zeros(n, len(IMITATION_ERROR_NAMES), device=dev)
+        self._err_count = torch.zeros(n, len(IMITATION_ERROR_NAMES), device=dev)
+        self._log_sums = torch.zeros(4, device=dev)
+        """Episodes, successes, and the sums of their E_g-mpjpe and E_mpjpe [mm] since the last log emission."""
+        self._steps_since_log = 0
+        self.episodes_finished = torch.zeros((), dtype=torch.long, device=dev)
+        self.reset_worlds(every)
+        self._load_reference(self.clip_start_time + self.dt)
+        self._obs = self._compute_obs()
+
+    # ------------------------------------------------------------------------------------------
+    # rsl-rl VecEnv contract
+    @property
+    def episode_length_buf(self) -> torch.Tensor:
+        """Current episode length of every world [N] (writable: rsl-rl may assign random lengths)."""
+        return self._episode_length
+
+    @episode_length_buf.setter
+    def episode_length_buf(self, value: torch.Tensor) -> None:
+        self._episode_length.copy_(value.to(self._episode_length))
+
+    def get_observations(self) -> TensorDict:
+        return self._obs
+
+    def step(self, actions: torch.Tensor) -> tuple[TensorDict, torch.Tensor, torch.Tensor, dict]:
+        cfg, scene = self.cfg, self.scene
+        scene.pd_targets.copy_(self.action_map(actions))
+        scene.simulate()
+        self._episode_length += 1
+        steps = self._episode_length
+
+        # the reference frame the goal aimed at is the reference now
+        pos, rot = scene.body_pos, scene.body_rot
+        reward = imitation_reward(
+            body_pos=pos,
+            body_rot=rot,
+            body_vel=self.body_origin_velocity(),
+            body_ang_vel=scene.body_ang_vel,
+            ref_pos=self._ref_pos,
+            ref_rot=self._ref_rot,
+            ref_vel=self._ref_vel,
+            ref_ang_vel=self._ref_ang_vel,
+            cfg=cfg.reward,
+        )
+        dist = (pos - self._ref_pos).norm(dim=-1)
+        errors = self._frame_errors(pos, dist)
+        self.last_errors = errors
+
+        if cfg.terminate_distance is None:
+            terminated = torch.zeros_like(steps, dtype=torch.bool)
+        else:
+            d = dist.amax(dim=-1) if cfg.terminate_on == "max" else dist.mean(dim=-1)
+            terminated = d > cfg.terminate_distance
+        t_now = self.clip_start_time + steps.float() * self.dt
+        clip_end = t_now + self.dt > self.motion_lib.clip_duration[self.clip_ids] + 1e-4
+        time_out = (clip_end | (steps >= self.max_episode_length)) & ~terminated
+        done = terminated | time_out
+        self._finish_episodes(done, terminated)
+
+        log = {f"/reward/{k}": v.mean() for k, v in reward.terms.items()}
+        log["/reward/total"] = reward.total.mean()
+        log["/imitation/e_g_mpjpe_mm"] = errors["e_g_mpjpe"].mean()
+        log["/imitation/e_mpjpe_mm"] = errors["e_mpjpe"].mean()
+        log["/imitation/max_body_error_m"] = dist.amax(dim=-1).mean()
+        log["/imitation/terminated_rate"] = terminated.float().mean()
+        self._steps_since_log += 1
+        if self._steps_since_log >= cfg.log_interval:
+            s = self._log_sums
+            episodes = s[0].clamp_min(1.0)
+            log["/imitation/episodes"] = s[0].clone()
+            log["/imitation/success_rate"] = s[1] / episodes
+            log["/imitation/episode_e_g_mpjpe_mm"] = s[2] / episodes
+            log["/imitation/episode_e_mpjpe_mm"] = s[3] / episodes
+            s.zero_()
+            self._steps_since_log = 0
+
+        self.reset_worlds(done)
+        self._prev_pos[:, 1].copy_(torch.where(done[:, None, None], self._prev_pos[:, 1], self._prev_pos[:, 0]))
+        self._prev_pos[:, 0].copy_(torch.where(done[:, None, None], self._prev_pos[:, 0], pos))
+        self._prev_ref[:, 1].copy_(torch.where(done[:, None, None], self._prev_ref[:, 1], self._prev_ref[:, 0]))
+        self._prev_ref[:, 0].copy_(torch.where(done[:, None, None], self._prev_ref[:, 0], self._ref_pos))
+        self._load_reference(self.clip_start_time + (self._episode_length.float() + 1.0) * self.dt)
+        self._obs = self._compute_obs()
+        extras = {"time_outs": time_out, "log": log}
+        return self._obs, reward.total, done, extras
+
+    # ------------------------------------------------------------------------------------------
+    # episodes
+    def sample_starts(self) -> tuple[torch.Tensor, torch.Tensor]:
+        """Random (clip, start time) for every world [N]: clips weighted by duration (inverse-CDF draw, no
+        host sync), times uniform in [0, duration − start_margin_s]."""
+        n, dev = self.num_envs, self.device
+        u = torch.rand(n, generator=self._rng, device=dev)
+        ids = torch.searchsorted(self._clip_cdf, u, right=True).clamp_(max=self._clip_count - 1)
+        span = (self.motion_lib.clip_duration[ids] - self.cfg.start_margin_s).clamp_min(0.0)
+        return ids, torch.rand(n, generator=self._rng, device=dev) * span
+
+    def reset_worlds(
+        self, mask: torch.Tensor, clip_ids: torch.Tensor | None = None, times: torch.Tensor | None = None
+    ) -> None:
+        """Start new episodes in the masked worlds by reference state initialisation (device work only).
+
+        Args:
+            mask: bool [N].
+            clip_ids, times: the clip [N] and start time [N] [s] of each world (rows of unmasked worlds are
+                ignored); None draws them (:meth:`sample_starts`).
+        """
+        scene = self.scene
+        if clip_ids is None or times is None:
+            clip_ids, times = self.sample_starts()
+        m = mask[:, None]
+        self.clip_ids.copy_(torch.where(mask, clip_ids.to(self.clip_ids), self.clip_ids))
+        self.clip_start_time.copy_(torch.where(mask, times.to(self.clip_start_time), self.clip_start_time))
+        f = self.motion_lib.sample_frame(self.clip_ids, self.clip_start_time)
+        q = scene.default_joint_q.clone()
+        q[:, 0:3] = f.root_pos
+        q[:, 3:7] = f.root_rot
+        q[:, scene.dof_q_slice] = f.dof_pos
+        q[:, scene.object_q_slice] = self._object_park
+        qd = torch.zeros_like(scene.default_joint_qd)
+        # Newton's free joint: linear velocity of the root's centre of mass, angular velocity, world axes
+        com = quat_apply(f.root_rot, self._body_com[0].expand_as(f.root_pos))
+        qd[:, 0:3] = f.root_vel + torch.cross(f.root_ang_vel, com, dim=-1)
+        qd[:, 3:6] = f.root_ang_vel
+        qd[:, scene.dof_qd_slice] = f.dof_vel
+        scene.reset_worlds(mask, joint_q=q, joint_qd=qd)
+        scene.pd_targets.copy_(torch.where(m, f.dof_pos, scene.pd_targets))
+        self._episode_length.masked_fill_(mask, 0)
+        m4 = mask[:, None, None, None]
+        self._prev_pos.copy_(torch.where(m4, f.body_pos[:, None].expand_as(self._prev_pos), self._prev_pos))
+        self._prev_ref.copy_(torch.where(m4, f.body_pos[:, None].expand_as(self._prev_ref), self._prev_ref))
+        self._err_sum.masked_fill_(m, 0.0)
+        self._err_count.masked_fill_(m, 0.0)
+
+    def start_clips(self, clip_ids: torch.Tensor, times: torch.Tensor | None = None) -> None:
+        """Restart every world at the given clips [N] (from ``times`` [N] [s], default their first frame)."""
+        every = torch.ones(self.num_envs, dtype=torch.bool, device=self.device)
+        clip_ids = torch.as_tensor(clip_ids, dtype=torch.long, device=self.device)
+        times = torch.zeros(self.num_envs, device=self.device) if times is None else times.to(self.device)
+        self.reset_worlds(every, clip_ids, times)
+        self._load_reference(self.clip_start_time + self.dt)
+        self._obs = self._compute_obs()
+
+    def _load_reference(self, times: torch.Tensor) -> None:
+        """The reference frame every world's goal aims at (the state one policy step ahead)."""
+        f = self.motion_lib.sample_frame(self.clip_ids, times)
+        self._ref_pos.copy_(f.body_pos)
+        self._ref_rot.copy_(f.body_rot)
+        self._ref_vel.copy_(f.body_vel)
+        self._ref_ang_vel.copy_(f.body_ang_vel)
+        self._ref_dof.copy_(f.dof_pos)
+
+    def _frame_errors(self, pos: torch.Tensor, dist: torch.Tensor) -> dict[str, torch.Tensor]:
+        """This step's tracking errors [N] (:data:`IMITATION_ERROR_NAMES`), accumulated per episode."""
+        ref = self._ref_pos
+        local = ((pos - pos[:, :1]) - (ref - ref[:, :1])).norm(dim=-1)
+        p1, p2 = self._prev_pos[:, 0], self._prev_pos[:, 1]
+        r1, r2 = self._prev_ref[:, 0], self._prev_ref[:, 1]
+        vel = ((pos - p1) - (ref - r1)).norm(dim=-1)
+        acc = ((pos - 2.0 * p1 + p2) - (ref - 2.0 * r1 + r2)).norm(dim=-1)
+        errors = {
+            "e_g_mpjpe": 1000.0 * dist.mean(dim=-1),
+            "e_mpjpe": 1000.0 * local.mean(dim=-1),
+            "e_acc": 1000.0 * acc.mean(dim=-1),
+            "e_vel": 1000.0 * vel.mean(dim=-1),
+        }
+        steps = self._episode_length
+        valid = torch.stack([torch.ones_like(steps, dtype=torch.bool)] * 2 + [steps >= 2, steps >= 1], dim=-1)
+        values = torch.stack([errors[k] for k in IMITATION_ERROR_NAMES], dim=-1)
+        self._err_sum += torch.where(valid, values, 0.0)
+        self._err_count += valid.float()
+        return errors
+
+    def _finish_episodes(self, done: torch.Tensor, terminated: torch.Tensor) -> None:
+        """Per-episode means of the errors and success (= reached its end without drifting) of ended episodes."""
+        nan = torch.full_like(self.clip_start_time, float("nan"))
+        means = self._err_sum / self._err_count.clamp_min(1.0)
+        episode = {k: torch.where(done, means[:, i], nan) for i, k in enumerate(IMITATION_ERROR_NAMES)}
+        success = (done & ~terminated).float()
+        episode["success"] = torch.where(done, success, nan)
+        episode["frames"] = torch.where(done, self._episode_length.float(), nan)
+        self.last_episode = episode
+        self.last_done = done
+        self.last_terminated = terminated
+        d = done.float()
+        sums = torch.stack(
+            [d.sum(), (success * d).sum(), (means[:, 0] * d).sum(), (means[:, 1] * d).sum()]
+        )
+        self._log_sums += sums
+        self.episodes_finished += done.sum()
+
+    # ------------------------------------------------------------------------------------------
+    # state and observations
+    def body_origin_velocity(self) -> torch.Tensor:
+        """Linear velocities of the body origins [N, 52, 3] [m/s] from the solver's centre-of-mass velocities."""
+        scene = self.scene
+        r = quat_apply(scene.body_rot, self._body_com.expand_as(scene.body_pos))
+        return scene.body_lin_vel - torch.cross(scene.body_ang_vel, r, dim=-1)
+
+    def reference_frame(self) -> dict[str, torch.Tensor]:
+        """The reference frame the current goal aims at: body ``pos``, ``rot``, ``vel``, ``ang_vel`` [N, 52, ·]
+        and the hinge angles ``dof_pos`` [N, 153]."""
+        return {
+            "pos": self._ref_pos, "rot": self._ref_rot, "vel": self._ref_vel, "ang_vel": self._ref_ang_vel,
+            "dof_pos": self._ref_dof,
+        }
+
+    def reference_actions(self) -> torch.Tensor:
+        """Actions [N, 153] whose PD targets are the hinge angles of the frame the goal aims at (a kinematic
+        tracker: the target of a behaviour-cloning warm start, not a balancing controller)."""
+        return self.action_map.inverse(self._ref_dof)
+
+    def _compute_obs(self) -> TensorDict:
+        scene, n = self.scene, self.num_envs
+        bpw = scene.bodies_per_world
+        body_q = scene.state_0.body_q.reshape((n, bpw))
+        body_qd = scene.state_0.body_qd.reshape((n, bpw))
+        proprio = torch.empty((n, self.layout.proprio), dtype=torch.float32, device=self.device)
+        goal = torch.empty((n, self.goal_dim), dtype=torch.float32, device=self.device)
+        wp.launch(
+            compute_proprioception_kernel,
+            dim=(n, self.num_bodies),
+            inputs=[body_q, body_qd, self.num_bodies],
+            outputs=[wp.from_torch(proprio)],
+            device=scene.device,
+        )
+        wp.launch(
+            compute_imitation_goal_kernel,
+            dim=(n, self.num_bodies),
+            inputs=[
+                body_q,
+                body_qd,
+                self._body_com_wp,
+                wp.from_torch(self._ref_pos),
+                wp.from_torch(self._ref_rot),
+                wp.from_torch(self._ref_vel),
+                wp.from_torch(self._ref_ang_vel),
+            ],
+            outputs=[wp.from_torch(goal)],
+            device=scene.device,
+        )
+        policy = torch.cat([proprio, goal], dim=-1)
+        return TensorDict({"policy": policy, "critic": policy}, batch_size=[n], device=self.device)
+
+    def close(self) -> None:
+        """Nothing to release explicitly (buffers are freed with the env)."""

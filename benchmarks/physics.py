@@ -130,6 +130,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--iterations", type=int, default=None, help="constraint-solver iterations")
     p.add_argument("--ls-iterations", type=int, default=None, help="line-search iterations")
     p.add_argument("--no-self-collision", action="store_true", help="disable humanoid self-collision")
+    p.add_argument("--nconmax", type=int, default=None, help="contacts per world (default: derived from the model)")
+    p.add_argument("--njmax", type=int, default=None, help="constraint rows per world (default: derived)")
     p.add_argument("--json", action="store_true", help="print JSON lines instead of text")
     p.add_argument("--profile", action="store_true", help="also time every kernel (CUDA only, first --envs size)")
 
@@ -144,6 +146,10 @@ def run_from_args(args) -> list[dict]:
         overrides["ls_iterations"] = args.ls_iterations
     if args.no_self_collision:
         overrides["self_collision"] = False
+    if args.nconmax is not None:
+        overrides["nconmax"] = args.nconmax
+    if args.njmax is not None:
+        overrides["njmax"] = args.njmax
     results = []
     for n in args.envs:
         r = run_physics_bench(n, args.steps, args.device, **overrides)

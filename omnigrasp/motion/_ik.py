@@ -42,30 +42,6 @@ def yaw_matrix(yaw: torch.Tensor) -> torch.Tensor:
     return torch.stack((c, -s, z, s, c, z, z, z, o), dim=-1).reshape(*yaw.shape, 3, 3)
 
 
-def matrix_to_quat(m: torch.Tensor) -> torch.Tensor:
-    """Unit quaternions [..., 4] (xyzw, w ≥ 0) of rotation matrices [..., 3, 3]."""
-    m00, m11, m22 = m[..., 0, 0], m[..., 1, 1], m[..., 2, 2]
-    cand = torch.stack(
-        (
-            1.0 + m00 + m11 + m22,  # w largest
-            1.0 + m00 - m11 - m22,  # x largest
-            1.0 - m00 + m11 - m22,  # y largest
-            1.0 - m00 - m11 + m22,  # z largest
-        ),
-        dim=-1,
-    )
-    k = cand.argmax(-1, keepdim=True)
-    r = cand.gather(-1, k).clamp_min(1e-12).sqrt()  # 2·|largest component|
-    q_w = torch.stack((m[..., 2, 1] - m[..., 1, 2], m[..., 0, 2] - m[..., 2, 0], m[..., 1, 0] - m[..., 0, 1], cand[..., 0]), -1)
-    q_x = torch.stack((cand[..., 1], m[..., 0, 1] + m[..., 1, 0], m[..., 0, 2] + m[..., 2, 0], m[..., 2, 1] - m[..., 1, 2]), -1)
-    q_y = torch.stack((m[..., 0, 1] + m[..., 1, 0], cand[..., 2], m[..., 1, 2] + m[..., 2, 1], m[..., 0, 2] - m[..., 2, 0]), -1)
-    q_z = torch.stack((m[..., 0, 2] + m[..., 2, 0], m[..., 1, 2] + m[..., 2, 1], cand[..., 3], m[..., 1, 0] - m[..., 0, 1]), -1)
-    q = torch.stack((q_w, q_x, q_y, q_z), dim=-2).gather(-2, k[..., None].expand(*k.shape[:-1], 1, 4)).squeeze(-2)
-    q = q / (2.0 * r)
-    q = torch.where(q[..., 3:] < 0, -q, q)
-    return q / q.norm(dim=-1, keepdim=True)
-
-
 class MatrixKinematics:
     """Whole-body forward kinematics of a :class:`HumanoidSpec` with rotation matrices (same result as
     :class:`omnigrasp.sim.HumanoidKinematics`, faster on the CPU)."""
@@ -126,6 +102,25 @@ def chain_forward(
     return torch.stack(pos, 1), torch.stack(mats, 1), torch.stack(axes, 1), end
 
 
+def swivel_target(
+    root: torch.Tensor, a: torch.Tensor, b: torch.Tensor, target: torch.Tensor, prefer: torch.Tensor
+) -> torch.Tensor:
+    """Where the middle joint (elbow, knee) of a two-link chain should be for the end to reach ``target``.
+
+    The middle joint lies on a circle about the root→target axis (link lengths root–mid ``a`` and mid–end
+    ``b`` [B]); of that circle the point nearest the ``prefer`` direction [B, 3] is taken (elbow down
+    and out, knee forward). Targets out of reach are pulled in to 99.9 % of the reach.
+    """
+    axis = target - root
+    d = axis.norm(dim=-1).clamp(min=(a - b).abs() + 1e-4, max=0.999 * (a + b))
+    u = axis / axis.norm(dim=-1, keepdim=True).clamp_min(1e-9)
+    along = (a * a - b * b + d * d) / (2.0 * d)
+    radius = (a * a - along * along).clamp_min(0.0).sqrt()
+    v = prefer - (prefer * u).sum(-1, keepdim=True) * u
+    v = v / v.norm(dim=-1, keepdim=True).clamp_min(1e-6)
+    return root + u * along[:, None] + v * radius[:, None]
+
+
 def solve_chain_ik(
     base_pos: torch.Tensor,
     base_mat: torch.Tensor,
@@ -138,18 +133,22 @@ def solve_chain_ik(
     upper: torch.Tensor,
     q_ref: torch.Tensor,
     *,
+    mid_target: torch.Tensor | None = None,
+    mid_weight: float = 0.3,
     iters: int = 10,
     damping: float = 1e-4,
-    reg: float = 1e-4,
+    reg: float = 1e-3,
     max_step: float = 0.35,
-) -> tuple[torch.Tensor, torch.Tensor]:
+) -> torch.Tensor:
     """Hinge angles that put a chain's end point on ``target`` [B, 3], by damped least squares.
 
     Each iteration solves (JᵀJ + λ·I)·Δ = Jᵀ·e + reg·(q_ref − q), λ = damping + reg + 0.05·|e|², over the
     ``active`` hinges (flat indices 3·joint + axis), limits each step to ``max_step`` [rad] and clamps to
-    [lower, upper] ([B, 3m] [rad]). ``reg`` pulls redundant directions (the knee's or elbow's swivel)
-    toward ``q_ref``; the error-dependent damping keeps out-of-reach targets stable. Inactive hinges keep
-    their ``q0`` values. Returns the angles [B, m, 3] and the remaining error [B] [m].
+    [lower, upper] ([B, 3m] [rad]). With ``mid_target`` [B, 3] the origin of the second joint (elbow,
+    knee) is also pulled there with weight ``mid_weight`` (see :func:`swivel_target`), which fixes the
+    chain's swivel; ``reg`` pulls any other redundant direction toward ``q_ref``; the error-dependent
+    damping keeps out-of-reach targets stable. Inactive hinges keep their ``q0`` values. Returns the
+    angles [B, m, 3].
     """
     b, m = q0.shape[0], q0.shape[1]
     q = q0.reshape(b, 3 * m).clone()
@@ -159,16 +158,23 @@ def solve_chain_ik(
     eye = torch.eye(len(active), dtype=q.dtype, device=q.device)
     joint_of = torch.tensor([a // 3 for a in active], device=q.device)
     axis_of = torch.tensor([a % 3 for a in active], device=q.device)
+    moves_mid = (joint_of < 1).to(q.dtype)[None, :, None]  # only hinges of the first joint move the second's origin
+    w = mid_weight**0.5
     for _ in range(iters):
         jp, _, axes, end = chain_forward(base_pos, base_mat, offsets, q.reshape(b, m, 3), end_offset)
         err = target - end
-        cols = torch.cross(axes[:, joint_of, axis_of], (end[:, None] - jp[:, joint_of]), dim=-1)  # [B, n, 3]
-        jac = cols.transpose(1, 2)  # [B, 3, n]
+        ax = axes[:, joint_of, axis_of]
+        cols = torch.cross(ax, end[:, None] - jp[:, joint_of], dim=-1)  # [B, n, 3]
         qa = q[:, idx]
         lam = damping + reg + 0.05 * err.square().sum(-1)
-        lhs = cols @ jac + lam[:, None, None] * eye
-        rhs = (cols @ err[..., None])[..., 0] + reg * (ref - qa)
+        lhs = cols @ cols.transpose(1, 2)
+        rhs = (cols @ err[..., None])[..., 0]
+        if mid_target is not None:
+            mid_cols = w * moves_mid * torch.cross(ax, jp[:, 1:2] - jp[:, joint_of], dim=-1)
+            lhs = lhs + mid_cols @ mid_cols.transpose(1, 2)
+            rhs = rhs + (mid_cols @ (w * (mid_target - jp[:, 1]))[..., None])[..., 0]
+        lhs = lhs + lam[:, None, None] * eye
+        rhs = rhs + reg * (ref - qa)
         step = torch.linalg.solve(lhs, rhs).clamp(-max_step, max_step)
         q[:, idx] = torch.minimum(torch.maximum(qa + step, lo), hi)
-    _, _, _, end = chain_forward(base_pos, base_mat, offsets, q.reshape(b, m, 3), end_offset)
-    return q.reshape(b, m, 3), (target - end).norm(dim=-1)
+    return q.reshape(b, m, 3)

@@ -2,17 +2,20 @@
 
 The generator describes a motion by what a person controls: where the feet stand, where the centre of
 mass goes, the trunk posture, where the hands reach, where the eyes look, how the fingers close. This
-module turns those channels into the humanoid's root pose and 153 hinge angles, every frame at once:
+module turns those channels into the humanoid's root pose and 153 hinge angles. Each frame:
 
 1. pelvis rotation from heading, pitch and roll; spine, collar, neck and head angles from the posture
    and the gaze target;
-2. legs by damped least squares (hip 3 hinges + knee flexion) so each ankle sits on its foot target,
-   ankles analytically so each foot lies flat at its yaw; the pelvis is lowered (smoothly) wherever a leg
-   would have to stretch beyond 99.7 % of its length;
-3. arms by damped least squares (shoulder 3 hinges + elbow flexion) so the grasp point in front of each
-   palm reaches a blend of its idle position and the reach target;
-4. the whole-body centre of mass by forward kinematics, and the pelvis moved horizontally so the centre
-   of mass lands on its target (over the support feet); steps 2–4 repeat until it settles.
+2. legs by damped least squares (hip 3 hinges + knee flexion, knee pointing along the foot) so each
+   ankle sits on its foot target, ankles analytically so each foot lies flat at its yaw; the pelvis is
+   lowered (smoothly) wherever a leg would have to stretch beyond 99.7 % of its length;
+3. arms by damped least squares (shoulder 3 hinges + elbow flexion, elbow down and out) so the grasp
+   point in front of each palm reaches a blend of its idle position and the reach target;
+4. the whole-body centre of mass by forward kinematics, the pelvis moved horizontally so it lands on
+   its target (over the support feet), and steps 2–3 again.
+
+Frames are solved in time order, many clips side by side, each frame starting from the one before, so
+the angles are continuous and a few iterations per frame suffice.
 
 Angles of left-side joints are given in the left convention; right-side ones are their mirror images
 ((x, y, z) → (−x, y, −z)), so one set of ranges and templates serves both sides.
@@ -28,17 +31,20 @@ import torch
 from ..rotations import normalize, quat_from_yaw, quat_mul, quat_to_matrix
 from ..sim import HumanoidSpec
 from ._geometry import BodyGeometry
-from ._ik import MatrixKinematics, chain_forward, matrix_to_euler_xyz, solve_chain_ik, yaw_matrix
+from ._ik import MatrixKinematics, chain_forward, matrix_to_euler_xyz, solve_chain_ik, swivel_target, yaw_matrix
 from ._synergies import MIRROR_SIGN, hand_dof_indices
 
 _D = math.pi / 180.0
 
 # Natural ranges used by the generator [deg], left convention, per axis (x, y, z). The humanoid's own body
-# hinge limits are ±180°; these keep generated poses human.
+# hinge limits are ±180°; these keep generated poses human. The shoulder's are wide on purpose: its x-y-z
+# chart locks at y = ±90° (humeral twist) and tight x / z limits near there make the solution flip
+# branches, so x and z are wide, y stays well off the lock, and the elbow swivel target keeps arm poses
+# natural.
 HIP_RANGE = ((-30.0, 45.0), (-125.0, 25.0), (-35.0, 35.0))
 KNEE_RANGE = ((0.0, 0.0), (0.0, 140.0), (0.0, 0.0))
-ANKLE_RANGE = ((-30.0, 30.0), (-45.0, 45.0), (-30.0, 30.0))
-SHOULDER_RANGE = ((-100.0, 110.0), (-80.0, 80.0), (-115.0, 60.0))
+ANKLE_RANGE = ((-35.0, 35.0), (-45.0, 45.0), (-35.0, 35.0))
+SHOULDER_RANGE = ((-170.0, 170.0), (-65.0, 65.0), (-130.0, 80.0))
 ELBOW_RANGE = ((0.0, 0.0), (0.0, 0.0), (-145.0, -3.0))
 WRIST_RANGE = ((-55.0, 55.0), (-110.0, 35.0), (-25.0, 25.0))
 
@@ -103,10 +109,8 @@ def smooth_min(a: torch.Tensor, b: torch.Tensor, k: float) -> torch.Tensor:
 class Poser:
     """Solves :class:`PoseChannels` into root poses and hinge angles for a :class:`HumanoidSpec`."""
 
-    def __init__(self, spec: HumanoidSpec, *, outer_iters: int = 3, ik_iters: tuple[int, int] = (8, 4)):
+    def __init__(self, spec: HumanoidSpec):
         self.spec = spec
-        self.outer_iters = outer_iters
-        self.ik_iters = ik_iters  # first pass, later (warm-started) passes
         self.fk = MatrixKinematics(spec)
         self.geo = BodyGeometry.from_spec(spec)
         bi = spec.body_index
@@ -152,43 +156,68 @@ class Poser:
         return (c * self.geo.mass[:, None]).sum(1) / self.geo.mass.sum()
 
     # ---- the solve ------------------------------------------------------------------------------
-    def solve(self, ch: PoseChannels) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        """Root positions [F, 3], root rotations [F, 4] and hinge angles [F, 153] of the channels' frames."""
-        f = ch.base_yaw.shape[0]
-        dof = torch.zeros(f, self.spec.dof_count)
+    FIRST_PASSES = (8, 8, 8, 8)
+    """DLS iterations per pass on the first frame (a cold start; centre-of-mass correction between passes)."""
+    NEXT_PASSES = (2, 2)
+    """DLS iterations per pass on later frames, warm-started from the frame before."""
+    RAISE_RELAX = 0.001
+    """How fast the pelvis raise for folded legs relaxes, per pass [m]."""
+
+    def solve(self, ch: PoseChannels, lengths: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Root positions [C, T, 3], rotations [C, T, 4] and hinge angles [C, T, 153] of C clips.
+
+        ``ch`` holds [C, T, ...] channels, ``lengths`` [C] the frame count of each clip, in descending order
+        (frames past a clip's length are ignored). Frames are solved in time order, all clips side by side:
+        each frame starts from the previous frame's solution, so joint angles stay continuous (no jumps
+        between equivalent inverse-kinematics solutions) and a couple of iterations per frame suffice.
+        """
+        c_count, t_count = ch.base_yaw.shape
+        if bool((lengths[1:] > lengths[:-1]).any()):
+            raise ValueError("Poser.solve needs clips sorted by descending length")
         tilt = ch.pelvis_tilt
         root_rot = normalize(
             quat_mul(
-                quat_mul(quat_from_yaw(ch.base_yaw + tilt[:, 0]), axis_quat(tilt[:, 1], 1)), axis_quat(tilt[:, 2], 0)
+                quat_mul(quat_from_yaw(ch.base_yaw + tilt[..., 0]), axis_quat(tilt[..., 1], 1)), axis_quat(tilt[..., 2], 0)
             )
         )
         root_mat = quat_to_matrix(root_rot)
+        dof = torch.zeros(c_count, t_count, self.spec.dof_count)
         for k, name in enumerate(("Torso", "Spine", "Chest")):
-            dof[:, self._dof(name)] = ch.spine * SPINE_SHARE[k]
+            dof[..., self._dof(name)] = ch.spine * SPINE_SHARE[k]
         for s, side in enumerate("LR"):
-            dof[:, self._dof(f"{side}_Thorax")] = ch.thorax[:, s] * (self.mirror if s else 1.0)
-            dof[:, self.hand_dofs[s]] = ch.hands[:, s] * (self.mirror.repeat(15) if s else 1.0)
-        # first guess: the pelvis sits over the centre-of-mass target, shifted as in the rest pose
-        rest_com_offset = torch.tensor([0.027, 0.003])
-        root_pos = torch.cat([ch.com_target + rest_com_offset, ch.pelvis_height[:, None]], dim=-1)
-        leg_q = torch.zeros(2 * f, 2, 3)
-        leg_q[:, 1, 1] = 0.3
-        arm_q = None
-        raise_z = torch.zeros(f)
-        for it in range(self.outer_iters + 1):
-            iters = self.ik_iters[0] if it == 0 else self.ik_iters[1]
-            root_pos = self._cap_height(root_pos, root_mat, ch, raise_z)
-            leg_q, sunk = self._legs(root_pos, root_mat, ch, leg_q, dof, iters)
-            chest_pos, chest_mat = self._chest(root_pos, root_mat, dof)
-            self._gaze(chest_pos, chest_mat, ch, dof)
-            arm_q = self._arms(chest_pos, chest_mat, ch, dof, arm_q, iters)
-            if it == self.outer_iters:
-                break
-            # a leg at its hip limit leaves its foot below the target: raise the pelvis by that much
-            raise_z = raise_z + sunk
-            com = self.center_of_mass(root_pos, root_mat, dof)
-            root_pos = root_pos.clone()
-            root_pos[:, :2] += ch.com_target - com[:, :2]
+            dof[..., self._dof(f"{side}_Thorax")] = ch.thorax[:, :, s] * (self.mirror if s else 1.0)
+            dof[..., self.hand_dofs[s]] = ch.hands[:, :, s] * (self.mirror.repeat(15) if s else 1.0)
+        root_pos = torch.zeros(c_count, t_count, 3)
+        # state carried from frame to frame (clip-major): leg and arm angles, pelvis offset from the CoM target
+        leg_q = torch.zeros(c_count, 2, 2, 3)
+        leg_q[..., 1, 1] = 0.3
+        arm_q = torch.zeros(c_count, 2, 3, 3)
+        offset = torch.tensor([0.027, 0.003]).expand(c_count, 2).clone()  # pelvis − CoM in the rest pose
+        raise_z = torch.zeros(c_count)
+        fields = PoseChannels.__dataclass_fields__
+        for t in range(t_count):
+            n = int((lengths > t).sum())
+            c = PoseChannels(**{k: getattr(ch, k)[:n, t] for k in fields})
+            rm, d = root_mat[:n, t], dof[:n, t]
+            lq = leg_q[:n].transpose(0, 1).reshape(2 * n, 2, 3)
+            aq = None if t == 0 else arm_q[:n].transpose(0, 1).reshape(2 * n, 3, 3)
+            off, rz = offset[:n], raise_z[:n]
+            passes = self.FIRST_PASSES if t == 0 else self.NEXT_PASSES
+            for p, iters in enumerate(passes):
+                rp = self._cap_height(torch.cat([c.com_target + off, c.pelvis_height[:, None]], -1), rm, c, rz)
+                lq, sunk = self._legs(rp, rm, c, lq, d, iters)
+                chest_pos, chest_mat = self._chest(rp, rm, d)
+                self._gaze(chest_pos, chest_mat, c, d)
+                aq = self._arms(chest_pos, chest_mat, c, d, aq, iters)
+                if p < len(passes) - 1:
+                    com = self.center_of_mass(rp, rm, d)
+                    off = off + c.com_target - com[:, :2]
+                    # a leg at its hip limit leaves its foot below the target: raise the pelvis by that much
+                    rz = (rz + sunk - self.RAISE_RELAX).clamp_min(0.0)
+            root_pos[:n, t] = rp
+            leg_q[:n] = lq.reshape(2, n, 2, 3).transpose(0, 1)
+            arm_q[:n] = aq.reshape(2, n, 3, 3).transpose(0, 1)
+            offset[:n], raise_z[:n] = off, rz
         return root_pos, root_rot, dof
 
     def _cap_height(self, root_pos: torch.Tensor, root_mat: torch.Tensor, ch: PoseChannels, raise_z: torch.Tensor) -> torch.Tensor:
@@ -217,7 +246,15 @@ class Poser:
         ref[:, 0, 1] = -ch.pelvis_tilt[:, 1].repeat(2)
         ref[:, 0, 2] = wrap_to_pi(torch.cat([ch.foot_yaw[:, 0] - pelvis_yaw, ch.foot_yaw[:, 1] - pelvis_yaw]))
         ref[:, 1, 1] = 0.2
-        q, _ = solve_chain_ik(base_pos, base_mat, offsets, end, target, q0, [0, 1, 2, 4], lo, hi, ref, iters=iters)
+        # knees point along their foot, slightly outward
+        hip = base_pos + (base_mat @ offsets[:, 0, :, None])[..., 0]
+        yaw = torch.cat([ch.foot_yaw[:, 0], ch.foot_yaw[:, 1]])
+        out = torch.cat([torch.ones(f), -torch.ones(f)])
+        prefer = torch.stack([torch.cos(yaw) - 0.15 * out * torch.sin(yaw), torch.sin(yaw) + 0.15 * out * torch.cos(yaw), torch.zeros_like(yaw)], -1)
+        knee = swivel_target(hip, offsets[:, 1].norm(dim=-1), end.norm(dim=-1), target, prefer)
+        q = solve_chain_ik(
+            base_pos, base_mat, offsets, end, target, q0, [0, 1, 2, 4], lo, hi, ref, mid_target=knee, mid_weight=0.05, reg=1e-4, iters=iters
+        )
         _, jmat, _, ankle_pos = chain_forward(base_pos, base_mat, offsets, q, end)
         sunk = (target[:, 2] - ankle_pos[:, 2]).clamp_min(0.0).reshape(2, f).amax(0)
         flat = yaw_matrix(torch.cat([ch.foot_yaw[:, 0], ch.foot_yaw[:, 1]]))
@@ -269,14 +306,27 @@ class Poser:
             offsets = self.arm_offsets.repeat_interleave(f, 0)[rows]
             end = self.grasp_point.repeat_interleave(f, 0)[rows]
             bp, bm = base_pos[rows], base_mat[rows]
-            _, _, _, idle_end = chain_forward(bp, bm, offsets, idle[rows], end)
+            idle_jp, _, _, idle_end = chain_forward(bp, bm, offsets, idle[rows], end)
             target = torch.lerp(idle_end, torch.cat([ch.reach_target[:, 0], ch.reach_target[:, 1]])[rows], r[rows, None])
             q0 = idle[rows].clone()
             if q_prev is not None:
                 q0[:, :2] = q_prev[rows, :2]
             lo = self.arm_lo.repeat_interleave(f, 0)[rows]
             hi = self.arm_hi.repeat_interleave(f, 0)[rows]
-            q[rows], _ = solve_chain_ik(bp, bm, offsets, end, target, q0, [0, 1, 2, 5], lo, hi, idle[rows], iters=iters)
+            # elbows down and out (out = the chest's lateral axis on the arm's side); more out for hands
+            # above the shoulder, which keeps the humeral twist away from its lock (link lengths as in
+            # the idle pose: the wrist angles are the same)
+            shoulder, idle_elbow = idle_jp[:, 0], idle_jp[:, 1]
+            out = torch.cat([chest_mat[:, :, 1], -chest_mat[:, :, 1]])[rows]
+            above = ((target[:, 2] - shoulder[:, 2]) / 0.3).clamp(0.0, 1.0)[:, None]
+            prefer = torch.tensor([0.0, 0.0, -1.0]) * (1.0 - 0.7 * above) + (0.6 + 0.9 * above) * out
+            swivel = swivel_target(
+                shoulder, (idle_elbow - shoulder).norm(dim=-1), (idle_end - idle_elbow).norm(dim=-1), target, prefer
+            )
+            elbow = torch.lerp(idle_elbow, swivel, r[rows, None])
+            q[rows] = solve_chain_ik(
+                bp, bm, offsets, end, target, q0, [0, 1, 2, 5], lo, hi, idle[rows], mid_target=elbow, mid_weight=0.15, reg=1e-3, iters=iters
+            )
         for s, side in enumerate("LR"):
             sl = slice(s * f, (s + 1) * f)
             dof[:, self._dof(f"{side}_Shoulder")] = q[sl, 0]

@@ -35,7 +35,7 @@ _ARM_REACH = 0.5
 
 @dataclass(frozen=True, kw_only=True)
 class ProceduralMotionCfg:
-    """What :func:`generate_procedural_motions` makes."""
+    """What :func:`generate_procedural_motions` makes. Walking clips last at least 8 s."""
 
     seed: int = 0
     """Seed of the whole set (clip i uses the generator seeded with (seed, i))."""
@@ -47,12 +47,14 @@ class ProceduralMotionCfg:
     """Frame rate [Hz]."""
     kind_weights: tuple[float, ...] = (0.08, 0.22, 0.14, 0.14, 0.14, 0.18, 0.10)
     """Relative frequency of each of :data:`MOTION_KINDS`."""
+    kinds: tuple[str, ...] | None = None
+    """If set, clip i is of kind ``kinds[i % len(kinds)]`` instead of a draw by ``kind_weights``."""
     table_height: float = 0.76
     """Height of the table surface that reaches go down to [m]."""
-    walk_speed: tuple[float, float] = (0.3, 0.8)
+    walk_speed: tuple[float, float] = (0.3, 0.7)
     """Range of walking speeds [m/s]."""
-    chunk_frames: int = 60000
-    """Frames solved at once (bounds memory; the result does not depend on it)."""
+    batch_clips: int = 512
+    """Clips solved side by side (bounds memory; the result does not depend on it)."""
 
 
 # ---- samplers of the pieces of a motion (left-side convention; angles in rad) ---------------------------
@@ -86,8 +88,11 @@ def _gaze_ahead(rng) -> np.ndarray:
     return np.array([_u(rng, 1.5, 4.0), _u(rng, -1.0, 1.0), _u(rng, 0.9, 1.7)])
 
 
-def _reach_target(rng, sign: float, table: float) -> np.ndarray:
-    """A grasp-point target around the body (base frame) for the hand on side ``sign`` (+1 left, −1 right)."""
+def _reach_target(rng, sign: float, table: float, *, cross: bool = True) -> np.ndarray:
+    """A grasp-point target around the body (base frame) for the hand on side ``sign`` (+1 left, −1 right).
+
+    High targets stay on the hand's own side, clear of the head; ``cross=False`` keeps any target on the
+    hand's own side (while the other hand is reaching too)."""
     u = rng.random()
     if u < 0.4:
         z = table + _u(rng, 0.0, 0.2)
@@ -97,8 +102,9 @@ def _reach_target(rng, sign: float, table: float) -> np.ndarray:
         z = _u(rng, 1.45, 1.75)
     else:
         z = _u(rng, 0.3, table)
-    az = sign * _u(rng, -25, 100) * _D
-    rad = _u(rng, 0.32, 0.5 if z < table else 0.62)
+    high = z > 1.35
+    az = sign * _u(rng, 20 if high else (-25 if cross else 10), 100) * _D
+    rad = _u(rng, 0.36 if high else 0.32, 0.5 if z < table else 0.62)
     return np.array([_BODY_AHEAD + rad * math.cos(az), rad * math.sin(az), z])
 
 
@@ -108,17 +114,18 @@ _THETA = np.arange(0.0, 81.0, 5.0) * _D
 _DROP = np.arange(0.0, 0.41, 0.05)
 
 
-def _posture_for(targets: np.ndarray, signs: np.ndarray, height: float) -> np.ndarray:
+def _posture_for(targets: np.ndarray, signs: np.ndarray, height: float) -> tuple[np.ndarray, np.ndarray]:
     """Trunk posture that brings the shoulders within comfortable reach of the targets (base frame).
 
     A grid search over trunk pitch θ (hip hinge + spine) and pelvis drop on a rigid-trunk model: the hip
     centre moves back as the trunk leans and the knees bend (balance), the shoulder swings about it.
-    Returns the posture vector of :func:`_idle_posture`.
+    Returns the posture vector of :func:`_idle_posture` and the model's shoulder positions [n, 3].
     """
     th, dr = np.meshgrid(_THETA, _DROP, indexing="ij")
     th, dr = th.ravel(), dr.ravel()
     twist = float(np.clip(np.mean([0.5 * (math.atan2(t[1], t[0] - _BODY_AHEAD) - s * 0.35) for t, s in zip(targets, signs)]), -0.5, 0.5))
     cost = th + 2.5 * dr
+    shoulders = []
     for t, s in zip(targets, signs):
         hip = np.stack([_BODY_AHEAD - 0.04 - 0.2 * np.sin(th) - 0.3 * dr, np.zeros_like(th), height - 0.098 - dr], -1)
         sh = _SHOULDER * np.array([1.0, s, 1.0])
@@ -126,13 +133,14 @@ def _posture_for(targets: np.ndarray, signs: np.ndarray, height: float) -> np.nd
         z = -sh[0] * np.sin(th) + sh[2] * np.cos(th)
         c, si = math.cos(twist), math.sin(twist)
         rel = np.stack([c * x - si * sh[1], si * x + c * sh[1], z], -1)
+        shoulders.append(hip + rel)
         d = np.linalg.norm(t - (hip + rel), axis=-1)
         cost = cost + 6.0 * np.maximum(d - _ARM_REACH, 0.0)
     k = int(np.argmin(cost))
     theta, drop = th[k], dr[k]
     pelvis = min(0.6 * theta + 0.5 * drop, _pelvis_pitch_cap(drop))
     spine = min(theta + 0.5 * drop - pelvis, 50 * _D)
-    return np.array([drop, 0.3 * twist, pelvis, 0.0, 0.0, spine, 0.7 * twist])
+    return np.array([drop, 0.3 * twist, pelvis, 0.0, 0.0, spine, 0.7 * twist]), np.stack([sh[k] for sh in shoulders])
 
 
 def _pelvis_pitch_cap(drop: float) -> float:
@@ -246,13 +254,18 @@ class _ClipScript:
         """Shift the weight onto the stance foot, step with ``side``, land; returns the landing time."""
         rng = self.rng
         transfer = _u(rng, 0.3, 0.45) if quick else _u(rng, 0.35, 0.6)
+        # slow enough that the centre of mass moves at most ~0.8 m/s between far-apart feet
+        w_to = 1.0 if side == 0 else 0.0
+        feet_apart = float(np.linalg.norm(self.feet.xy[0] - self.feet.xy[1]))
+        transfer = max(transfer, 2.3 * feet_apart * abs(w_to - float(self.w.last[0])))
         self.w.hold(t)
-        self.w.to(t + transfer, [1.0 if side == 0 else 0.0])
+        self.w.to(t + transfer, [w_to])
         swing = _u(rng, 0.45, 0.6) if quick else _u(rng, 0.45, 0.7)
         t1 = self.feet.step(side, t + transfer, swing, xy, yaw, _u(rng, 0.03, 0.07))
         self.w.hold(t1)
         if last:
-            self.w.to(t1 + transfer, [0.5])
+            feet_apart = float(np.linalg.norm(self.feet.xy[0] - self.feet.xy[1]))
+            self.w.to(t1 + max(transfer, 1.15 * feet_apart), [0.5])
         return t1
 
     def turn(self, t: float, dpsi: float) -> float:
@@ -274,12 +287,14 @@ class _ClipScript:
         return self.quasi_static_step(t, 1 - lead, target[1 - lead], psi, last=True)
 
     def forward_step(self, t: float, d: float) -> float:
+        """Step one foot ``d`` ahead of (or behind) the other and stay staggered, or bring the other alongside."""
         centre, psi = self.centre_yaw()
         f = np.array([math.cos(psi), math.sin(psi)])
         side = int(self.rng.integers(2))
-        xy = self.feet.xy[side] + d * f
+        parallel = self.stance_offsets(psi, centre)
+        xy = parallel[side] + d * f
         if self.rng.random() < 0.5:  # stay in the staggered stance
-            return self.quasi_static_step(t, side, xy, float(self.feet.yaw[side]), last=True)
+            return self.quasi_static_step(t, side, xy, psi, last=True)
         t = self.quasi_static_step(t, side, xy, psi, last=False)
         target = self.stance_offsets(psi, centre + d * f)
         return self.quasi_static_step(t, 1 - side, target[1 - side], psi, last=True)
@@ -315,7 +330,7 @@ class _ClipScript:
         while t < t_stop - 2.5:
             t += _u(rng, 1.5, 3.0)
             v.to(min(t, t_stop - 1.2), [_u(rng, *cfg.walk_speed)])
-            w_turn.to(min(t, t_stop - 1.2), [0.0 if rng.random() < 0.4 else _u(rng, -0.6, 0.6)])
+            w_turn.to(min(t, t_stop - 1.2), [0.0 if rng.random() < 0.4 else _u(rng, -0.45, 0.45)])
         v.hold(t_stop - 1.0).to(t_stop, [0.0])
         w_turn.hold(t_stop - 1.0).to(t_stop, [0.0])
         dt = 1.0 / cfg.fps
@@ -331,7 +346,7 @@ class _ClipScript:
             i = int(np.clip(round(tq * cfg.fps), 0, len(self.t) - 1))
             return xy[i], float(psi[i])
 
-        period = _u(rng, 0.5, 0.65)
+        period = _u(rng, 0.45, 0.55)  # flat feet (no heel strike / toe-off) limit the step length
         swing, ds = 0.8 * period, 0.2 * period
         stance = swing + 2 * ds
         side = int(rng.integers(2))
@@ -359,18 +374,22 @@ class _ClipScript:
 
     # ---- upper-body programs --------------------------------------------------------------------
     def reach_one(self, s: int, t: float, t_end: float, target, *, two: tuple | None = None, look: bool = True) -> float:
-        """Reach with side ``s`` (or both, ``two`` = (left target, right target)) to a target; returns time."""
+        """Reach with side ``s`` (or both, ``two`` = (left target, right target)) to a target; returns time.
+
+        Two hands hold an object between their palms (palms facing in)."""
         rng = self.rng
         sides = (0, 1) if two else (s,)
         targets = two if two else (target,)
         signs = np.array([1.0 if k == 0 else -1.0 for k in sides])
-        posture = _posture_for(np.stack(targets), signs, self.height)
+        posture, shoulders = _posture_for(np.stack(targets), signs, self.height)
+        # targets the posture cannot bring within reach are pulled in toward their shoulder
+        targets = tuple(sh + (tt - sh) * min(1.0, _ARM_REACH / max(np.linalg.norm(tt - sh), 1e-6)) for tt, sh in zip(targets, shoulders))
         dist = max(float(np.linalg.norm(tt[:2] - np.array([_BODY_AHEAD, 0.0]))) for tt in targets)
         move = _u(rng, 0.7, 1.2) + 0.5 * dist
         self.posture.hold(t).to(t + move, posture)
         if look:
             self.gaze.hold(t).to(t + 0.5 * move, np.mean(targets, 0))
-        wrist = _reach_wrist(rng)
+        wrist = np.array([_u(rng, -15, 15), _u(rng, -95, -65), _u(rng, -10, 10)]) * _D if two else _reach_wrist(rng)
         for k, tt in zip(sides, targets):
             r = self.arm[k].last[0]
             if r < 0.5:
@@ -380,7 +399,8 @@ class _ClipScript:
             self.thorax[k].hold(t).to(t + move, _thorax_for(tt, rng))
         return min(t + move, t_end)
 
-    def release(self, sides, t: float) -> float:
+    def release(self, sides, t: float, *, posture: bool = True) -> float:
+        """Bring the arms of ``sides`` back to idle (and, with ``posture``, the trunk and gaze too)."""
         rng = self.rng
         back = _u(rng, 0.7, 1.2)
         for k in sides:
@@ -388,8 +408,9 @@ class _ClipScript:
             self.arm[k].hold(t).to(t + back, [0.0, *tgt[1:]])
             self.wrist[k].hold(t).to(t + back, _idle_wrist(rng))
             self.thorax[k].hold(t).to(t + back, np.zeros(3))
-        self.posture.hold(t).to(t + back, _idle_posture(rng))
-        self.gaze.hold(t).to(t + 0.6 * back, _gaze_ahead(rng))
+        if posture:
+            self.posture.hold(t).to(t + back, _idle_posture(rng))
+            self.gaze.hold(t).to(t + 0.6 * back, _gaze_ahead(rng))
         return t + back
 
     def hold_all(self, t: float, *, look: bool = True) -> None:
@@ -405,6 +426,8 @@ class _ClipScript:
         self.hold_all(t)
         while t < t1 - 2.5:
             side = s if rng.random() < 0.8 else 1 - s
+            if self.arm[1 - side].last[0] > 0.5:  # the other hand goes back as this one reaches
+                self.release((1 - side,), t, posture=False)
             t = self.reach_one(side, t, t1, _reach_target(rng, 1.0 if side == 0 else -1.0, table))
             t += _u(rng, 0.3, 1.2)
             self.hold_all(t)
@@ -420,7 +443,7 @@ class _ClipScript:
             az = _u(rng, -30, 30) * _D
             rad = _u(rng, 0.32, 0.52)
             z = table + _u(rng, 0.0, 0.2) if rng.random() < 0.6 else _u(rng, 0.95, 1.35)
-            half = _u(rng, 0.1, 0.22)
+            half = _u(rng, 0.12, 0.22)
             t = self.reach_one(0, t, t1, None, two=_pair(az, rad, z, half)) + _u(rng, 0.3, 0.8)
             self.hold_all(t)
             for _ in range(int(rng.integers(1, 3))):
@@ -455,7 +478,7 @@ class _ClipScript:
         if u < 0.85:  # tray-like: forearm forward, palm up
             target = np.array([_BODY_AHEAD + _u(rng, 0.3, 0.4), sign * _u(rng, 0.15, 0.22), _u(rng, 0.95, 1.1)])
             t = self.reach_one(s, t, t1, target, look=look)
-            self.wrist[s].hold(t).to(t + 0.3, np.array([0.0, -100.0, 0.0]) * _D)
+            self.wrist[s].hold(t).to(t + 0.8, np.array([0.0, -100.0, 0.0]) * _D)
         else:  # suitcase: arm straight down, close to the body
             self.idle[s].hold(t).to(t + 0.8, np.array([-76.0, 0.0, 2.0, -6.0]) * _D)
         self.hold_all(t1, look=look)
@@ -483,7 +506,7 @@ class _ClipScript:
                 if rng.random() < 0.8:
                     z = self.height - p[0] + _u(rng, 0.3, 0.5)
                     for k, sign in ((0, 1.0), (1, -1.0)):
-                        tgt = np.array([_BODY_AHEAD + _u(rng, 0.4, 0.5), sign * _u(rng, 0.15, 0.25), z])
+                        tgt = np.array([_BODY_AHEAD + _u(rng, 0.4, 0.5), sign * _u(rng, 0.2, 0.28), z])
                         if self.arm[k].last[0] < 0.5:
                             self.arm[k].hold(t).to(t + 1e-3, [0.0, *tgt])
                         self.arm[k].hold(t + 1e-3).to(t + down, [1.0, *tgt])
@@ -493,13 +516,13 @@ class _ClipScript:
                 two = rng.random() < 0.4
                 z = _u(rng, 0.15, table - 0.1)
                 if two:
-                    half = _u(rng, 0.1, 0.18)
+                    half = _u(rng, 0.16, 0.22)
                     x = _BODY_AHEAD + _u(rng, 0.35, 0.48)
                     t = self.reach_one(0, t, t1, None, two=(np.array([x, half, z]), np.array([x, -half, z])))
                 else:
                     s = int(rng.integers(2))
                     sign = 1.0 if s == 0 else -1.0
-                    az = sign * _u(rng, -15, 45) * _D
+                    az = sign * _u(rng, 0, 45) * _D
                     rad = _u(rng, 0.35, 0.48)
                     t = self.reach_one(s, t, t1, np.array([_BODY_AHEAD + rad * math.cos(az), rad * math.sin(az), z]))
                 t += _u(rng, 0.3, 1.0)
@@ -679,6 +702,9 @@ def generate_procedural_motions(
     lo_d, hi_d = cfg.duration_range
     if not 1.0 <= lo_d <= hi_d:
         raise ValueError(f"ProceduralMotionCfg.duration_range must satisfy 1 s <= min <= max, got {cfg.duration_range}")
+    unknown = set(cfg.kinds or ()) - set(MOTION_KINDS)
+    if unknown:
+        raise ValueError(f"ProceduralMotionCfg.kinds has unknown kinds {sorted(unknown)}; kinds are {MOTION_KINDS}")
     spec = spec or load_humanoid_spec()
     poser = Poser(spec)
     templates = synergy_templates().double().numpy()
@@ -691,6 +717,8 @@ def generate_procedural_motions(
     for i in range(cfg.clip_count):
         rng = np.random.default_rng([cfg.seed, i])
         kind = MOTION_KINDS[int(rng.choice(len(MOTION_KINDS), p=p))]
+        if cfg.kinds:
+            kind = cfg.kinds[i % len(cfg.kinds)]
         duration = _u(rng, max(lo_d, 8.0) if kind == "walk" else lo_d, max(hi_d, 8.0) if kind == "walk" else hi_d)
         script = _ClipScript(rng, duration, cfg, templates, lim[:, 0], lim[:, 1])
         _script(kind, script)
@@ -698,44 +726,40 @@ def generate_procedural_motions(
     _relieve_hand_keys([sc for _, _, sc in scripts], _HandClearance(spec, poser), templates[0])
     plans = [(name, kind, sc.channels(ankle_z)) for name, kind, sc in scripts]
 
-    clips: list[MotionClip] = []
+    clips: list[MotionClip | None] = [None] * len(plans)
+    order = sorted(range(len(plans)), key=lambda i: -int(plans[i][2]["frames"]))
     bar = None
     if progress:
         from tqdm import tqdm
 
         bar = tqdm(total=len(plans), desc="procedural motions", unit="clip")
-    start = 0
-    while start < len(plans):
-        stop, frames = start, 0
-        while stop < len(plans) and (stop == start or frames + int(plans[stop][2]["frames"]) <= cfg.chunk_frames):
-            frames += int(plans[stop][2]["frames"])
-            stop += 1
-        batch = plans[start:stop]
-        ch = PoseChannels(
-            **{
-                key: torch.from_numpy(np.concatenate([b[2][key] for b in batch])).float()
-                for key in PoseChannels.__dataclass_fields__
-            }
-        )
-        root_pos, root_rot, dof = poser.solve(ch)
-        s = 0
-        for name, kind, plan in batch:
-            n = int(plan["frames"])
-            clips.append(
-                MotionClip(
-                    name=name,
-                    fps=cfg.fps,
-                    root_pos=root_pos[s : s + n].clone(),
-                    root_rot=root_rot[s : s + n].clone(),
-                    dof_pos=dof[s : s + n].clone(),
-                    kind=kind,
-                )
+    for start in range(0, len(order), cfg.batch_clips):
+        batch = order[start : start + cfg.batch_clips]
+        lengths = torch.tensor([int(plans[i][2]["frames"]) for i in batch])
+        t_max = int(lengths[0])
+        fields = {}
+        for key in PoseChannels.__dataclass_fields__:
+            first = plans[batch[0]][2][key]
+            arr = np.zeros((len(batch), t_max, *first.shape[1:]), dtype=np.float32)
+            for row, i in enumerate(batch):
+                v = plans[i][2][key]
+                arr[row, : len(v)] = v
+            fields[key] = torch.from_numpy(arr)
+        root_pos, root_rot, dof = poser.solve(PoseChannels(**fields), lengths)
+        for row, i in enumerate(batch):
+            name, kind, _ = plans[i]
+            n = int(lengths[row])
+            clips[i] = MotionClip(
+                name=name,
+                fps=cfg.fps,
+                root_pos=root_pos[row, :n].clone(),
+                root_rot=root_rot[row, :n].clone(),
+                dof_pos=dof[row, :n].clone(),
+                kind=kind,
             )
-            s += n
         if bar is not None:
             bar.update(len(batch))
-        start = stop
     if bar is not None:
         bar.close()
-    return clips
+    return [c for c in clips if c is not None]
 

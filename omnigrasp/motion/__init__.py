@@ -23,6 +23,7 @@ from ._amass import (
 from ._checks import PlausibilityReport, check_motion_lib
 from ._clip import MotionClip, RetargetReport, resample_clip
 from ._geometry import BodyGeometry, segment_distance
+from ._ik import MatrixKinematics
 from ._motion_lib import MotionFrame, MotionLib
 from ._procedural import MOTION_KINDS, ProceduralMotionCfg, generate_procedural_motions
 from ._synergies import (
@@ -44,6 +45,7 @@ __all__ = [
     "AmassFormatError",
     "AmassReadCfg",
     "BodyGeometry",
+    "MatrixKinematics",
     "MotionClip",
     "MotionFrame",
     "MotionLib",

@@ -10,6 +10,7 @@ bodies with GRAB hands. Clip ``i`` depends only on ``(seed, i)``.
 from __future__ import annotations
 
 import math
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
@@ -689,14 +690,30 @@ def _script(kind: str, script: _ClipScript) -> None:
         raise ValueError(f"unknown motion kind {kind!r}; kinds are {MOTION_KINDS}")
 
 
+@contextmanager
+def _one_torch_thread():
+    """Run torch single-threaded: the solver's many small tensor ops only lose time to thread hand-offs."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(threads)
+
+
 def generate_procedural_motions(
     cfg: ProceduralMotionCfg | None = None, *, spec: HumanoidSpec | None = None, progress: bool = False
 ) -> list[MotionClip]:
     """Generate the procedural motion set on the CPU (about an hour of motion in well under a minute).
 
-    Clips are named ``proc_<seed>_<index>_<kind>``; ``clip.kind`` is one of :data:`MOTION_KINDS`.
+    Clips are named ``proc_<seed>_<index>_<kind>``; ``clip.kind`` is one of :data:`MOTION_KINDS`. Runs
+    on one CPU thread (torch's thread count is restored afterwards).
     """
-    cfg = cfg or ProceduralMotionCfg()
+    with _one_torch_thread():
+        return _generate(cfg or ProceduralMotionCfg(), spec, progress)
+
+
+def _generate(cfg: ProceduralMotionCfg, spec: HumanoidSpec | None, progress: bool) -> list[MotionClip]:
     if len(cfg.kind_weights) != len(MOTION_KINDS):
         raise ValueError(f"ProceduralMotionCfg.kind_weights needs {len(MOTION_KINDS)} weights (one per {MOTION_KINDS}), got {len(cfg.kind_weights)}")
     lo_d, hi_d = cfg.duration_range

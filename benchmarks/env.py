@@ -21,10 +21,10 @@ def _sync(env) -> None:
     wp.synchronize_device(env.scene.device)
 
 
-def _objects(max_objects: int):
+def _objects(max_objects: int, device: str = "cpu"):
     from omnigrasp.objects import load_objects
 
-    return load_objects("procedural", "train", limit=max_objects)
+    return load_objects("procedural", "train", limit=max_objects, device=device)
 
 
 def bench_env(num_envs: int, steps: int, device: str, objects) -> dict:
@@ -118,7 +118,7 @@ def main() -> None:
     from omnigrasp._warp import quiet_warp
 
     quiet_warp()
-    objects = _objects(args.objects)
+    objects = _objects(args.objects, args.device)
 
     def emit(r: dict) -> None:
         line = json.dumps(r)

@@ -50,7 +50,7 @@ def _tilt_deg(q0: torch.Tensor, q1: torch.Tensor) -> torch.Tensor:
 
 def run(args: argparse.Namespace) -> dict:
     t0 = time.perf_counter()
-    objects = load_objects(args.set, args.split, families=args.family, limit=args.limit or None)
+    objects = load_objects(args.set, args.split, families=args.family, limit=args.limit or None, device=args.device)
     t_objects = time.perf_counter() - t0
     n = len(objects)
     cfg = SceneCfg(num_worlds=n, device=args.device, self_collision=args.self_collision, on_overflow="warn",

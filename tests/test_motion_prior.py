@@ -222,3 +222,18 @@ def test_cli_registers_imitate_and_distill():
     assert a.task == "imitate" and a.lr == 2e-5 and a.std == 0.05
     a = p.parse_args(["train", "distill", "--teacher", "x.pt", "--latent-dim", "16"])
     assert a.task == "distill" and a.latent_dim == 16 and a.hidden == "3096,2048,1024"
+
+
+def test_cli_trains_imitation_then_distillation(imitation_env, tmp_path):
+    from omnigrasp.cli import main
+
+    motions = imitation_env.motion_lib.save(tmp_path / "motions.pt")
+    common = ["--device", "cpu", "--envs", "2", "--max-iterations", "1", "--horizon", "2", "--small-net"]
+    assert main(["train", "imitate", *common, "--motions", str(motions), "--run-dir", str(tmp_path / "im")]) == 0
+    teacher = latest_checkpoint(tmp_path / "im")
+    assert teacher.name == "model_0.pt"
+    out = tmp_path / "mine.pt"
+    assert main(["train", "distill", *common, "--teacher", str(teacher), "--run-dir", str(tmp_path / "di"),
+                 "--out", str(out)]) == 0
+    dec = latent_action_decoder(out)
+    assert dec.latent_dim == 48 and dec.training_record["motions"] == str(motions)  # the teacher's data by default

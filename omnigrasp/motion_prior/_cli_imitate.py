@@ -23,8 +23,8 @@ def _env_cfg(args):
         num_envs=args.envs,
         device=args.device,
         seed=args.seed,
-        motions=args.motions,
-        procedural_clips=args.clips,
+        motions=args.motions or "procedural",
+        procedural_clips=args.clips or 400,
         max_clips=args.max_clips,
         scene=SceneCfg(substeps=args.substeps),
     )
@@ -64,14 +64,20 @@ def _run(args) -> int:
 def _evaluate(args, checkpoint: Path, env=None) -> int:
     from ..rl.imitation_env import load_motion_lib
     from ._evaluate import ImitationEvalCfg, evaluate_imitation, imitation_results_markdown, write_imitation_results
-    from ._imitation import load_imitation_policy
+    from ._imitation import load_imitation_policy, read_imitation_checkpoint
 
-    lib = env.motion_lib if env is not None else load_motion_lib(
-        args.motions, device=args.device, procedural_clips=args.clips, seed=0
-    )
+    trained = read_imitation_checkpoint(checkpoint)[0].get("env", {})
+    motions = args.motions or trained.get("motions", "procedural")  # default: the checkpoint's own data
+    if env is not None:
+        lib = env.motion_lib
+    else:
+        lib = load_motion_lib(
+            motions, device=args.device, procedural_clips=args.clips or trained.get("procedural_clips", 400),
+            seed=trained.get("motion_seed", 0),
+        )
     cfg = ImitationEvalCfg(device=args.device, max_clips=args.max_clips, max_worlds=args.envs)
     result = evaluate_imitation(lambda e: load_imitation_policy(checkpoint, e), lib, cfg)
-    title = f"{args.motions} ({result['overall']['clips']} clips)"
+    title = f"{motions} ({result['overall']['clips']} clips)"
     js, md = write_imitation_results(result, Path(args.out or checkpoint.parent), title)
     print(imitation_results_markdown(result, title))
     print(f"wrote {js} and {md}")
@@ -86,9 +92,10 @@ def register(tasks) -> None:
     )
     p.add_argument("--envs", type=int, default=4096, help="parallel worlds (evaluation: worlds per batch)")
     p.add_argument("--device", default="cuda:0", help='"cuda:0" or "cpu"')
-    p.add_argument("--motions", default="procedural",
-                   help='"procedural" (the generated dexterous set), a folder of AMASS SMPL-X .npz files, or a MotionLib .pt')
-    p.add_argument("--clips", type=int, default=400, help="clips of the procedural set")
+    p.add_argument("--motions", default=None,
+                   help='"procedural" (the generated dexterous set, the default), a folder of AMASS SMPL-X .npz files, '
+                        "or a MotionLib .pt (--evaluate: default the checkpoint's data)")
+    p.add_argument("--clips", type=int, default=None, help="clips of the procedural set (default 400)")
     p.add_argument("--max-clips", type=int, default=None, help="use only the first N clips")
     p.add_argument("--max-iterations", type=int, default=1000)
     p.add_argument("--horizon", type=int, default=32, help="rollout steps per iteration")

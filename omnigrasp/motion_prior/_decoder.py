@@ -123,6 +123,14 @@ class LatentActionDecoder(nn.Module):
         with torch.no_grad():
             return self.prior(self.normalize(proprio))[..., : self.latent_dim]
 
+    def latent_sensitivity(self, proprio: torch.Tensor, scale: float = 0.36, generator: torch.Generator | None = None) -> float:
+        """Mean |Δa| over states and hinges when the latent action moves from 0 by a draw of N(0, scale²) per
+        dimension (0.36: the grasp policy's σ): how strongly the latent steers the body; ≈ 0 means the
+        decoder ignores z (a latent collapsed onto the prior). ``proprio``: [B, proprio_dim] raw states."""
+        z = scale * torch.randn(proprio.shape[0], self.latent_dim, device=proprio.device, generator=generator)
+        base = self(proprio, torch.zeros_like(z))
+        return float((self(proprio, z) - base).abs().mean())
+
     def forward(self, policy_obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
         """Normalised actions [B, action_dim] for latent residual actions [B, latent_dim]."""
         with torch.no_grad():

@@ -4,9 +4,10 @@ Each iteration rolls out the student (encoder → z ~ q → decoder) in the imit
 ``num_steps_per_env`` steps, labels every visited state with the teacher's deterministic action, then
 minimises over minibatches of whole world rollouts
 
-    L = mean ‖D(s_p, z) − a_teacher‖²  +  β · mean KL(q(z | s_p, s_g) ‖ p(z | s_p))  +  c · mean ‖μ_q,t − μ_q,t−1‖² / 48
+    L = mean ((D(s_p, z) − a_teacher) / σ_a)²  +  β · mean KL(q(z | s_p, s_g) ‖ p(z | s_p))  +  c · mean ‖μ_q,t − μ_q,t−1‖² / 48
 
-with z = μ_q + σ_q·ε drawn by reparameterisation. β follows a KL warm-up, linearly from
+with z = μ_q + σ_q·ε drawn by reparameterisation and σ_a the running std (+ 0.01) of the teacher's action per
+hinge (``normalize_action_error``; the records' ``action_mse`` is the plain, unscaled error). β follows a KL warm-up, linearly from
 ``kl_coef_min`` (0.001) to ``kl_coef_max`` (0.01) over ``kl_anneal_iterations`` and constant after (the
 PULSE family's ``kld_coefficient_min`` / ``_max``); the last term (c = 0.005, the PULSE family's AR(1)
 coefficient) keeps consecutive latent means of one episode close. Adam at lr 5e-4 (paper).
@@ -18,9 +19,11 @@ decoder + prior file (:mod:`omnigrasp.motion_prior._decoder`).
 
 from __future__ import annotations
 
+import collections
 import json
 import os
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -48,7 +51,10 @@ class DistillCfg:
     learning_rate: float = 5.0e-4
     """Adam learning rate (paper)."""
     num_learning_epochs: int = 5
-    """Passes over each rollout."""
+    """Passes over the training data per iteration."""
+    aggregate_iterations: int = 1
+    """DAgger's dataset aggregation: each update trains on the rollouts of the last this-many iterations
+    (1: the newest only). Short runs with few worlds gain most from a long memory."""
     minibatch_size: int = 16384
     """Samples per minibatch (whole world rollouts are kept together)."""
     kl_coef_min: float = 1.0e-3
@@ -61,10 +67,16 @@ class DistillCfg:
     """Weight c of the latent smoothness term."""
     max_grad_norm: float = 50.0
     """Gradient norm clip."""
+    normalize_action_error: bool = True
+    """Measure the action error in units of the teacher's per-hinge action spread (running std + ε): the
+    normalised PD actions are small (a few hundredths), and in raw units β·KL would outweigh the
+    reconstruction and collapse the latent onto the prior."""
     rollout_sample: bool = True
     """Roll out z drawn from q (False: its mean)."""
     max_iterations: int = 1000
     """Iterations of this call (a resumed run continues its count)."""
+    max_wall_s: float | None = None
+    """Stop after the first iteration that ends past this wall-clock time of the call [s] (None: no limit)."""
     save_interval: int = 50
     """Iterations between checkpoints (one is always written at the end)."""
     run_dir: str | None = None
@@ -125,12 +137,19 @@ def pulsex_policy(model: PulseX):
     return policy
 
 
-def train_distillation(cfg: DistillCfg, *, env: ImitationEnv | None = None, teacher=None) -> DistillResult:
+def train_distillation(
+    cfg: DistillCfg,
+    *,
+    env: ImitationEnv | None = None,
+    teacher=None,
+    on_record: Callable[[dict], None] | None = None,
+) -> DistillResult:
     """Distil a PHC-X checkpoint into PULSE-X (module doc); returns the model, the run folder and the prior file.
 
     Args:
         env: the imitation env to roll out in (default: built from ``cfg.env``).
         teacher: a policy obs → actions (default: loaded from ``cfg.teacher``).
+        on_record: called with each iteration's record (as written to ``distill.jsonl``).
     """
     run_dir = Path(cfg.run_dir or Path("runs") / "distill" / time.strftime("%Y-%m-%d_%H-%M-%S"))
     run_dir.mkdir(parents=True, exist_ok=True)
@@ -170,8 +189,9 @@ def train_distillation(cfg: DistillCfg, *, env: ImitationEnv | None = None, teac
     t_start = time.perf_counter()
     horizon, n = cfg.num_steps_per_env, env.num_envs
     worlds_per_mb = max(1, min(n, cfg.minibatch_size // horizon))
+    memory: collections.deque = collections.deque(maxlen=max(1, cfg.aggregate_iterations))
     log_file = (run_dir / "distill.jsonl").open("a")
-    it = start
+    it = start - 1
     for it in range(start, start + cfg.max_iterations):
         t_it = time.perf_counter()
         obs_buf = torch.empty(horizon, n, env.num_obs, device=dev)
@@ -188,38 +208,27 @@ def train_distillation(cfg: DistillCfg, *, env: ImitationEnv | None = None, teac
                 model.update_normalization(x)
                 obs_buf[t] = x
                 label_buf[t] = teacher(obs)
+                model.action_norm.update(label_buf[t])
                 _, rew, done, _ = env.step(model.act(x, sample=cfg.rollout_sample))
                 cont[t] = ~done
                 rew_sum += rew.mean()
                 err_sum += env.last_errors["e_mpjpe"].mean()
                 ep += torch.stack([done.float().sum(), torch.nan_to_num(env.last_episode["success"], nan=0.0).sum()])
+        memory.append((obs_buf, label_buf, cont))
         model.train()
         beta = cfg.beta(it)
         sums = torch.zeros(4, device=dev)
         batches = 0
         for _ in range(cfg.num_learning_epochs):
-            perm = torch.randperm(n, device=dev)
-            for s in range(0, n, worlds_per_mb):
-                idx = perm[s : s + worlds_per_mb]
-                m = idx.numel()
-                x = obs_buf[:, idx].reshape(horizon * m, -1)
-                y = label_buf[:, idx].reshape(horizon * m, -1)
-                s_n, mu_q, ls_q, mu_p, ls_p = model.distributions(x)
-                z = mu_q + torch.exp(ls_q) * torch.randn_like(mu_q)
-                mse = (model.decode(s_n, z) - y).square().mean()
-                kl = gaussian_kl(mu_q, ls_q, mu_p, ls_p).mean()
-                mu_seq = mu_q.reshape(horizon, m, -1)
-                pairs = cont[:-1, idx].float()
-                step_diff = (mu_seq[1:] - mu_seq[:-1]).square().mean(dim=-1)
-                smooth = (step_diff * pairs).sum() / pairs.sum().clamp_min(1.0)
-                loss = mse + beta * kl + cfg.smooth_coef * smooth
-                opt.zero_grad()
-                loss.backward()
-                torch.nn.utils.clip_grad_norm_(model.parameters(), cfg.max_grad_norm)
-                opt.step()
-                sums += torch.stack([loss.detach(), mse.detach(), kl.detach(), smooth.detach()])
-                batches += 1
+            for b in torch.randperm(len(memory)).tolist():
+                obs_b, label_b, cont_b = memory[b]
+                perm = torch.randperm(n, device=dev)
+                for s in range(0, n, worlds_per_mb):
+                    idx = perm[s : s + worlds_per_mb]
+                    sums += _update(model, opt, cfg, beta, obs_b[:, idx], label_b[:, idx], cont_b[:, idx])
+                    batches += 1
         sums = (sums / max(batches, 1)).tolist()
+
         episodes = float(ep[0])
         rec = {
             "iteration": it,
@@ -246,12 +255,16 @@ def train_distillation(cfg: DistillCfg, *, env: ImitationEnv | None = None, teac
             f"[distill] it {it}: loss {rec['loss']:.4f} (mse {rec['action_mse']:.4f}, kl {rec['kl']:.3f}, β {beta:.4f}), "
             f"reward {rec['reward']:.3f}, E_mpjpe {rec['e_mpjpe_mm']:.1f} mm, {rec['iteration_s']:.1f} s"
         )
+        if on_record is not None:
+            on_record(rec)
         if cfg.save_interval > 0 and it % cfg.save_interval == 0:
             _save_atomic(_checkpoint(model, opt, it, cfg), run_dir / f"model_{it}.pt")
+        if cfg.max_wall_s is not None and rec["wall_s"] >= cfg.max_wall_s:
+            break
     log_file.close()
     if writer is not None:
         writer.close()
-    _save_atomic(_checkpoint(model, opt, it, cfg), run_dir / f"model_{it}.pt")
+    _save_atomic(_checkpoint(model, opt, max(it, 0), cfg), run_dir / f"model_{max(it, 0)}.pt")
     record = {
         "teacher": str(cfg.teacher) if cfg.teacher else "given in code",
         "motions": cfg.env.motions,
@@ -263,6 +276,27 @@ def train_distillation(cfg: DistillCfg, *, env: ImitationEnv | None = None, teac
     prior_path = run_dir / "prior.pt"
     _save_atomic(model.export(training=record), prior_path)
     return DistillResult(model=model, run_dir=run_dir, prior_path=prior_path, records=records)
+
+
+def _update(model: PulseX, opt, cfg: DistillCfg, beta: float, obs, labels, cont) -> torch.Tensor:
+    """One gradient step on rollouts [T, m, ·] of m worlds; returns (loss, mse, kl, smooth)."""
+    horizon, m = obs.shape[:2]
+    s_n, mu_q, ls_q, mu_p, ls_p = model.distributions(obs.reshape(horizon * m, -1))
+    z = mu_q + torch.exp(ls_q) * torch.randn_like(mu_q)
+    err = model.decode(s_n, z) - labels.reshape(horizon * m, -1)
+    mse = err.square().mean()
+    fit = (err / (model.action_norm.std + model.action_norm.eps)).square().mean() if cfg.normalize_action_error else mse
+    kl = gaussian_kl(mu_q, ls_q, mu_p, ls_p).mean()
+    mu_seq = mu_q.reshape(horizon, m, -1)
+    pairs = cont[:-1].float()
+    step_diff = (mu_seq[1:] - mu_seq[:-1]).square().mean(dim=-1)
+    smooth = (step_diff * pairs).sum() / pairs.sum().clamp_min(1.0)
+    loss = fit + beta * kl + cfg.smooth_coef * smooth
+    opt.zero_grad()
+    loss.backward()
+    torch.nn.utils.clip_grad_norm_(model.parameters(), cfg.max_grad_norm)
+    opt.step()
+    return torch.stack([loss.detach(), mse.detach(), kl.detach(), smooth.detach()])
 
 
 def _checkpoint(model: PulseX, opt: torch.optim.Optimizer, it: int, cfg: DistillCfg) -> dict:

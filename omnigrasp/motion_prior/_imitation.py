@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -130,9 +131,12 @@ def _rollout_obs(policy: torch.Tensor) -> TensorDict:
     return TensorDict({"policy": policy, "critic": policy}, batch_size=[policy.shape[0]], device=policy.device)
 
 
-def behaviour_cloning_warmstart(runner: Runner, env: ImitationEnv, cfg: ImitationTrainCfg) -> list[float]:
+def behaviour_cloning_warmstart(
+    runner: Runner, env: ImitationEnv, cfg: ImitationTrainCfg, *, on_iteration: Callable[[int, float], None] | None = None
+) -> list[float]:
     """Regress the actor's mean onto the reference actions along its own rollouts (DAgger-style); returns
-    the loss of each iteration. Updates the actor's observation normaliser with the visited states."""
+    the loss of each iteration (also passed to ``on_iteration(iteration, loss)``). Updates the actor's
+    observation normaliser with the visited states."""
     actor = runner.alg.actor
     opt = torch.optim.Adam(actor.parameters(), lr=cfg.bc_learning_rate)
     horizon = cfg.ppo.num_steps_per_env
@@ -158,6 +162,8 @@ def behaviour_cloning_warmstart(runner: Runner, env: ImitationEnv, cfg: Imitatio
             opt.step()
         losses.append(loss.item())
         print(f"[bc warm start] iteration {it}: action MSE {losses[-1]:.4f}")
+        if on_iteration is not None:
+            on_iteration(it, losses[-1])
     return losses
 
 

@@ -38,6 +38,8 @@ class PulseXCfg:
     """Normalised inputs are clipped to ±obs_clip (PHC / PULSE clip at 5)."""
     norm_eps: float = 1.0e-2
     """ε of the normaliser (x − mean) / (std + ε), as rsl-rl's."""
+    action_norm_eps: float = 1.0e-2
+    """ε of the teacher-action scale std + ε used to weigh the action error."""
 
 
 class RunningNorm(nn.Module):
@@ -101,6 +103,8 @@ class PulseX(nn.Module):
         lat = cfg.latent_dim
         self.proprio_norm = RunningNorm(proprio_dim, cfg.norm_eps, cfg.obs_clip)
         self.goal_norm = RunningNorm(goal_dim, cfg.norm_eps, cfg.obs_clip)
+        self.action_norm = RunningNorm(action_dim, cfg.action_norm_eps, float("inf"))
+        """Running statistics of the teacher's actions (scale of the distillation's action error)."""
         self.encoder = MLP(proprio_dim + goal_dim, cfg.encoder_hidden_dims, 2 * lat, cfg.activation)
         self.prior = MLP(proprio_dim, cfg.prior_hidden_dims, 2 * lat, cfg.activation)
         self.decoder = MLP(proprio_dim + lat, cfg.decoder_hidden_dims, action_dim, cfg.activation)

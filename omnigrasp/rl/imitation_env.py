@@ -344,6 +344,7 @@ class ImitationEnv:
             s = self._log_sums
             episodes = s[0].clamp_min(1.0)
             log["/imitation/episodes"] = s[0].clone()
+            log["/imitation/successes"] = s[1].clone()
             log["/imitation/success_rate"] = s[1] / episodes
             log["/imitation/episode_e_g_mpjpe_mm"] = s[2] / episodes
             log["/imitation/episode_e_mpjpe_mm"] = s[3] / episodes

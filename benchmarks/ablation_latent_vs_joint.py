@@ -1,0 +1,160 @@
+"""The paper's ablation R1 vs R6 at equal wall-clock: grasp training with PULSE-X latent actions (48-d, the
+frozen decoder + prior) against PPO straight on the 153 PD targets, same objects, same seed, same budget.
+
+    python -m benchmarks.ablation_latent_vs_joint --device cuda:0 --envs 4096 --objects 8 --minutes 10 --out DIR
+    python -m benchmarks.ablation_latent_vs_joint --device cpu --envs 2 --objects 1 --minutes 0.5 --horizon 4 \
+        --small-net --out DIR
+
+Each mode gets ``--minutes / 2`` of training time (env construction not counted). Writes, flushed as it goes,
+DIR/curves.jsonl (one record per iteration: mode, wall time, samples, mean step reward, Succ_grasp, Succ_traj,
+contact rate), DIR/curves.png and DIR/summary.json (last values per mode).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import torch
+import warp as wp
+
+KEYS = {
+    "reward": "/reward/total",
+    "succ_grasp": "/metrics/succ_grasp",
+    "succ_traj": "/metrics/succ_traj",
+    "contact_rate": "/task/contact_rate",
+    "episodes": "/metrics/episodes",
+}
+
+
+def _mean(ep_extras: list[dict], key: str) -> float | None:
+    vals = [torch.as_tensor(e[key], dtype=torch.float32).reshape(-1) for e in ep_extras if key in e]
+    return float(torch.cat(vals).mean()) if vals else None
+
+
+def train_mode(mode: str, args, objects, curve_path: Path) -> dict:
+    """Train one action space for half the budget; returns its record list and timings."""
+    from omnigrasp.motion_prior import latent_action_decoder
+    from omnigrasp.rl.grasp_env import GraspEnv, GraspEnvCfg
+    from omnigrasp.rl.train import PPOCfg, Runner
+    from omnigrasp.sim import SceneCfg
+
+    t_build = time.perf_counter()
+    decoder = latent_action_decoder(args.prior, device=args.device) if mode == "latent" else None
+    scene = SceneCfg(on_overflow="raise" if args.strict_overflow else "warn")
+    env_cfg = GraspEnvCfg(num_envs=args.envs, device=args.device, protocol=args.protocol, seed=args.seed, scene=scene)
+    env = GraspEnv(env_cfg, objects=objects, action_decoder=decoder)
+    ppo = PPOCfg(num_steps_per_env=args.horizon, save_interval=10**9)
+    if args.small_net:
+        ppo = PPOCfg(num_steps_per_env=args.horizon, save_interval=10**9, mlp_hidden_dims=(256, 128, 64), rnn_hidden_dim=128)
+    torch.manual_seed(args.seed)
+    runner = Runner(env, ppo.runner_dict(args.envs), log_dir=str(Path(args.out) / mode), device=args.device)
+    build_s = time.perf_counter() - t_build
+    records: list[dict] = []
+    t0 = time.perf_counter()
+    original_log = runner.logger.log
+
+    def log(**kw):
+        ex = runner.logger.ep_extras
+        rec = {
+            "mode": mode,
+            "iteration": kw["it"],
+            "wall_s": time.perf_counter() - t0,
+            "samples": (kw["it"] + 1) * args.envs * args.horizon,
+            **{name: _mean(ex, key) for name, key in KEYS.items()},
+        }
+        records.append(rec)
+        with curve_path.open("a") as f:
+            f.write(json.dumps(rec) + "\n")
+        original_log(**kw)
+
+    runner.logger.log = log
+    budget = 60.0 * args.minutes / 2
+    while not records or time.perf_counter() - t0 < budget:
+        runner.learn(args.chunk)
+        runner.current_learning_iteration += 1  # learn() leaves it at its last, finished iteration
+    return {
+        "mode": mode,
+        "num_actions": env.num_actions,
+        "build_s": build_s,
+        "train_s": time.perf_counter() - t0,
+        "iterations": len(records),
+        "samples": len(records) * args.envs * args.horizon,
+        "prior": str(args.prior or "shipped default") if mode == "latent" else None,
+        "last": records[-1] if records else None,
+        "records": records,
+    }
+
+
+def plot(results: list[dict], path: Path, title: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 3, figsize=(14, 3.8))
+    for ax, key, label in (
+        (axes[0], "reward", "mean step reward"),
+        (axes[1], "succ_grasp", "Succ_grasp (finished episodes)"),
+        (axes[2], "succ_traj", "Succ_traj (finished episodes)"),
+    ):
+        for res in results:
+            pts = [(r["wall_s"] / 60, r[key]) for r in res["records"] if r.get(key) is not None]
+            ax.plot([p[0] for p in pts], [p[1] for p in pts], marker=".", label=f"{res['mode']} ({res['num_actions']}-d)")
+        ax.set_xlabel("training wall time [min]")
+        ax.set_title(label)
+        ax.grid(alpha=0.3)
+        ax.legend()
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--device", default="cuda:0")
+    p.add_argument("--envs", type=int, default=4096)
+    p.add_argument("--objects", type=int, default=8, help="first N objects of the procedural train split")
+    p.add_argument("--protocol", default="lift", choices=["lift", "generated"])
+    p.add_argument("--minutes", type=float, default=10.0, help="total training time, split equally between the modes")
+    p.add_argument("--horizon", type=int, default=32)
+    p.add_argument("--chunk", type=int, default=5, help="iterations per learn() call between time checks")
+    p.add_argument("--prior", default=None, help="prior file for the latent mode (default: the shipped prior)")
+    p.add_argument("--small-net", action="store_true", help="a small network (quick CPU runs)")
+    p.add_argument("--modes", default="latent,joint", help="comma-separated order of the modes")
+    p.add_argument("--strict-overflow", action="store_true",
+                   help="stop on a solver buffer overflow (default: warn; flailing early policies overflow njmax in a few worlds)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", default="runs/ablation_latent_vs_joint")
+    args = p.parse_args()
+    wp.config.quiet = True
+    from omnigrasp.objects import load_objects
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    curve_path = out / "curves.jsonl"
+    curve_path.unlink(missing_ok=True)
+    objects = load_objects("procedural", "train", limit=args.objects, device=args.device)
+    device = torch.cuda.get_device_name() if args.device.startswith("cuda") else "cpu"
+    title = f"latent vs joint actions, {args.envs} envs, {len(objects)} objects ({args.protocol}), {device}"
+    results = []
+    for mode in args.modes.split(","):
+        results.append(train_mode(mode, args, objects, curve_path))
+        plot(results, out / "curves.png", title)
+    summary = {
+        "device": device,
+        "envs": args.envs,
+        "objects": [o.name for o in objects],
+        "protocol": args.protocol,
+        "minutes_per_mode": args.minutes / 2,
+        "modes": {r["mode"]: {k: v for k, v in r.items() if k != "records"} for r in results},
+    }
+    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    print(json.dumps(summary, indent=2))
+
+
+if __name__ == "__main__":
+    main()

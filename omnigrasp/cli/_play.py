@@ -27,7 +27,14 @@ def _run(args) -> int:
         objects=objects,
         object_ids=list(range(len(objects))),
     )
-    recording, metrics = record_episode(env, load_policy(args.checkpoint, env), world=0)
+    if args.onnx or args.torchscript:
+        from ..rl.train import export_policy
+
+        for path in export_policy(args.checkpoint, env, onnx=args.onnx, torchscript=args.torchscript):
+            print(f"wrote {path}")
+        if args.export_only:
+            return 0
+    recording, metrics = record_episode(env, load_policy(args.checkpoint, env), world=0, max_steps=args.max_steps)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     recording.save(out / "episode.npz")
@@ -55,6 +62,10 @@ def register(sub) -> None:
     p.add_argument("--trajectory", default=None, help="the .npz of --protocol given")
     p.add_argument("--usd", default=None, help="write the episode as USD (.usda/.usdc)")
     p.add_argument("--video", default=None, help="render the episode to an MP4 or GIF")
+    p.add_argument("--onnx", default=None, help="also export the policy to this ONNX file")
+    p.add_argument("--torchscript", default=None, help="also export the policy to this TorchScript file")
+    p.add_argument("--export-only", action="store_true", help="export the policy and stop (no rollout)")
+    p.add_argument("--max-steps", type=int, default=None, help="stop the rollout after this many steps")
     p.add_argument("--width", type=int, default=640)
     p.add_argument("--height", type=int, default=480)
     p.add_argument("--device", default="cpu")

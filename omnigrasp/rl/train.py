@@ -144,11 +144,8 @@ class Runner(OnPolicyRunner):
         os.replace(tmp, path)
 
 
-def load_policy(checkpoint: str | Path, env: GraspEnv):
-    """The deterministic policy of a checkpoint, for ``env`` (its network rebuilt from the checkpoint's config).
-
-    Returns the actor model: call ``policy(obs)`` for actions and ``policy.reset(dones)`` after each step.
-    """
+def load_runner(checkpoint: str | Path, env: GraspEnv) -> Runner:
+    """A runner for ``env`` with the checkpoint's networks (rebuilt from the checkpoint's own config) loaded."""
     path = Path(checkpoint)
     if not path.is_file():
         raise FileNotFoundError(f"checkpoint {path} does not exist")
@@ -159,7 +156,35 @@ def load_policy(checkpoint: str | Path, env: GraspEnv):
     ppo = PPOCfg(**{k: tuple(v) if isinstance(v, list) else v for k, v in cfg["ppo"].items()})
     runner = Runner(env, ppo.runner_dict(env.num_envs), log_dir=None, device=str(env.device))
     runner.load(str(path), map_location=str(env.device))
-    return runner.get_inference_policy(device=str(env.device))
+    return runner
+
+
+def load_policy(checkpoint: str | Path, env: GraspEnv):
+    """The deterministic policy of a checkpoint, for ``env``.
+
+    Returns the actor model: call ``policy(obs)`` for actions and ``policy.reset(dones)`` after each step.
+    """
+    return load_runner(checkpoint, env).get_inference_policy(device=str(env.device))
+
+
+def export_policy(
+    checkpoint: str | Path, env: GraspEnv, *, onnx: str | Path | None = None, torchscript: str | Path | None = None
+) -> list[Path]:
+    """Write the checkpoint's deterministic policy as ONNX and/or TorchScript (CPU, batch size 1).
+
+    Inputs: the ``policy`` observation group (``ObsLayout.policy`` values) and, for the recurrent policy,
+    the GRU hidden state; outputs: the actions (and the next hidden state).
+    """
+    runner = load_runner(checkpoint, env)
+    written = []
+    for path, export in ((onnx, runner.export_policy_to_onnx), (torchscript, runner.export_policy_to_jit)):
+        if path is None:
+            continue
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        export(str(path.parent), filename=path.name)
+        written.append(path)
+    return written
 
 
 def latest_checkpoint(run_dir: str | Path) -> Path | None:

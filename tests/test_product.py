@@ -1,0 +1,83 @@
+"""What users touch: evaluation outputs, interrupted checkpoints, play with video and policy export."""
+
+import json
+
+import imageio.v3 as iio
+import numpy as np
+import pytest
+import torch
+
+from omnigrasp.cli import main
+from omnigrasp.objects import load_objects
+from omnigrasp.rl.evaluate import TABLE_COLUMNS, EvalCfg, evaluate, write_results
+from omnigrasp.rl.grasp_env import eval_grasp_env_cfg
+from omnigrasp.rl.metrics import METRIC_NAMES
+from omnigrasp.rl.train import PPOCfg, Runner, TrainCfg, latest_checkpoint, load_policy, train_grasp
+from omnigrasp.rl.trajectories import TrajectoryCfg
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    """A 1-iteration run on two procedural objects (tiny network): a real checkpoint to evaluate and play."""
+    from omnigrasp.rl.grasp_env import GraspEnvCfg
+
+    run_dir = tmp_path_factory.mktemp("run")
+    env_cfg = GraspEnvCfg(num_envs=2, max_objects=2, protocol="lift")
+    ppo = PPOCfg(num_steps_per_env=4, mlp_hidden_dims=(32, 32, 32), rnn_hidden_dim=16, save_interval=1)
+    train_grasp(TrainCfg(env=env_cfg, ppo=ppo, max_iterations=1, run_dir=str(run_dir)))
+    return latest_checkpoint(run_dir)
+
+
+def test_eval_writes_json_and_markdown_with_every_metric(trained, tmp_path):
+    objects = load_objects("procedural", "train", limit=2)
+    # a short lift episode (rise 0.3 m in 1 s after 1.25 s, hold 0.2 s) keeps the test quick
+    base = eval_grasp_env_cfg(trajectory=TrajectoryCfg(lift_hold_s=0.2))
+    result = evaluate(lambda env: load_policy(trained, env), objects, EvalCfg(repeats=2, protocol="lift"), env_cfg=base)
+    js, md = write_results(result, tmp_path, "procedural train (2 objects)")
+    data = json.loads(js.read_text())
+    assert set(data["overall"]) == set(METRIC_NAMES)
+    assert set(data["per_object"]) == {o.name for o in objects}
+    assert np.asarray(data["episodes"]["succ_grasp"]).shape == (2, 2)  # objects x repeats, every episode ended
+    assert np.isfinite(np.asarray(data["episodes"]["succ_traj"])).all()
+    text = md.read_text()
+    for _, title, _ in TABLE_COLUMNS:
+        assert title in text
+    assert all(o.name in text for o in objects)
+
+
+def test_interrupted_checkpoint_keeps_the_previous_one(trained, tmp_path, monkeypatch):
+    good = tmp_path / "model_0.pt"
+    good.write_bytes(trained.read_bytes())
+
+    def crash(obj, path, *a, **k):
+        with open(path, "wb") as f:
+            f.write(b"partial")  # the process dies half-way through writing
+        raise KeyboardInterrupt
+
+    runner = Runner.__new__(Runner)
+    monkeypatch.setattr(torch, "save", crash)
+    monkeypatch.setattr(Runner, "omnigrasp_cfg", {}, raising=False)
+    from rsl_rl.runners import OnPolicyRunner
+
+    monkeypatch.setattr(OnPolicyRunner, "save", lambda self, path, infos=None: torch.save({}, path))
+    with pytest.raises(KeyboardInterrupt):
+        runner.save(str(good))
+    assert good.read_bytes() == trained.read_bytes()  # the previous checkpoint is intact
+
+
+def test_play_writes_video_usd_and_exports_the_policy(trained, tmp_path):
+    video, usd = tmp_path / "ep.mp4", tmp_path / "ep.usda"
+    onnx, jit = tmp_path / "policy.onnx", tmp_path / "policy.pt"
+    rc = main([
+        "play", str(trained), "--split", "train", "--max-objects", "1", "--max-steps", "8", "--device", "cpu",
+        "--video", str(video), "--width", "96", "--height", "72", "--usd", str(usd),
+        "--torchscript", str(jit), "--onnx", str(onnx), "--out", str(tmp_path / "play"),
+    ])  # fmt: skip
+    assert rc == 0
+    frames = iio.imread(video)
+    assert frames.shape[0] >= 8 and frames.shape[1:3] == (72, 96)
+    assert frames.std() > 5  # not a blank image
+    assert usd.is_file() and "Humanoid" in usd.read_text()
+    scripted = torch.jit.load(str(jit))
+    assert scripted is not None
+    assert onnx.is_file() and onnx.stat().st_size > 1000

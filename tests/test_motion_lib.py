@@ -5,7 +5,7 @@ import math
 import pytest
 import torch
 
-from omnigrasp.motion import MotionClip, MotionLib
+from omnigrasp.motion import MotionClip, MotionLib, resample_clip
 from omnigrasp.rotations import quat_from_yaw
 from omnigrasp.sim import HumanoidKinematics, load_humanoid_spec
 
@@ -115,3 +115,16 @@ def test_errors(tmp_path, spec):
         MotionLib.load(tmp_path / "missing.pt")
     with pytest.raises(ValueError, match="share T"):
         MotionClip(name="x", fps=30.0, root_pos=torch.zeros(4, 3), root_rot=torch.zeros(5, 4), dof_pos=torch.zeros(4, 153))
+
+
+def test_resample_clip():
+    clip = linear_clip("r", 61, fps=60.0)  # 1 s at 60 Hz
+    out = resample_clip(clip, 30.0)
+    assert out.fps == 30.0 and out.frame_count == 31
+    # frame k of the output is frame 2k of the input (x = 0.5·t, yaw = 0.6·t)
+    assert torch.allclose(out.root_pos, clip.root_pos[::2], atol=1e-6)
+    assert torch.allclose(out.root_rot, clip.root_rot[::2], atol=1e-6)
+    half = resample_clip(clip, 40.0)  # 40 Hz: frame 1 at 1/40 s = 1.5 input frames
+    assert float(half.root_pos[1, 0]) == pytest.approx(0.5 / 40.0, abs=1e-6)
+    yaw = 0.6 / 40.0
+    assert half.root_rot[1].tolist() == pytest.approx([0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)], abs=1e-6)

@@ -10,7 +10,8 @@ module turns those channels into the humanoid's root pose and 153 hinge angles. 
    ankle sits on its foot target, ankles analytically so each foot lies flat at its yaw; the pelvis is
    lowered (smoothly) wherever a leg would have to stretch beyond 99.7 % of its length;
 3. arms by damped least squares (shoulder 3 hinges + elbow flexion, elbow down and out) so the grasp
-   point in front of each palm reaches a blend of its idle position and the reach target;
+   point in front of each palm reaches a blend of its idle position (hanging as from an upright
+   trunk, whatever the trunk does) and the reach target;
 4. the whole-body centre of mass by forward kinematics, the pelvis moved horizontally so it lands on
    its target (over the support feet), and steps 2–3 again.
 
@@ -299,34 +300,36 @@ class Poser:
             idle[rows, 0] = ch.arm_idle[:, s, :3] * sign
             idle[rows, 1, 2] = ch.arm_idle[:, s, 3] * sign[2]
             idle[rows, 2] = ch.wrist[:, s] * sign
-        q = idle.clone()
-        r = torch.cat([ch.reach[:, 0], ch.reach[:, 1]])
-        rows = torch.nonzero(r > 1e-4).flatten()  # arms that reach; the others keep their idle pose
-        if len(rows):
-            offsets = self.arm_offsets.repeat_interleave(f, 0)[rows]
-            end = self.grasp_point.repeat_interleave(f, 0)[rows]
-            bp, bm = base_pos[rows], base_mat[rows]
-            idle_jp, _, _, idle_end = chain_forward(bp, bm, offsets, idle[rows], end)
-            target = torch.lerp(idle_end, torch.cat([ch.reach_target[:, 0], ch.reach_target[:, 1]])[rows], r[rows, None])
-            q0 = idle[rows].clone()
-            if q_prev is not None:
-                q0[:, :2] = q_prev[rows, :2]
-            lo = self.arm_lo.repeat_interleave(f, 0)[rows]
-            hi = self.arm_hi.repeat_interleave(f, 0)[rows]
-            # elbows down and out (out = the chest's lateral axis on the arm's side); more out for hands
-            # above the shoulder, which keeps the humeral twist away from its lock (link lengths as in
-            # the idle pose: the wrist angles are the same)
-            shoulder, idle_elbow = idle_jp[:, 0], idle_jp[:, 1]
-            out = torch.cat([chest_mat[:, :, 1], -chest_mat[:, :, 1]])[rows]
-            above = ((target[:, 2] - shoulder[:, 2]) / 0.3).clamp(0.0, 1.0)[:, None]
-            prefer = torch.tensor([0.0, 0.0, -1.0]) * (1.0 - 0.7 * above) + (0.6 + 0.9 * above) * out
-            swivel = swivel_target(
-                shoulder, (idle_elbow - shoulder).norm(dim=-1), (idle_end - idle_elbow).norm(dim=-1), target, prefer
-            )
-            elbow = torch.lerp(idle_elbow, swivel, r[rows, None])
-            q[rows] = solve_chain_ik(
-                bp, bm, offsets, end, target, q0, [0, 1, 2, 5], lo, hi, idle[rows], mid_target=elbow, mid_weight=0.15, reg=1e-3, iters=iters
-            )
+        r = torch.cat([ch.reach[:, 0], ch.reach[:, 1]])[:, None]
+        offsets = self.arm_offsets.repeat_interleave(f, 0)
+        end = self.grasp_point.repeat_interleave(f, 0)
+        idle_jp, _, _, idle_end = chain_forward(base_pos, base_mat, offsets, idle, end)
+        shoulder, idle_elbow = idle_jp[:, 0], idle_jp[:, 1]
+        # idle arms hang as they would from an upright trunk: the idle hand and elbow, relative to the
+        # shoulder, turned back from the chest's rotation to the heading's (gravity keeps them down)
+        heading = yaw_matrix(ch.base_yaw + ch.pelvis_tilt[:, 0])
+        undo = (heading @ chest_mat.transpose(1, 2)).repeat(2, 1, 1)
+        hang_end = shoulder + (undo @ (idle_end - shoulder)[..., None])[..., 0]
+        hang_elbow = shoulder + (undo @ (idle_elbow - shoulder)[..., None])[..., 0]
+        target = torch.lerp(hang_end, torch.cat([ch.reach_target[:, 0], ch.reach_target[:, 1]]), r)
+        # reaching elbows go down and out (out = the chest's lateral axis on the arm's side), more out for
+        # hands above the shoulder, which keeps the humeral twist away from its lock; link lengths are the
+        # idle pose's (the wrist angles are the same)
+        out = torch.cat([chest_mat[:, :, 1], -chest_mat[:, :, 1]])
+        above = ((target[:, 2] - shoulder[:, 2]) / 0.3).clamp(0.0, 1.0)[:, None]
+        prefer = torch.tensor([0.0, 0.0, -1.0]) * (1.0 - 0.7 * above) + (0.6 + 0.9 * above) * out
+        swivel = swivel_target(
+            shoulder, (idle_elbow - shoulder).norm(dim=-1), (idle_end - idle_elbow).norm(dim=-1), target, prefer
+        )
+        elbow = torch.lerp(hang_elbow, swivel, r)
+        q0 = idle.clone()
+        if q_prev is not None:
+            q0[:, :2] = q_prev[:, :2]
+        lo = self.arm_lo.repeat_interleave(f, 0)
+        hi = self.arm_hi.repeat_interleave(f, 0)
+        q = solve_chain_ik(
+            base_pos, base_mat, offsets, end, target, q0, [0, 1, 2, 5], lo, hi, idle, mid_target=elbow, mid_weight=0.15, reg=1e-3, iters=iters
+        )
         for s, side in enumerate("LR"):
             sl = slice(s * f, (s + 1) * f)
             dof[:, self._dof(f"{side}_Shoulder")] = q[sl, 0]

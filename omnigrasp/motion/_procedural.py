@@ -215,9 +215,6 @@ class _ClipScript:
         pose = (1.0 - g) * self.templates[0] + g * self.templates[k] + self.rng.normal(0.0, 2.5 * _D, 45)
         return np.clip(pose, self.hand_lo, self.hand_hi)
 
-    def now(self) -> float:
-        return max(self.posture.end, self.arm[0].end, self.arm[1].end)
-
     def idle_everything(self, t0: float, t1: float) -> None:
         """Relaxed standing variations of posture, idle arms, weight and gaze over [t0, t1]."""
         rng = self.rng
@@ -523,7 +520,7 @@ class _ClipScript:
                 else:
                     s = int(rng.integers(2))
                     sign = 1.0 if s == 0 else -1.0
-                    az = sign * _u(rng, 0, 45) * _D
+                    az = sign * _u(rng, 15, 50) * _D
                     rad = _u(rng, 0.35, 0.48)
                     t = self.reach_one(s, t, t1, np.array([_BODY_AHEAD + rad * math.cos(az), rad * math.sin(az), z]))
                 t += _u(rng, 0.3, 1.0)
@@ -583,11 +580,9 @@ class _ClipScript:
             return np.concatenate([xy, p[:, 2:]], -1)
 
         posture = self.posture(t)
-        trunk = posture[:, 2] + posture[:, 5]
         arm = np.stack([self.arm[k](t) for k in range(2)], 1)
         idle = np.stack([self.idle[k](t) for k in range(2)], 1)
-        idle[:, :, 2] -= trunk[:, None]  # swing idle arms forward as the trunk leans, so they keep hanging
-        idle[:, :, 2] -= 1.5 * posture[:, None, 0]  # and forward and out as the knees bend, clear of the thighs
+        idle[:, :, 2] -= 1.5 * posture[:, None, 0]  # idle arms forward and out as the knees bend, clear of the thighs
         idle[:, :, 0] += 0.8 * posture[:, None, 0]
         if self.swing > 0.0:
             rel = ((feet_xy[:, 0] - feet_xy[:, 1]) * fwd).sum(-1)

@@ -24,10 +24,6 @@ class Keys:
     def last(self) -> np.ndarray:
         return self.values[-1].copy()
 
-    @property
-    def end(self) -> float:
-        return self.times[-1]
-
     def to(self, t: float, value) -> Keys:
         """Arrive at ``value`` at time ``t`` (holding the previous value if ``t`` is not after the last key)."""
         t = float(t)

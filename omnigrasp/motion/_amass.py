@@ -64,6 +64,9 @@ _KNOWN_WIDTHS = {
 }
 
 
+_LAYOUT = "An AMASS-format SMPL-X file holds poses (T, 165), trans (T, 3) and mocap_frame_rate (one number)"
+
+
 class AmassFormatError(ValueError):
     """An AMASS-format file that cannot be read; the message names the file, the key and the fix."""
 
@@ -106,12 +109,20 @@ def _load_arrays(path: Path) -> tuple[np.ndarray, np.ndarray, float]:
     with data:
         if "poses" not in keys:
             hint = " (this looks like a body-shape file: it holds 'betas' but no motion; skip it)" if "betas" in keys else ""
-            raise _fail(path, f"missing key 'poses' (T×165 SMPL-X axis-angle){hint}; keys found: {sorted(keys)}")
+            raise _fail(
+                path,
+                f"missing key 'poses' (T×165 SMPL-X axis-angle){hint}; keys found: {sorted(keys)}. "
+                f"{_LAYOUT}",
+            )
         if "trans" not in keys:
-            raise _fail(path, f"missing key 'trans' (T×3 root translation [m]); keys found: {sorted(keys)}")
+            raise _fail(path, f"missing key 'trans' (T×3 root translation [m]); keys found: {sorted(keys)}. {_LAYOUT}")
         rate_key = next((k for k in ("mocap_frame_rate", "mocap_framerate") if k in keys), None)
         if rate_key is None:
-            raise _fail(path, f"missing key 'mocap_frame_rate' (or 'mocap_framerate'): the frame rate [Hz]; keys found: {sorted(keys)}")
+            raise _fail(
+                path,
+                f"missing key 'mocap_frame_rate' (or 'mocap_framerate'): the frame rate [Hz]; keys found: "
+                f"{sorted(keys)}. Add it, e.g. numpy.savez(..., mocap_frame_rate=120.0)",
+            )
         try:
             poses = np.asarray(data["poses"], dtype=np.float64)
             trans = np.asarray(data["trans"], dtype=np.float64)
@@ -119,12 +130,12 @@ def _load_arrays(path: Path) -> tuple[np.ndarray, np.ndarray, float]:
         except (ValueError, TypeError) as err:
             raise _fail(path, f"'poses', 'trans' and '{rate_key}' must be numeric arrays ({err})") from err
     if rate_arr.size != 1:
-        raise _fail(path, f"'{rate_key}' must be one number, got shape {rate_arr.shape}")
+        raise _fail(path, f"'{rate_key}' must be one number (frames per second), got shape {rate_arr.shape}; store a scalar")
     fps = float(rate_arr.reshape(()))
     if not math.isfinite(fps) or fps <= 0:
         raise _fail(path, f"'{rate_key}' is {fps}; the frame rate must be a positive number of frames per second")
     if poses.ndim != 2:
-        raise _fail(path, f"'poses' must be 2-D (T, 165), got shape {poses.shape}")
+        raise _fail(path, f"'poses' must be 2-D (T, 165), got shape {poses.shape}; store one row of 55×3 axis-angle values per frame")
     width = poses.shape[1]
     if width != 165:
         what = _KNOWN_WIDTHS.get(width)
@@ -134,9 +145,9 @@ def _load_arrays(path: Path) -> tuple[np.ndarray, np.ndarray, float]:
                 f"'poses' has width {width}, the {what} layout; this reader needs SMPL-X (T, 165 = 55 joints × 3). "
                 "Use the SMPL-X release of the data set (AMASS offers SMPL-X N/G downloads) or convert it to SMPL-X first.",
             )
-        raise _fail(path, f"'poses' has width {width}; SMPL-X needs 165 (55 joints × 3 axis-angle values)")
+        raise _fail(path, f"'poses' has width {width}; SMPL-X needs 165 (55 joints × 3 axis-angle values): {_LAYOUT}")
     if trans.ndim != 2 or trans.shape[1] != 3:
-        raise _fail(path, f"'trans' must have shape (T, 3), got {trans.shape}")
+        raise _fail(path, f"'trans' must have shape (T, 3), got {trans.shape}; store one (x, y, z) row per frame [m]")
     if trans.shape[0] != poses.shape[0]:
         raise _fail(path, f"'poses' has {poses.shape[0]} frames but 'trans' has {trans.shape[0]}; both need one row per frame")
     for key, arr in (("poses", poses), ("trans", trans)):

@@ -59,7 +59,10 @@ LEG_STRETCH = 0.997
 
 @dataclass
 class PoseChannels:
-    """Task-space description of F frames (world frame unless noted; left-convention angles [rad])."""
+    """Task-space description of frames (world frame unless noted; left-convention angles [rad]).
+
+    Shapes below are per frame batch [F, ...]; :meth:`Poser.solve` takes [C, T, ...] (clips × frames).
+    """
 
     base_yaw: torch.Tensor
     """Heading of the body [F] [rad]."""

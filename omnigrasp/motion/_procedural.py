@@ -41,7 +41,7 @@ class ProceduralMotionCfg:
     seed: int = 0
     """Seed of the whole set (clip i uses the generator seeded with (seed, i))."""
     clip_count: int = 400
-    """Number of clips (400 clips of 5–15 s ≈ 1.1 h)."""
+    """Number of clips (400 clips of 5–15 s ≈ 1.2 h)."""
     duration_range: tuple[float, float] = (5.0, 15.0)
     """Shortest and longest clip [s]."""
     fps: float = 30.0

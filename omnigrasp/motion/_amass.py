@@ -91,7 +91,9 @@ class AmassFolderResult:
     """What :func:`read_amass_folder` found: the good clips and, per bad file, why it was skipped."""
 
     clips: list[MotionClip]
+    """The clips read, in file order."""
     failures: list[tuple[Path, str]] = field(default_factory=list)
+    """Each skipped file and the reason (the :class:`AmassFormatError` message)."""
 
 
 def _fail(path: Path, msg: str) -> AmassFormatError:

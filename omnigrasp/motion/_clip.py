@@ -67,6 +67,7 @@ class MotionClip:
 
     @property
     def frame_count(self) -> int:
+        """Number of frames T."""
         return int(self.root_pos.shape[0])
 
     @property

@@ -112,10 +112,12 @@ class MotionLib:
     # ---- sizes --------------------------------------------------------------------------------
     @property
     def clip_count(self) -> int:
+        """Number of clips."""
         return len(self.names)
 
     @property
     def frame_count(self) -> int:
+        """Number of frames of all clips together."""
         return int(self.root_pos.shape[0])
 
     @property

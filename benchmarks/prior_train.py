@@ -238,7 +238,13 @@ def main() -> None:
         default="CPU-budget prior: trained for a few minutes on 2 shared CPU cores; a working file for tests and "
         "demos, far from the paper's prior; replace it with a GPU-trained one (see the command above with --device cuda:0)",
     )
+    p.add_argument("--threads", type=int, default=None,
+                   help="torch CPU threads (default: 1 on --device cpu, where a second thread on 2 shared cores "
+                        "made the network updates 4x slower; torch's default otherwise)")
     args = p.parse_args()
+    threads = args.threads or (1 if args.device == "cpu" else None)
+    if threads:
+        torch.set_num_threads(threads)
     wp.config.quiet = True
     run(args)
 

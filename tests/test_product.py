@@ -81,3 +81,22 @@ def test_play_writes_video_usd_and_exports_the_policy(trained, tmp_path):
     scripted = torch.jit.load(str(jit))
     assert scripted is not None
     assert onnx.is_file() and onnx.stat().st_size > 1000
+
+
+def test_latent_action_checkpoint_loads_with_its_decoder(tmp_path):
+    from omnigrasp.rl.grasp_env import GraspEnv, GraspEnvCfg
+    from omnigrasp.rl.train import checkpoint_action_decoder
+
+    env_cfg = GraspEnvCfg(num_envs=2, max_objects=1)
+    ppo = PPOCfg(num_steps_per_env=2, mlp_hidden_dims=(16, 16, 16), rnn_hidden_dim=8, save_interval=1)
+    train_grasp(TrainCfg(env=env_cfg, ppo=ppo, max_iterations=1, run_dir=str(tmp_path), action="latent"))
+    ckpt = latest_checkpoint(tmp_path)
+    decoder = checkpoint_action_decoder(ckpt, "cpu")
+    assert decoder is not None and decoder.latent_dim == 48  # the checkpoint remembers its action space
+    env = GraspEnv(env_cfg, action_decoder=decoder)
+    policy = load_policy(ckpt, env)
+    with torch.inference_mode():
+        z = policy(env.get_observations())
+        assert z.shape == (2, 48)
+        obs, *_ = env.step(z)  # the decoder turns the latent action into 153 PD targets inside the step
+    assert torch.isfinite(obs["policy"]).all()

@@ -22,7 +22,7 @@ def _run(args) -> int:
     from ..rl.grasp_env import GraspEnv, GraspEnvCfg, eval_grasp_env_cfg
     from ..rl.metrics import METRIC_NAMES
     from ..rl.rollout import plot_trajectory, record_episode
-    from ..rl.train import PPOCfg, TrainCfg, latest_checkpoint, load_policy, train_grasp
+    from ..rl.train import PPOCfg, TrainCfg, checkpoint_action_decoder, latest_checkpoint, load_policy, train_grasp
 
     quiet_warp()
     t0 = time.perf_counter()
@@ -43,6 +43,7 @@ def _run(args) -> int:
         eval_grasp_env_cfg(num_envs=len(objects), device=args.device, protocol="lift", seed=args.seed),
         objects=objects,
         object_ids=list(range(len(objects))),
+        action_decoder=checkpoint_action_decoder(checkpoint, args.device),
     )
     recording, metrics = record_episode(env, load_policy(checkpoint, env), world=0)
     import numpy as np

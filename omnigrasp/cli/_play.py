@@ -10,7 +10,7 @@ def _run(args) -> int:
     from ..objects import load_objects
     from ..rl.grasp_env import GraspEnv, eval_grasp_env_cfg
     from ..rl.rollout import plot_trajectory, record_episode
-    from ..rl.train import load_policy
+    from ..rl.train import checkpoint_action_decoder, load_policy
 
     quiet_warp()
     objects = load_objects(args.objects, args.split, limit=args.max_objects, device=args.device)
@@ -26,6 +26,7 @@ def _run(args) -> int:
         ),
         objects=objects,
         object_ids=list(range(len(objects))),
+        action_decoder=checkpoint_action_decoder(args.checkpoint, args.device),
     )
     if args.onnx or args.torchscript:
         from ..rl.train import export_policy

@@ -59,16 +59,10 @@ def _grasp(args) -> int:
     cfg = TrainCfg(
         env=env, ppo=ppo, max_iterations=args.max_iterations, run_dir=args.run_dir, resume=args.resume,
         mining=MiningCfg(interval=args.mining_interval, seed=args.seed),
+        action=args.action,
+        prior=args.prior,
     )
-    if args.action == "latent":
-        from ..motion_prior import latent_action_decoder
-
-        decoder = latent_action_decoder(args.prior, device=args.device)
-        from ..rl.grasp_env import GraspEnv
-
-        _, run_dir = train_grasp(cfg, env=GraspEnv(env, action_decoder=decoder))
-    else:
-        _, run_dir = train_grasp(cfg)
+    _, run_dir = train_grasp(cfg)
     print(f"run directory: {run_dir}")
     return 0
 
@@ -79,7 +73,8 @@ def register(sub) -> None:
     g = tasks.add_parser("grasp", help="grasp objects and carry them along trajectories")
     g.add_argument("--action", choices=["joint", "latent"], default="joint",
                    help="joint: PPO on the 153 PD targets (the paper's PPO baseline); latent: the motion prior's 48-d space")
-    g.add_argument("--prior", metavar="CKPT", help="motion prior (decoder + prior) for --action latent")
+    g.add_argument("--prior", metavar="FILE", default=None,
+                   help="motion prior file for --action latent (default: the shipped assets/priors/pulsex_small.pt, a CPU-budget prior)")
     g.add_argument("--envs", type=int, default=4096, help="parallel worlds")
     g.add_argument("--device", default="cuda:0", help='"cuda:0" or "cpu"')
     g.add_argument("--objects", default="procedural", help="object set (omnigrasp objects list)")

@@ -55,6 +55,7 @@ def evaluate(
     cfg: EvalCfg,
     *,
     env_cfg: GraspEnvCfg | None = None,
+    action_decoder=None,
     progress: bool = True,
 ) -> dict:
     """Run every object ``cfg.repeats`` times (one episode per world) and collect the metrics.
@@ -64,6 +65,7 @@ def evaluate(
             policy maps observations to actions and may have ``reset(dones)``.
         objects: the objects to evaluate.
         env_cfg: base env settings (defaults: the evaluation setting, termination at 0.25 m).
+        action_decoder: the latent-action decoder of a latent-action policy (see ``checkpoint_action_decoder``).
 
     Returns:
         {"episodes": {metric: [O, R] list}, "per_object": {...}, "overall": {metric: {"mean", "std"}}, ...}
@@ -92,6 +94,7 @@ def evaluate(
             ),
             objects=[objects[i] for i in ids],
             object_ids=[local[i] for i, _ in chunk],
+            action_decoder=action_decoder,
         )
         metrics = _run_one_episode_each(env, policy_factory(env), progress=progress)
         for name_index, name in enumerate(METRIC_NAMES):

@@ -37,8 +37,10 @@ class GraspEnvCfg:
     """Torch / Warp device."""
     seed: int = 0
     """Seed of start states, trajectories and pre-grasp choices."""
-    scene: SceneCfg = field(default_factory=SceneCfg)
-    """Physics settings (its num_worlds / device are overridden by the two fields above)."""
+    scene: SceneCfg = field(default_factory=lambda: SceneCfg(on_overflow="warn"))
+    """Physics settings (its num_worlds / device are overridden by the two fields above). Buffer overflows
+    are logged (and counted in ``extras["log"]["/health/overflow_worlds"]``) rather than raised, so a rare
+    tangled humanoid does not end a long training run."""
     objects: str = "procedural"
     """Object set name (see ``omnigrasp objects list``)."""
     split: str = "train"
@@ -267,6 +269,11 @@ class GraspEnv:
         log["/reward/total"] = reward.total.mean()
         log["/task/contact_rate"] = contact.float().mean()
         log["/task/object_error_m"] = (obj_pos - ref.positions).norm(dim=-1).mean()
+        health = scene.last_health
+        if health is not None:
+            log["/health/overflow_worlds"] = float(health["overflow_worlds"])
+            log["/health/nonfinite_resets"] = float(health["nonfinite_resets"])
+            scene.last_health = None
         self._steps_since_log += 1
         if self._steps_since_log >= self.cfg.log_interval:
             overall = self._log_window.summary().overall

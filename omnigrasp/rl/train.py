@@ -111,6 +111,28 @@ class TrainCfg:
     """A checkpoint to continue from, or "auto": the latest checkpoint in ``run_dir``."""
     mining: MiningCfg = field(default_factory=MiningCfg)
     """Hard-negative mining: reassign objects to worlds every ``mining.interval`` iterations."""
+    action: str = "joint"
+    """"joint": actions are the 153 PD targets (the paper's PPO baseline); "latent": the motion prior's 48-d space."""
+    prior: str | None = None
+    """Motion prior file for ``action="latent"`` (None: the shipped one)."""
+
+
+def action_decoder_for(action: str, prior: str | None, device):
+    """The frozen latent-action decoder for ``action="latent"`` (None for joint actions)."""
+    if action == "joint":
+        return None
+    if action != "latent":
+        raise ValueError(f"action must be 'joint' or 'latent', got {action!r}")
+    from ..motion_prior import latent_action_decoder
+
+    return latent_action_decoder(prior, device=device)
+
+
+def checkpoint_action_decoder(checkpoint: str | Path, device):
+    """The action decoder a grasp checkpoint was trained with (None for joint actions)."""
+    data = torch.load(Path(checkpoint), map_location="cpu", weights_only=False)
+    cfg = (data.get("infos") or {}).get("omnigrasp") or {}
+    return action_decoder_for(cfg.get("action", "joint"), cfg.get("prior"), device)
 
 
 class Runner(OnPolicyRunner):
@@ -241,7 +263,7 @@ def train_grasp(cfg: TrainCfg, *, env: GraspEnv | None = None) -> tuple[Runner, 
     if rank == 0:
         (run_dir / "config.yaml").write_text(yaml.safe_dump(to_yaml_dict(cfg), sort_keys=False))
     torch.manual_seed(cfg.env.seed + rank)
-    env = env or GraspEnv(cfg.env)
+    env = env or GraspEnv(cfg.env, action_decoder=action_decoder_for(cfg.action, cfg.prior, cfg.env.device))
     runner = Runner(env, cfg.ppo.runner_dict(env.num_envs), log_dir=str(run_dir), device=str(env.device))
     runner.omnigrasp_cfg = to_yaml_dict(cfg)
     if resume is not None:
@@ -278,9 +300,9 @@ def remine(env: GraspEnv, miner: HardNegativeMiner, metric: str = "succ_grasp") 
     miner.add(failures, episodes)
     ids = miner.assign(env.num_envs)
     t = time.perf_counter()
-    cfg, objects = env.cfg, env.objects
+    cfg, objects, env_decoder = env.cfg, env.objects, env.action_decoder
     del env
-    new_env = GraspEnv(cfg, objects=objects, object_ids=ids)
+    new_env = GraspEnv(cfg, objects=objects, object_ids=ids, action_decoder=env_decoder)
     counts = np.bincount(ids, minlength=len(objects))
     record = {
         "rebuild_s": round(time.perf_counter() - t, 3),

@@ -121,18 +121,21 @@ class SceneCfg:
 def contact_budget(spec: HumanoidSpec, max_hulls: int) -> dict[str, int]:
     """Contacts per world the solver must hold, derived from the model.
 
-    - ground: a standing humanoid touches the floor with its 4 foot boxes (4 points each), and a
-      fallen one with about half of its other geoms (2 points each for a capsule);
-    - self: fingers touching each other or the palm, one point per finger body;
-    - object: each hull against the table (4 points) and against the 32 hand bodies (one each,
-      but at most the 30 finger bodies and 2 wrists touch at once).
+    - ground: a fallen humanoid can touch the floor with every geom: 4 points per box, 2 per capsule;
+    - self: about one self-contact per body (tangled limbs, fingers against each other and the palm);
+    - object: each hull against the table (4 points) and against the 32 hand bodies (one each, but at
+      most the 30 finger bodies and 2 wrists touch at once, two points each).
+
+    A standing humanoid uses ~20 contacts and ~80 constraint rows; 90 steps of random joint actions (σ 0.36)
+    reached 68 contacts and 276 rows in the worst of 4 worlds on CPU, and 5 % of 512 GPU worlds overflowed a
+    budget of 658 rows within 30 s of such actions, hence the room for fallen, tangled humanoids.
     """
     boxes = sum(1 for b in spec.bodies if b.geom.type == "box")
-    others = spec.body_count - boxes
+    capsules = spec.body_count - boxes
     hand_bodies = len(spec.hand_bodies("L")) + len(spec.hand_bodies("R")) + 2
     budget = {
-        "ground": 4 * boxes + others,
-        "self": len(spec.hand_bodies("L")) + len(spec.hand_bodies("R")),
+        "ground": 4 * boxes + 2 * capsules,
+        "self": spec.body_count,
         "object_table": 4 * max_hulls,
         "object_hands": min(hand_bodies * max_hulls, 2 * hand_bodies),
     }
@@ -183,6 +186,8 @@ class Scene:
         self._allocate()
         self._graph = None
         self._step_count = 0
+        self.last_health: dict | None = None
+        """The report of the latest periodic health check (set every ``health_check_interval`` steps)."""
         if self.device.is_cuda and cfg.cuda_graph:
             self._capture()
 
@@ -429,7 +434,7 @@ class Scene:
         self._step_count += 1
         k = self.cfg.health_check_interval
         if k > 0 and self._step_count % k == 0:
-            self.check_health()
+            self.last_health = self.check_health()
 
     # ---------------------------------------------------------------------------------------------
     # resets and the table

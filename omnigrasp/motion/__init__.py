@@ -25,7 +25,7 @@ from ._clip import MotionClip, RetargetReport, resample_clip
 from ._geometry import BodyGeometry, segment_distance
 from ._ik import MatrixKinematics
 from ._motion_lib import MotionFrame, MotionLib
-from ._procedural import MOTION_KINDS, ProceduralMotionCfg, generate_procedural_motions
+from ._procedural import MOTION_KINDS, ProceduralMotionCfg, generate_procedural_motions, generator_fingerprint
 from ._synergies import (
     FINGER_TEMPLATES,
     GRASP_SYNERGIES,
@@ -54,6 +54,7 @@ __all__ = [
     "RetargetReport",
     "check_motion_lib",
     "generate_procedural_motions",
+    "generator_fingerprint",
     "hand_dof_indices",
     "humanoid_to_smplx",
     "mirror_angles",

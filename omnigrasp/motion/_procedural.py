@@ -775,3 +775,22 @@ def _generate(cfg: ProceduralMotionCfg, spec: HumanoidSpec | None, progress: boo
         bar.close()
     return [c for c in clips if c is not None]
 
+
+
+_GENERATOR_MODULES = ("_procedural", "_posing", "_ik", "_synergies", "_tracks", "_geometry", "_clip")
+
+
+def generator_fingerprint() -> str:
+    """A hash of the procedural generator's code and the humanoid table: caches of generated motion are keyed
+    on it, so they go stale as soon as the generator or the skeleton changes."""
+    import hashlib
+    from pathlib import Path
+
+    from .._paths import assets_dir
+
+    h = hashlib.sha1()
+    here = Path(__file__).resolve().parent
+    for name in _GENERATOR_MODULES:
+        h.update((here / f"{name}.py").read_bytes())
+    h.update((assets_dir() / "smplx_humanoid.yaml").read_bytes())
+    return h.hexdigest()[:12]

@@ -171,14 +171,21 @@ def load_motion_lib(
 ):
     """A :class:`~omnigrasp.motion.MotionLib` from "procedural", a folder of AMASS ``.npz`` or a ``.pt`` file.
 
-    The procedural set is generated once per (seed, clip count) and cached (``MotionLib.save``) under
-    the omnigrasp cache folder; ``max_clips`` keeps the first clips only.
+    The procedural set is generated once per (settings, generator code) and cached (``MotionLib.save``)
+    under the omnigrasp cache folder; ``max_clips`` keeps the first clips only.
     """
-    from ..motion import MotionLib, ProceduralMotionCfg, generate_procedural_motions, read_amass_folder
+    from ..motion import (
+        MotionLib,
+        ProceduralMotionCfg,
+        generate_procedural_motions,
+        generator_fingerprint,
+        read_amass_folder,
+    )
 
     if source == "procedural":
         pcfg = ProceduralMotionCfg(seed=seed, clip_count=procedural_clips)
-        key = hashlib.sha1(json.dumps(asdict(pcfg), sort_keys=True, default=str).encode()).hexdigest()[:12]
+        recipe = json.dumps({"cfg": asdict(pcfg), "generator": generator_fingerprint()}, sort_keys=True, default=str)
+        key = hashlib.sha1(recipe.encode()).hexdigest()[:12]
         path = cache_dir() / "motions" / f"procedural_{seed}_{procedural_clips}_{key}.pt"
         if path.is_file():
             lib = MotionLib.load(path, device="cpu")

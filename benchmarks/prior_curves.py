@@ -60,7 +60,7 @@ def run(args) -> dict:
         plot_curves(im_curve.records + di_curve.records, out / "curves.png", title)
 
     hidden = (256, 256, 128) if args.small else PHC_X_HIDDEN_DIMS
-    ppo = ImitationPPOCfg(num_steps_per_env=args.horizon, actor_hidden_dims=hidden, critic_hidden_dims=hidden,
+    ppo = ImitationPPOCfg(num_steps_per_env=args.horizon, mlp_hidden_dims=hidden,
                           save_interval=10**9)
     runner, im_info = imitation_stage(
         env, ppo=ppo, run_dir=out / "imitate", budget_s=args.imitation_share * budget - setup_s,

@@ -64,7 +64,7 @@ def run(args) -> dict:
     # ---- PHC-X
     hidden = _dims(args.imitation_hidden)
     ppo = ImitationPPOCfg(
-        num_steps_per_env=args.horizon, actor_hidden_dims=hidden, critic_hidden_dims=hidden, save_interval=10**9
+        num_steps_per_env=args.horizon, mlp_hidden_dims=hidden, save_interval=10**9
     )
     imitation_budget = args.imitation_share * budget - setup_s
     runner, im_info = imitation_stage(

@@ -174,7 +174,7 @@ def test_clip_end_is_a_time_out(env, motion_lib):
 
 
 def test_train_two_iterations_checkpoint_resume_and_reload(env, tmp_path):
-    ppo = ImitationPPOCfg(num_steps_per_env=4, actor_hidden_dims=(32, 32), critic_hidden_dims=(32, 32), save_interval=1)
+    ppo = ImitationPPOCfg(num_steps_per_env=4, mlp_hidden_dims=(32, 32), save_interval=1)
     cfg = ImitationTrainCfg(env=env.cfg, ppo=ppo, max_iterations=2, run_dir=str(tmp_path), bc_iterations=1)
     assert ImitationPPOCfg().init_std == 0.05 and ImitationPPOCfg().learning_rate == 2e-5  # paper values
     _, run_dir = train_imitation(cfg, env=env)

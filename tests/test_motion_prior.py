@@ -102,7 +102,7 @@ def imitation_env():
 def distilled(imitation_env, tmp_path_factory):
     """A 1-iteration PHC-X teacher and a 2-iteration PULSE-X distilled from its checkpoint."""
     root = tmp_path_factory.mktemp("prior")
-    ppo = ImitationPPOCfg(num_steps_per_env=2, actor_hidden_dims=(32,), critic_hidden_dims=(32,))
+    ppo = ImitationPPOCfg(num_steps_per_env=2, mlp_hidden_dims=(32,))
     _, teacher_dir = train_imitation(
         ImitationTrainCfg(env=imitation_env.cfg, ppo=ppo, max_iterations=1, run_dir=str(root / "imitate")),
         env=imitation_env,

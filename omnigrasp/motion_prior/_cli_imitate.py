@@ -44,8 +44,7 @@ def _run(args) -> int:
         save_interval=args.save_interval,
         learning_rate=args.lr,
         init_std=args.std,
-        actor_hidden_dims=hidden,
-        critic_hidden_dims=hidden,
+        mlp_hidden_dims=hidden,
     )
     cfg = ImitationTrainCfg(
         env=_env_cfg(args), ppo=ppo, max_iterations=args.max_iterations, run_dir=args.run_dir, resume=args.resume,

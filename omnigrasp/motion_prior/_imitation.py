@@ -12,97 +12,21 @@ import yaml
 from tensordict import TensorDict
 
 from ..rl.imitation_env import ImitationEnv, ImitationEnvCfg
-from ..rl.train import Runner, latest_checkpoint, to_yaml_dict
+from ..rl.train import PPOCfg, Runner, latest_checkpoint, to_yaml_dict
 
 PHC_X_HIDDEN_DIMS = (2048, 1536, 1024, 1024, 512, 512)
 """The paper's PHC-X MLP."""
 
 
 @dataclass(kw_only=True)
-class ImitationPPOCfg:
-    """PPO and network settings of PHC-X. Paper: MLP [2048, 1536, 1024, 1024, 512, 512], fixed σ 0.05,
-    lr 2e-5, γ 0.99, clip 0.2; the rest (horizon, minibatch, epochs, λ, critic coefficient, grad norm) as the
-    ref impl's PPO settings."""
+class ImitationPPOCfg(PPOCfg):
+    """PPO and network settings of PHC-X: the grasp policy's PPO with the paper's imitator values — an MLP
+    [2048, 1536, 1024, 1024, 512, 512] (no recurrent layer), fixed σ 0.05, lr 2e-5."""
 
-    num_steps_per_env: int = 32
-    """Rollout horizon per iteration."""
     learning_rate: float = 2.0e-5
-    """Adam learning rate (fixed schedule)."""
-    gamma: float = 0.99
-    """Discount factor."""
-    lam: float = 0.95
-    """GAE λ."""
-    clip_param: float = 0.2
-    """PPO clip range ε."""
-    num_learning_epochs: int = 6
-    """Passes over each rollout."""
-    minibatch_size: int = 16384
-    """Samples per minibatch; the number of minibatches is derived from it."""
-    value_loss_coef: float = 5.0
-    """Critic loss weight."""
-    entropy_coef: float = 0.0
-    """0: σ is fixed, so entropy is constant."""
-    max_grad_norm: float = 50.0
-    """Gradient norm clip."""
     init_std: float = 0.05
-    """Fixed action standard deviation."""
-    learn_std: bool = False
-    """Whether σ is learned (paper: fixed)."""
-    actor_hidden_dims: tuple[int, ...] = PHC_X_HIDDEN_DIMS
-    """Actor MLP hidden layers."""
-    critic_hidden_dims: tuple[int, ...] = PHC_X_HIDDEN_DIMS
-    """Critic MLP hidden layers."""
-    activation: str = "swish"
-    """SiLU (= swish)."""
-    obs_normalization: bool = True
-    """Running mean / std normalisation of the observations (actor and critic)."""
-    save_interval: int = 50
-    """Iterations between checkpoints (one is always written at the end)."""
-    check_for_nan: bool = False
-    """rsl-rl's per-step NaN check syncs the host; the scene already resets non-finite worlds."""
-
-    def runner_dict(self, num_envs: int) -> dict:
-        """The nested dict rsl-rl 5.5 takes."""
-        batch = num_envs * self.num_steps_per_env
-
-        def model(hidden):
-            return {
-                "class_name": "MLPModel",
-                "hidden_dims": list(hidden),
-                "activation": self.activation,
-                "obs_normalization": self.obs_normalization,
-            }
-
-        return {
-            "num_steps_per_env": self.num_steps_per_env,
-            "save_interval": self.save_interval,
-            "check_for_nan": self.check_for_nan,
-            "obs_groups": {"actor": ["policy"], "critic": ["critic"]},
-            "logger": "tensorboard",
-            "algorithm": {
-                "class_name": "PPO",
-                "learning_rate": self.learning_rate,
-                "schedule": "fixed",
-                "gamma": self.gamma,
-                "lam": self.lam,
-                "clip_param": self.clip_param,
-                "num_learning_epochs": self.num_learning_epochs,
-                "num_mini_batches": max(1, batch // self.minibatch_size),
-                "value_loss_coef": self.value_loss_coef,
-                "entropy_coef": self.entropy_coef,
-                "max_grad_norm": self.max_grad_norm,
-                "use_clipped_value_loss": True,
-            },
-            "actor": {
-                **model(self.actor_hidden_dims),
-                "distribution_cfg": {
-                    "class_name": "GaussianDistribution",
-                    "init_std": self.init_std,
-                    "learn_std": self.learn_std,
-                },
-            },
-            "critic": model(self.critic_hidden_dims),
-        }
+    rnn_type: str | None = None
+    mlp_hidden_dims: tuple[int, ...] = PHC_X_HIDDEN_DIMS
 
 
 @dataclass(kw_only=True)

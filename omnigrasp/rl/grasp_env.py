@@ -20,6 +20,7 @@ from ..grasps import PreGrasp, PreGraspBank, geometric_pregrasps, hand_slot_bodi
 from ..objects._asset import ObjectAsset
 from ..rotations import quat_from_yaw
 from ..sim import Scene, SceneCfg
+from ._vec_env import VecEnvBase
 from .contact_sensor import ContactCfg, HandContactSensor
 from .metrics import METRIC_NAMES, EpisodeMetrics, MetricsAggregator, MetricsCfg
 from .observations import ObsLayout, compute_policy_obs, heading_frame_vectors
@@ -103,7 +104,7 @@ class PDActionMap:
         return targets / self.scale
 
 
-class GraspEnv:
+class GraspEnv(VecEnvBase):
     """rsl-rl ``VecEnv`` of the grasp-and-carry task (duck-typed: rsl-rl checks attributes, not the base).
 
     Observation groups: ``policy`` (what the paper's policy sees, ``ObsLayout.policy`` values) and
@@ -189,19 +190,7 @@ class GraspEnv:
         self._obs = self._compute_obs()
 
     # ------------------------------------------------------------------------------------------
-    # rsl-rl VecEnv contract
-    @property
-    def episode_length_buf(self) -> torch.Tensor:
-        """Current episode length of every world [N] (writable: rsl-rl may assign random lengths)."""
-        return self._episode_length
-
-    @episode_length_buf.setter
-    def episode_length_buf(self, value: torch.Tensor) -> None:
-        self._episode_length.copy_(value.to(self._episode_length))
-
-    def get_observations(self) -> TensorDict:
-        return self._obs
-
+    # rsl-rl VecEnv contract (episode_length_buf, get_observations: VecEnvBase)
     def step(self, actions: torch.Tensor) -> tuple[TensorDict, torch.Tensor, torch.Tensor, dict]:
         scene = self.scene
         if self.action_decoder is not None:

@@ -37,6 +37,7 @@ from ..kernels.imitation import GOAL_VALUES_PER_BODY, compute_imitation_goal_ker
 from ..kernels.observations import compute_proprioception_kernel
 from ..rotations import quat_apply, quat_conjugate, quat_mul, quat_to_axis_angle
 from ..sim import Scene, SceneCfg
+from ._vec_env import VecEnvBase
 from .grasp_env import PDActionMap
 from .observations import ObsLayout
 
@@ -214,7 +215,7 @@ def load_motion_lib(
     return MotionLib(clips, device=device)
 
 
-class ImitationEnv:
+class ImitationEnv(VecEnvBase):
     """rsl-rl ``VecEnv`` of motion imitation (duck-typed like :class:`~omnigrasp.rl.grasp_env.GraspEnv`).
 
     Attributes read by tools: ``motion_lib``, ``clip_ids`` / ``clip_start_time`` [N] (the clip each world
@@ -292,19 +293,7 @@ class ImitationEnv:
         self._obs = self._compute_obs()
 
     # ------------------------------------------------------------------------------------------
-    # rsl-rl VecEnv contract
-    @property
-    def episode_length_buf(self) -> torch.Tensor:
-        """Current episode length of every world [N] (writable: rsl-rl may assign random lengths)."""
-        return self._episode_length
-
-    @episode_length_buf.setter
-    def episode_length_buf(self, value: torch.Tensor) -> None:
-        self._episode_length.copy_(value.to(self._episode_length))
-
-    def get_observations(self) -> TensorDict:
-        return self._obs
-
+    # rsl-rl VecEnv contract (episode_length_buf, get_observations: VecEnvBase)
     def step(self, actions: torch.Tensor) -> tuple[TensorDict, torch.Tensor, torch.Tensor, dict]:
         cfg, scene = self.cfg, self.scene
         scene.pd_targets.copy_(self.action_map(actions))

@@ -41,9 +41,13 @@ class PPOCfg:
     init_std: float = 0.36
     """Fixed action standard deviation."""
     learn_std: bool = False
-    rnn_type: str = "gru"
+    rnn_type: str | None = "gru"
+    """Recurrent layer before the MLP ("gru", "lstm"), or None for a plain MLP policy."""
     rnn_hidden_dim: int = 512
     mlp_hidden_dims: tuple[int, ...] = (2048, 1024, 512)
+    """Actor MLP hidden layers."""
+    critic_hidden_dims: tuple[int, ...] | None = None
+    """Critic MLP hidden layers (None: the actor's)."""
     activation: str = "swish"
     """SiLU (= swish), as the ref impl."""
     obs_normalization: bool = True
@@ -57,15 +61,18 @@ class PPOCfg:
     def runner_dict(self, num_envs: int) -> dict:
         """The nested dict rsl-rl 5.5 takes (the typed config stays on our side)."""
         batch = num_envs * self.num_steps_per_env
-        model = {
-            "class_name": "RNNModel",
-            "hidden_dims": list(self.mlp_hidden_dims),
-            "activation": self.activation,
-            "obs_normalization": self.obs_normalization,
-            "rnn_type": self.rnn_type,
-            "rnn_hidden_dim": self.rnn_hidden_dim,
-            "rnn_num_layers": 1,
-        }
+
+        def model(hidden: tuple[int, ...]) -> dict:
+            m = {
+                "class_name": "MLPModel" if self.rnn_type is None else "RNNModel",
+                "hidden_dims": list(hidden),
+                "activation": self.activation,
+                "obs_normalization": self.obs_normalization,
+            }
+            if self.rnn_type is not None:
+                m.update(rnn_type=self.rnn_type, rnn_hidden_dim=self.rnn_hidden_dim, rnn_num_layers=1)
+            return m
+
         return {
             "num_steps_per_env": self.num_steps_per_env,
             "save_interval": self.save_interval,
@@ -87,14 +94,14 @@ class PPOCfg:
                 "use_clipped_value_loss": True,
             },
             "actor": {
-                **model,
+                **model(self.mlp_hidden_dims),
                 "distribution_cfg": {
                     "class_name": "GaussianDistribution",
                     "init_std": self.init_std,
                     "learn_std": self.learn_std,
                 },
             },
-            "critic": dict(model),
+            "critic": model(self.critic_hidden_dims or self.mlp_hidden_dims),
         }
 
 

@@ -99,6 +99,8 @@ class HandModel:
             [-1 if s == 0 else self.finger_of_body[s - 1] for s in slots], device=self.device
         )
         """Finger (0..4) of each sample, −1 for the palm [S]."""
+        self.finger_samples = torch.stack([torch.nonzero(self.sample_finger == f).flatten() for f in range(5)])
+        """Sample indices of each finger [5, P] (every finger has three capsules)."""
         self.tip_slots = [1 + i for i, n in enumerate(names) if n.endswith("3")]
         """Body slots of the five fingertip segments, in :data:`FINGERS` order."""
         tip_ends = []

@@ -48,6 +48,8 @@ class LiftTestCfg:
     touching fingers reach the surface together, so none pushes the object away alone)."""
     squeeze_s: float = 0.25
     """Time the finger targets then take to ramp on to the closing angles (contact plus squeeze) [s]."""
+    squeeze_scale: float = 1.0
+    """Scale of the grasp's squeeze (closing minus contact angles) the targets ramp to."""
     lift_s: float = 0.5
     """Time the wrists take to rise [s] (smoothstep profile)."""
     hold_s: float = 0.4
@@ -290,6 +292,13 @@ def lift_test(
             enable_multiccd=True, use_mujoco_contacts=True, kinematic_switchable_roots=False,
         )
 
+    # solver-iteration limits are reached routinely in squeezed grips and only cost accuracy: no warnings
+    # for those (buffer overflows still warn)
+    import mujoco_warp as mjw
+
+    opt = solver.mjw_model.opt
+    opt.warn_overflow = int(opt.warn_overflow) & ~int(mjw.OverflowType.ITERATIONS | mjw.OverflowType.LS_ITERATIONS)
+
     # torch views
     targets = wp.to_torch(control.joint_target_q).view(n, cpw)
     body_q = [wp.to_torch(s.body_q).view(n, bpw, 7) for s in (state_0, state_1)]
@@ -312,7 +321,7 @@ def lift_test(
 
     def set_targets(alpha: float, gamma: float, beta: float) -> None:
         """alpha: pre-grasp → contact, gamma: contact → closed, beta: lift (each 0..1)."""
-        f = pre + alpha * (contact - pre) + gamma * (close - contact)
+        f = pre + alpha * (contact - pre) + gamma * cfg.squeeze_scale * (close - contact)
         targets[:, finger_idx_t.reshape(-1)] = f.reshape(n, -1)
         wrist = alpha * approach_l + gamma * push_l + beta * lift_l
         targets[:, wrist_idx_t.reshape(-1)] = wrist.reshape(n, -1)

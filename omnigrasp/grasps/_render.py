@@ -69,21 +69,28 @@ def draw_scene(ax, asset: ObjectAsset, hands: list[tuple[str, list[np.ndarray]]]
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
     tri = np.asarray(asset.vertices, np.float64)[np.asarray(asset.faces)]
-    ax.add_collection3d(Poly3DCollection(tri, facecolor="#a0aec0", edgecolor="#4a5568", linewidth=0.1, alpha=0.55))
-    pts = [tri.reshape(-1, 3)]
-    for side, polys in hands:
-        if polys:
-            ax.add_collection3d(Poly3DCollection(polys, facecolor=_HAND_COLOURS[side], edgecolor="none", alpha=0.85))
-            pts.append(np.concatenate(polys))
+    pts = [tri.reshape(-1, 3)] + [np.concatenate(polys).reshape(-1, 3) for _, polys in hands if polys]
     allp = np.concatenate(pts)
+    allp = allp[np.isfinite(allp).all(1)]
     lo, hi = allp.min(0), allp.max(0)
     if table_z is not None:
         lo[2] = min(lo[2], table_z)
-        xx, yy = np.meshgrid([lo[0], hi[0]], [lo[1], hi[1]])
-        ax.plot_surface(xx, yy, np.full_like(xx, table_z), color="#d6bc8a", alpha=0.35)
-    centre, half = 0.5 * (lo + hi), 0.5 * float((hi - lo).max())
+    # limits first, collections without autoscaling (autoscaling many 3D panels overflows in matplotlib)
+    centre, half = 0.5 * (lo + hi), max(0.5 * float((hi - lo).max()), 1e-3)
     for setter, c in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), centre):
         setter(c - half, c + half)
+    if table_z is not None:
+        ax.add_collection3d(
+            Poly3DCollection([np.array([[lo[0], lo[1], table_z], [hi[0], lo[1], table_z], [hi[0], hi[1], table_z],
+                                        [lo[0], hi[1], table_z]])], facecolor="#d6bc8a", alpha=0.35),
+            autolim=False,
+        )
+    ax.add_collection3d(Poly3DCollection(tri, facecolor="#a0aec0", edgecolor="#4a5568", linewidth=0.1, alpha=0.55),
+                        autolim=False)
+    for side, polys in hands:
+        if polys:
+            ax.add_collection3d(Poly3DCollection(polys, facecolor=_HAND_COLOURS[side], edgecolor="none", alpha=0.85),
+                                autolim=False)
     ax.set_box_aspect((1, 1, 1))
     ax.view_init(elev=elev, azim=azim)
     ax.set_axis_off()

@@ -43,6 +43,8 @@ from ._hand import HandModel
 from ._pregrasp import HAND_SLOTS, PreGrasp, hand_slot_bodies
 from ._sdf import ConvexPartsSDF, point_segment_distance
 
+_S_MIN = -0.06
+"""Deepest slide-in [m]: the hand's reference point at most this far past the object's centre of mass."""
 SYNTHESIS_VERSION = 1
 """Bumped whenever synthesis changes its output (part of the pre-grasp cache key)."""
 
@@ -65,6 +67,8 @@ class PreGraspSynthesisCfg:
     """Approach headings around the object (and finger headings of top grasps)."""
     elevations_deg: tuple[float, ...] = (90.0, 45.0, 0.0)
     """Palm-normal angles below the horizontal [deg]: 90 from above, 0 from the side."""
+    top_pitch_deg: tuple[float, ...] = (0.0, 35.0)
+    """Finger pitches below the horizontal of approaches from above [deg] (pitched hands pinch low objects)."""
     rolls_deg: tuple[float, ...] = (-30.0, 0.0, 30.0)
     """Thumb rolls about the palm normal of side and oblique approaches, from thumb-up [deg]."""
     offsets_m: tuple[float, ...] = (-0.03, 0.0, 0.03)
@@ -77,8 +81,10 @@ class PreGraspSynthesisCfg:
     """Gap the open hand keeps from the object while sliding in [m]."""
     table_clearance: float = 0.004
     """Gap every hand geom keeps above the table plane [m]."""
-    standoff_step: float = 0.008
-    """Coarse step of the approach line search [m] (refined 4× near the stop)."""
+    standoff_iterations: int = 24
+    """Most sphere-tracing steps of the slide-in along the palm normal."""
+    standoff_tol: float = 0.0015
+    """The slide-in stops when the smallest gap is within this of ``open_clearance`` [m]."""
     closure_levels: int = 17
     """Closure steps from open to closed per finger."""
     contact_tol: float = 0.001
@@ -87,14 +93,15 @@ class PreGraspSynthesisCfg:
     """Surface gap of touching fingers in the pre-grasp [m]."""
     free_closure: float = 0.3
     """Closure of fingers that touch nothing, in the pre-grasp (0 open, 1 closed)."""
-    squeeze: float = 0.03
-    """Closure beyond contact that the validation's PD targets ask for (0.03 ≈ 2.7° on the first finger
-    segment: with the table's finger stiffness of 100 N·m/rad already ~5 N·m at the knuckle)."""
+    squeeze: float = 0.25
+    """Closure beyond contact that the validation's PD targets ask for (0.25 ≈ 22° on the first finger
+    segment). Measured on 14 procedural objects × 8 grasps: 0.03 held 2 objects, 0.09 8, 0.18 9, 0.3 11
+    (0.48 fewer again: fingers start to flick the object away)."""
     free_squeeze: float = 0.25
     """Closure that fingers touching nothing add when the validation closes the hand."""
     palm_contact: float = 0.02
     """The palm counts as a contact within this gap of the surface [m]."""
-    palm_max_gap: float = 0.045
+    palm_max_gap: float = 0.06
     """Largest palm-centre gap to the surface of a valid grasp [m] (the palm faces the surface)."""
     palm_min_facing: float = 0.5
     """Least cosine between the palm normal and the direction into the surface at its nearest point."""
@@ -102,11 +109,11 @@ class PreGraspSynthesisCfg:
     """Allowed gap of touching fingertips to the surface in the pre-grasp [m]."""
     max_penetration: float = 0.001
     """Deepest allowed overlap of any hand geom with the object's parts [m]."""
-    min_contacts: int = 3
+    min_contacts: int = 2
     """Fewest contacts (fingers, palm) of a valid one-hand grasp."""
     max_residual: float = 0.6
     """Largest force-closure residual of a valid grasp."""
-    min_opposition: float = 0.5
+    min_opposition: float = 0.3
     """Least cosine between the thumb's force and the touching fingers' mean force (one-hand grasps)."""
     refine_rounds: int = 2
     """Local refinement rounds."""
@@ -118,7 +125,7 @@ class PreGraspSynthesisCfg:
     """Rotation scale of the perturbations [deg]."""
     refine_m: float = 0.01
     """Shift scale of the perturbations [m]."""
-    bimanual_min_width: float = 0.15
+    bimanual_min_width: float = 0.10
     """Least object width along the palm-to-palm axis for two-hand grasps [m]."""
     bimanual_tilt_deg: tuple[float, ...] = (0.0, 20.0)
     """Upward tilts of the palms of two-hand grasps [deg]."""
@@ -175,28 +182,34 @@ class PreGraspSynthesizer:
         table_z = -asset.rest_height
         pts = np.concatenate(asset.hulls)
         scale = float(np.linalg.norm(pts, axis=1).max())
+        yaw0 = _principal_yaw(pts)
         candidates = []
         for side in cfg.hands:
-            candidates += self._one_hand(side, sdf, table_z, scale, gen)
+            candidates += self._one_hand(side, sdf, table_z, scale, gen, yaw0)
         if cfg.bimanual:
-            candidates += self._bimanual(sdf, pts, table_z, scale)
+            candidates += self._bimanual(sdf, pts, table_z, scale, yaw0)
         candidates.sort(key=lambda g: -g.score)
         return self._select(candidates)
 
     # ---- one hand ---------------------------------------------------------------------------------------
-    def _approaches(self, hand: HandModel, gen: torch.Generator) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    def _approaches(self, hand: HandModel, gen: torch.Generator, yaw0: float) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """Sampled wrist rotations [K, 4], line points of the grasp centre [K, 3] and approach kinds [K]."""
         cfg, dev = self.cfg, self.device
         normals, fingers, kinds = [], [], []
         for k in range(cfg.yaws):
-            psi = 2 * math.pi * k / cfg.yaws
+            psi = yaw0 + 2 * math.pi * k / cfg.yaws
             for elev in cfg.elevations_deg:
                 e = math.radians(elev)
                 n = torch.tensor([math.cos(e) * math.cos(psi), math.cos(e) * math.sin(psi), -math.sin(e)])
                 if elev >= 89.9:
-                    normals.append(torch.tensor([0.0, 0.0, -1.0]))
-                    fingers.append(torch.tensor([math.cos(psi), math.sin(psi), 0.0]))
-                    kinds.append(0)
+                    for pitch in cfg.top_pitch_deg:
+                        # pitch the fingers down about the thumb axis: the palm then faces down and back
+                        b = math.radians(pitch)
+                        f0 = torch.tensor([math.cos(psi), math.sin(psi), 0.0])
+                        n0 = torch.tensor([0.0, 0.0, -1.0])
+                        normals.append(math.cos(b) * n0 - math.sin(b) * f0)
+                        fingers.append(math.cos(b) * f0 + math.sin(b) * n0)
+                        kinds.append(0)
                     continue
                 up = torch.tensor([0.0, 0.0, 1.0])
                 for roll in cfg.rolls_deg:
@@ -220,10 +233,12 @@ class PreGraspSynthesizer:
         line = (offs[:, :1] + shift[:, :1]) * fdir + (offs[:, 1:] + shift[:, 1:]) * tdir
         return rot.to(dev), line.to(dev), kinds.to(dev)
 
-    def _one_hand(self, side: str, sdf: ConvexPartsSDF, table_z: float, scale: float, gen: torch.Generator) -> list[PreGrasp]:
+    def _one_hand(
+        self, side: str, sdf: ConvexPartsSDF, table_z: float, scale: float, gen: torch.Generator, yaw0: float
+    ) -> list[PreGrasp]:
         cfg = self.cfg
         hand = self.hands[side]
-        rot, line, kinds = self._approaches(hand, gen)
+        rot, line, kinds = self._approaches(hand, gen, yaw0)
         ev = self._evaluate(hand, sdf, rot, line, hand.grasp_centre, table_z, scale, kinds)
         score, valid = self._score(ev, sdf, scale)
         for _ in range(cfg.refine_rounds):
@@ -246,7 +261,7 @@ class PreGraspSynthesizer:
         return [self._pregrasp({side: (ev, int(i))}, float(score[i])) for i in keep.tolist()]
 
     # ---- two hands -----------------------------------------------------------------------------------
-    def _bimanual(self, sdf: ConvexPartsSDF, pts: np.ndarray, table_z: float, scale: float) -> list[PreGrasp]:
+    def _bimanual(self, sdf: ConvexPartsSDF, pts: np.ndarray, table_z: float, scale: float, yaw0: float) -> list[PreGrasp]:
         cfg, dev = self.cfg, self.device
         rows = []
         # the flat, thumb-up hand reaches this far below its palm centre (pinky side): palms sit high enough
@@ -256,7 +271,7 @@ class PreGraspSynthesizer:
         low = float((-(rel @ self.hands["R"].thumb_dir) + self.hands["R"].sample_radius).max())
         z_lo, z_hi = float(pts[:, 2].min()), float(pts[:, 2].max())
         for k in range(cfg.yaws):
-            psi = 2 * math.pi * k / cfg.yaws
+            psi = yaw0 + 2 * math.pi * k / cfg.yaws
             axis = np.array([math.cos(psi), math.sin(psi), 0.0])  # from the right palm to the left one
             proj = pts @ axis
             if float(proj.max() - proj.min()) < cfg.bimanual_min_width:
@@ -289,33 +304,36 @@ class PreGraspSynthesizer:
 
     # ---- evaluation ------------------------------------------------------------------------------------
     def _standoff(self, hand: HandModel, sdf: ConvexPartsSDF, rot, line, ref, table_z: float, scale: float, flat: bool):
-        """Wrist positions [K, 3] where the open hand, sliding in along its palm normal, stops (the table is
-        checked at the end pose only: a path from below the table top is fine for a floating hand)."""
+        """Wrist positions [K, 3] where the open hand, sliding in along its palm normal, stops: at the object,
+        or, coming from above, at the table (other paths may start below the table top, which a floating
+        hand can; their end pose is checked against the table later)."""
         cfg = self.cfg
         local, _ = hand.forward_local(hand.closure_q(torch.zeros(5, device=self.device), flat))  # [S, 3]
         k = len(rot)
         n = quat_apply(rot, hand.palm_normal.expand(k, 3))
         world = quat_apply(rot[:, None, :].expand(k, len(local), 4), local.expand(k, *local.shape))  # wrist-relative
         base = line - quat_apply(rot, ref.expand(k, 3))  # wrist position that puts ``ref`` on the line point
+        from_above = n[:, 2] < -0.3
         radius = hand.sample_radius
 
         def gaps(s: torch.Tensor) -> torch.Tensor:  # s [K, M] → smallest gap per (K, M)
             wrist = base[:, None, :] - s[..., None] * n[:, None, :]  # [K, M, 3]
             x = wrist[:, :, None, :] + world[:, None, :, :]
-            return (sdf.sample(x) - radius).min(-1).values - cfg.open_clearance
+            obj = (sdf.sample(x) - radius).min(-1).values - cfg.open_clearance
+            # a hand coming down from above also stops at the table (so a hanging thumb rests above it);
+            # along other approaches the table gap does not shrink and is checked at the end pose only
+            tab = (x[..., 2] - radius - table_z).min(-1).values - cfg.table_clearance
+            return torch.where(from_above[:, None], torch.minimum(obj, tab), obj)
 
-        far = scale + 0.25
-        coarse = torch.arange(-0.06, far, cfg.standoff_step, device=self.device).expand(k, -1)
-        ok = gaps(coarse) >= 0.0
-        # clear from s up to infinity: a reverse cumulative AND
-        clear_above = torch.flip(torch.cummin(torch.flip(ok.int(), [1]), 1).values, [1]).bool()
-        first = torch.where(clear_above.any(1), clear_above.int().argmax(1), torch.full((k,), coarse.shape[1] - 1, device=self.device))
-        s0 = coarse[torch.arange(k), first]
-        fine = s0[:, None] - cfg.standoff_step * torch.linspace(1.0, 0.0, 5, device=self.device)[None]
-        okf = (gaps(fine) >= 0.0) & (first > 0)[:, None]
-        okf[:, -1] = True
-        clear_f = torch.flip(torch.cummin(torch.flip(okf.int(), [1]), 1).values, [1]).bool()
-        s = fine[torch.arange(k), clear_f.int().argmax(1)]
+        # sphere tracing from far out: each step moves by the smallest gap, which no sample can cross (the
+        # grid is a distance bound), so the path from outside stays clear and the stop is at the first touch
+        s = torch.full((k,), scale + 0.3, device=self.device)
+        for _ in range(cfg.standoff_iterations):
+            g = gaps(s[:, None])[:, 0]
+            moving = (g > cfg.standoff_tol) & (s > _S_MIN)
+            if not bool(moving.any()):
+                break
+            s = torch.where(moving, (s - g.clamp_min(0.0)).clamp_min(_S_MIN), s)
         return base - s[:, None] * n, n
 
     def _evaluate(
@@ -328,12 +346,12 @@ class PreGraspSynthesizer:
         lv = len(levels)
         q = hand.closure_q(levels[:, None].expand(lv, 5), flat)  # [L, 45]
         _, _, x = hand.forward(pos[:, None, :], rot[:, None, :], q[None])  # [K, L, S, 3]
-        gap = sdf.sample(x) - hand.sample_radius
-        tab = x[..., 2] - hand.sample_radius - table_z
+        # only finger samples move with closure: look those up, grouped per finger [K, L, 5, P]
+        xf = x[..., hand.finger_samples, :]
+        rf = hand.sample_radius[hand.finger_samples]
+        d_obj = (sdf.sample(xf) - rf).min(-1).values  # [K, L, 5]
+        d_tab = (xf[..., 2] - rf - table_z).min(-1).values
         finger = hand.sample_finger
-        big = torch.full_like(gap, 1e3)
-        d_obj = torch.stack([torch.where(finger == f, gap, big).min(-1).values for f in range(5)], -1)  # [K, L, 5]
-        d_tab = torch.stack([torch.where(finger == f, tab, big).min(-1).values for f in range(5)], -1)
         hit_obj = d_obj <= cfg.contact_tol
         hit_tab = d_tab <= cfg.table_clearance
         hit = hit_obj | hit_tab
@@ -439,9 +457,9 @@ class PreGraspSynthesizer:
         score = (
             opposition
             + 0.5 * (1.0 - residual.clamp(max=1.0))
-            + 0.3 * n_fingers / 4.0
+            + 0.5 * n_fingers / 4.0
             + 0.3 * ev.palm_facing.clamp_min(0.0) * torch.exp(-ev.palm_gap.clamp_min(0.0) / 0.02)
-            + 0.5 * torch.exp(-com_axis / 0.03)
+            + 1.0 * torch.exp(-com_axis / 0.02)
         )
         tips_ok = torch.where(ev.touching, (ev.tip_gap >= cfg.tip_range[0]) & (ev.tip_gap <= cfg.tip_range[1]), ev.tip_gap >= cfg.tip_range[0])
         valid = (
@@ -550,20 +568,30 @@ class PreGraspSynthesizer:
         )
 
     def _select(self, ranked: list[PreGrasp]) -> list[PreGrasp]:
+        """Best first per kind with non-maximum suppression, then the kinds interleaved (each kind's best
+        before any kind's second), so every kind that has a valid grasp is kept."""
         cfg = self.cfg
-        kept: list[PreGrasp] = []
-        per_kind: dict[str, int] = {}
+        per_kind: dict[str, list[PreGrasp]] = {}
         for g in ranked:
-            kind = g.meta["kind"]
-            if per_kind.get(kind, 0) >= cfg.max_per_kind:
+            kept = per_kind.setdefault(g.meta["kind"], [])
+            if len(kept) >= cfg.max_per_kind:
                 continue
-            if any(k.meta["kind"] == kind and _similar(g, k, cfg.nms_m, math.radians(cfg.nms_deg)) for k in kept):
+            if any(_similar(g, k, cfg.nms_m, math.radians(cfg.nms_deg)) for k in kept):
                 continue
             kept.append(g)
-            per_kind[kind] = per_kind.get(kind, 0) + 1
-            if len(kept) >= cfg.max_grasps:
-                break
-        return kept
+        out: list[PreGrasp] = []
+        for rank in range(cfg.max_per_kind):
+            out += sorted((k[rank] for k in per_kind.values() if len(k) > rank), key=lambda g: -g.score)
+        return out[: cfg.max_grasps]
+
+
+def _principal_yaw(pts: np.ndarray) -> float:
+    """Heading [rad] of the longest horizontal principal axis of points [N, 3] (0 when round)."""
+    xy = pts[:, :2] - pts[:, :2].mean(0)
+    w, v = np.linalg.eigh(xy.T @ xy / len(xy))
+    if w[1] < 1.05 * w[0]:
+        return 0.0
+    return float(math.atan2(v[1, 1], v[0, 1]))
 
 
 def _similar(a: PreGrasp, b: PreGrasp, dist: float, angle: float) -> bool:

@@ -96,14 +96,18 @@ def _hand_geoms(spec, grasp, side: str):
 
 def test_sdf_values_by_hand():
     sdf = ConvexPartsSDF(box_asset((0.05, 0.03, 0.02)))
-    pts = torch.tensor([[0.08, 0.0, 0.0], [0.08, 0.07, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.015]])
-    # (0.08, 0, 0): 3 cm off the +x face; (0.08, 0.07, 0): nearest the x-y edge, √(0.03² + 0.04²) = 5 cm;
-    # the centre: 2 cm inside (the z faces are nearest); (0, 0, 0.015): 5 mm under the top face
-    np.testing.assert_allclose(sdf.exact_sdf(pts).numpy(), [0.03, 0.05, -0.02, -0.005], atol=1e-6)
-    # the plane test is exact inside and in face regions, a lower bound at the edge: max(0.03, 0.04)
-    np.testing.assert_allclose(sdf.plane_sdf(pts)[0].numpy(), [0.03, 0.04, -0.02, -0.005], atol=1e-6)
-    # the grid (3 mm cells, surface samples outside) is within 1 mm of exact near the surface
-    np.testing.assert_allclose(sdf.sample(pts).numpy(), [0.03, 0.05, -0.02, -0.005], atol=1e-3)
+    pts = torch.tensor([[0.08, 0.0, 0.0], [0.07, 0.045, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.015], [0.12, 0.1, 0.0]])
+    # (0.08, 0, 0): 3 cm off the +x face; (0.07, 0.045, 0): nearest the edge at (0.05, 0.03),
+    # √(0.02² + 0.015²) = 2.5 cm; the centre: 2 cm inside (the z faces are nearest); (0, 0, 0.015): 5 mm under
+    # the top face; (0.12, 0.1, 0): from the edge √(0.07² + 0.07²) = 9.90 cm
+    exact = [0.03, 0.025, -0.02, -0.005, 0.0989949]
+    np.testing.assert_allclose(sdf.exact_sdf(pts).numpy(), exact, atol=1e-6)
+    # the plane test is exact inside and in face regions, a lower bound off edges: max(0.02, 0.015), max(0.07, 0.07)
+    np.testing.assert_allclose(sdf.plane_sdf(pts)[0].numpy(), [0.03, 0.02, -0.02, -0.005, 0.07], atol=1e-6)
+    # the grid (3 mm cells) is within 1 mm of exact within its 4 cm band; beyond the band and the grid's 7 cm
+    # margin it reads the plane test at the border: (0.12, 0.1, 0) clamps to (0.12, 0.1, 0), inside the grid
+    # box (x up to 0.05 + 0.07, y up to 0.03 + 0.07), where only the lower bound 0.07 is kept
+    np.testing.assert_allclose(sdf.sample(pts).numpy(), [0.03, 0.025, -0.02, -0.005, 0.07], atol=1e-3)
     n = sdf.normal(torch.tensor([[0.07, 0.0, 0.0]]))[0].numpy()
     np.testing.assert_allclose(n, [1.0, 0.0, 0.0], atol=1e-3)
 
@@ -135,9 +139,10 @@ def test_pregrasp_distance_and_penetration_bounds(spec, shapes, shape):
                 gap = float(_signed_distance(mesh, tip[None])[0]) - r
                 if touching[finger]:
                     assert 0.005 - 2e-4 <= gap <= 0.03 + 2e-4, f"{shape}: touching {name} tip {gap * 100:.2f} cm from the surface"
-            # the palm faces the surface: its centre within 4.5 cm, its normal into the object
+            # the palm faces the surface: its centre within 6 cm (cfg.palm_max_gap), its normal within 60° of
+            # the way into the object (cosine ≥ 0.5)
             palm = g.meta[f"{side}_palm_gap_m"]
-            assert palm <= 0.045 and g.meta[f"{side}_palm_facing"] >= 0.5
+            assert palm <= FAST.palm_max_gap + 1e-6 and g.meta[f"{side}_palm_facing"] >= 0.5
         if not all(g.hands):
             assert g.meta["opposition"] >= 0.5  # the thumb's force opposes the fingers'
 

@@ -24,7 +24,7 @@ from dataclasses import asdict
 from multiprocessing import get_context
 from pathlib import Path
 
-from omnigrasp.grasps import LiftTestCfg, PreGraspSynthesisCfg, PreGraspSynthesizer, lift_test
+from omnigrasp.grasps import LiftTestCfg, PreGraspSynthesisCfg, PreGraspSynthesizer, cpu_only_children, lift_test
 from omnigrasp.objects import load_objects
 from omnigrasp.sim import load_humanoid_spec
 
@@ -82,17 +82,27 @@ def run(args: argparse.Namespace) -> dict:
     workers = args.workers if args.workers is not None else min(16, os.cpu_count() or 1)
     workers = max(1, min(workers, len(objects)))
     t0 = time.perf_counter()
+    outs: list = []
+
+    def progress(item) -> None:
+        outs.append(item)
+        print(f"\rsynthesis {len(outs)}/{len(objects)}", end="", file=sys.stderr, flush=True)
+        if len(outs) % 20 == 0:  # partial results while synthesis runs
+            result["synthesised_so_far"] = {o.name: len(g) for o, (g, _) in zip(objects, outs)}
+            _write(args.out, result)
+
     if workers == 1:
         syn = PreGraspSynthesizer(load_humanoid_spec(), cfg, args.synth_device)
-        outs = []
-        for i, o in enumerate(objects):
+        for o in objects:
             t1 = time.perf_counter()
-            outs.append((syn.synthesize(o), time.perf_counter() - t1))
-            print(f"\rsynthesis {i + 1}/{len(objects)}", end="", file=sys.stderr, flush=True)
-        print(file=sys.stderr)
+            progress((syn.synthesize(o), time.perf_counter() - t1))
     else:
-        with ProcessPoolExecutor(workers, mp_context=get_context("spawn"), initializer=_init, initargs=(asdict(cfg),)) as pool:
-            outs = list(pool.map(_synth, objects, chunksize=1))
+        with cpu_only_children(), ProcessPoolExecutor(workers, mp_context=get_context("spawn"), initializer=_init,
+                                                      initargs=(asdict(cfg),)) as pool:
+            for item in pool.map(_synth, objects, chunksize=1):
+                progress(item)
+    print(file=sys.stderr)
+    result.pop("synthesised_so_far", None)
     synth_wall = time.perf_counter() - t0
     grasps = [g[: args.top_k] for g, _ in outs]
     seconds = [s for _, s in outs]

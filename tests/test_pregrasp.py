@@ -137,7 +137,7 @@ def test_pregrasp_distance_and_penetration_bounds(spec, shapes, shape):
             for name, tip, r in tips:
                 finger = ("Index", "Middle", "Pinky", "Ring", "Thumb").index(name[2:-1])
                 gap = float(_signed_distance(mesh, tip[None])[0]) - r
-                if touching[finger]:
+                if touching[finger] and not all(g.hands):  # two-hand grasps hold by the palms
                     assert 0.005 - 2e-4 <= gap <= 0.03 + 2e-4, f"{shape}: touching {name} tip {gap * 100:.2f} cm from the surface"
             # the palm faces the surface: its centre within 6 cm (cfg.palm_max_gap), its normal within 60° of
             # the way into the object (cosine ≥ 0.5)
@@ -189,7 +189,8 @@ def test_lift_test_reports_held_and_dropped(spec, shapes):
     assert [(r.object_index, r.grasp_index) for r in res] == [(0, 0), (0, 1)]
     assert all(r.finite for r in res)
     assert not res[1].held and abs(res[1].lift_m) < 0.01  # never lifted
-    assert res[0].held == (res[0].lift_m >= 0.75 * 0.08 and res[0].slip_m <= cfg.max_slip)
+    r = res[0]
+    assert r.held == (r.lift_m >= cfg.held_fraction * 0.08 and r.slip_m <= cfg.max_slip and r.hold_slip_m <= cfg.max_hold_slip)
 
 
 def test_cache_round_trip_and_attach(spec, shapes, tmp_path, monkeypatch):
@@ -199,18 +200,22 @@ def test_cache_round_trip_and_attach(spec, shapes, tmp_path, monkeypatch):
     report = build_pregrasps([asset], spec=spec, cfg=FAST, validate=False, workers=1, progress=False)
     assert report.cached == 0 and report.usable[0]
     assert asset.meta["pregrasps"] == report.usable[0]
-    path = pregrasp_cache_path(fresh, spec, FAST)
+    path = pregrasp_cache_path(fresh, spec)
     assert path.is_file()
     stored, header = load_pregrasps(path)
     assert not header["validated"] and len(stored) == len(report.grasps[0])
     np.testing.assert_array_equal(stored[0].meta["close_q"], report.grasps[0][0].meta["close_q"])
-    assert attach_pregrasps([fresh], spec=spec, cfg=FAST) == 1
+    assert attach_pregrasps([fresh], spec=spec) == 1
     np.testing.assert_array_equal(fresh.meta["pregrasps"][0].body_pos, report.usable[0][0].body_pos)
     bank = PreGraspBank([fresh.meta["pregrasps"]], "cpu")
     assert bank.poses.shape == (1, len(report.usable[0]), 32, 7)
     again = build_pregrasps([box_asset((0.03, 0.03, 0.03), name="box6")], spec=spec, cfg=FAST, validate=False,
                             workers=1, progress=False)
     assert again.cached == 1 and not again.synth_seconds
+    # other settings synthesise again and replace the entry
+    other = build_pregrasps([fresh], spec=spec, cfg=PreGraspSynthesisCfg(**{**FAST.__dict__, "max_grasps": 2}), validate=False,
+                            workers=1, progress=False)
+    assert other.cached == 0 and len(load_pregrasps(path)[0]) <= 2
 
 
 def test_cli_pregrasp(tmp_path, monkeypatch):

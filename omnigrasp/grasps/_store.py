@@ -1,10 +1,10 @@
 """Pre-grasps of a set of objects: synthesised (in parallel), validated in one batched lift test, cached.
 
 Entries live in ``cache_dir()/objects/pregrasps/<key>.npz`` next to the processed objects. The key hashes
-what determines the grasps: the synthesis version and settings, the humanoid table's bytes and the
-object's convex parts, so an entry is found again for the same object however its set is named, and a
-changed object or setting never reads a stale one. The lift test's settings and results are stored in
-the entry; a different validation setting validates again.
+the object (its name and convex parts), the humanoid table's bytes and the synthesis version, so an entry
+is found again for the same object however its set is named, and a changed object never reads a stale
+one. The synthesis and lift-test settings are stored in the entry: building with other settings
+synthesises (or validates) again and replaces it; :func:`attach_pregrasps` reads whatever was built last.
 
 Typical use (the grasp env then finds ``asset.meta["pregrasps"]``)::
 
@@ -21,6 +21,7 @@ import os
 import time
 from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
 from multiprocessing import get_context
 from pathlib import Path
@@ -45,10 +46,15 @@ def pregrasp_cache_dir() -> Path:
     return path
 
 
-def pregrasp_key(asset: ObjectAsset, spec: HumanoidSpec, cfg: PreGraspSynthesisCfg) -> str:
-    """Cache key (hex sha256) of an object's synthesised pre-grasps."""
+def _plain(d: dict) -> dict:
+    """A settings dict as it reads back from JSON (tuples become lists), for comparisons."""
+    return json.loads(json.dumps(d))
+
+
+def pregrasp_key(asset: ObjectAsset, spec: HumanoidSpec) -> str:
+    """Cache key (hex sha256) of an object's pre-grasps: the object, the humanoid, the synthesis version."""
     h = hashlib.sha256()
-    head = {"v": SYNTHESIS_VERSION, "cfg": asdict(cfg), "name": asset.name}
+    head = {"v": SYNTHESIS_VERSION, "name": asset.name}
     h.update(json.dumps(head, sort_keys=True).encode())
     h.update(Path(spec.source).read_bytes() if Path(spec.source).is_file() else spec.name.encode())
     for hull in asset.hulls:
@@ -58,9 +64,9 @@ def pregrasp_key(asset: ObjectAsset, spec: HumanoidSpec, cfg: PreGraspSynthesisC
     return h.hexdigest()
 
 
-def pregrasp_cache_path(asset: ObjectAsset, spec: HumanoidSpec, cfg: PreGraspSynthesisCfg) -> Path:
+def pregrasp_cache_path(asset: ObjectAsset, spec: HumanoidSpec | None = None) -> Path:
     """Where the pre-grasps of ``asset`` live (whether or not they exist yet)."""
-    return pregrasp_cache_dir() / f"{pregrasp_key(asset, spec, cfg)}.npz"
+    return pregrasp_cache_dir() / f"{pregrasp_key(asset, spec or load_humanoid_spec())}.npz"
 
 
 def save_pregrasps(path: Path, object_name: str, grasps: Sequence[PreGrasp], header: dict) -> None:
@@ -150,6 +156,22 @@ class PreGraspReport:
 _WORKER: dict = {}
 
 
+@contextmanager
+def cpu_only_children():
+    """Hide GPUs from processes started inside the block (synthesis workers run torch on CPU; without
+    this each would open a CUDA context when it imports Warp). The parent's own CUDA use is unaffected
+    once the block ends (CUDA reads the variable when it initialises)."""
+    old = os.environ.get("CUDA_VISIBLE_DEVICES")
+    os.environ["CUDA_VISIBLE_DEVICES"] = ""
+    try:
+        yield
+    finally:
+        if old is None:
+            os.environ.pop("CUDA_VISIBLE_DEVICES", None)
+        else:
+            os.environ["CUDA_VISIBLE_DEVICES"] = old
+
+
 def _worker_init(cfg_dict: dict, spec_path: str) -> None:
     """Spawned worker: one torch thread, one synthesiser (hand models built once)."""
     import torch
@@ -160,7 +182,10 @@ def _worker_init(cfg_dict: dict, spec_path: str) -> None:
 
 def _worker_run(asset: ObjectAsset) -> tuple[list[PreGrasp], float]:
     t0 = time.perf_counter()
-    grasps = _WORKER["syn"].synthesize(asset)
+    try:
+        grasps = _WORKER["syn"].synthesize(asset)
+    except Exception as err:  # name the object: a worker's traceback alone does not
+        raise RuntimeError(f"pre-grasp synthesis of object {asset.name!r} failed: {type(err).__name__}: {err}") from err
     return grasps, time.perf_counter() - t0
 
 
@@ -199,8 +224,9 @@ def build_pregrasps(
     spec = spec or load_humanoid_spec()
     cfg = cfg or PreGraspSynthesisCfg()
     lift_cfg = lift_cfg or LiftTestCfg()
-    lift_dict = asdict(lift_cfg)
-    paths = [pregrasp_cache_path(a, spec, cfg) for a in assets]
+    lift_dict = _plain(asdict(lift_cfg))
+    cfg_dict = _plain(asdict(cfg))
+    paths = [pregrasp_cache_path(a, spec) for a in assets]
     grasps: list[list[PreGrasp] | None] = [None] * len(assets)
     headers: list[dict] = [{} for _ in assets]
     report = PreGraspReport(names=[a.name for a in assets], grasps=[], usable=[])
@@ -208,11 +234,13 @@ def build_pregrasps(
     for i, p in enumerate(paths):
         if use_cache and p.is_file():
             try:
-                grasps[i], headers[i] = load_pregrasps(p)
+                g, h = load_pregrasps(p)
+            except (OSError, ValueError, KeyError):
+                g, h = None, {}  # damaged entry: synthesise again
+            if g is not None and h.get("cfg") == cfg_dict:
+                grasps[i], headers[i] = g, h
                 report.cached += 1
                 continue
-            except (OSError, ValueError, KeyError):
-                pass  # damaged entry: synthesise again
         todo.append(i)
     if todo:
         n_workers = min(8, os.cpu_count() or 1) if workers is None else max(1, workers)
@@ -227,15 +255,15 @@ def build_pregrasps(
                 bar.update()
         else:
             ctx = get_context("spawn")  # workers import torch afresh, never a parent's CUDA/OpenMP state
-            with ProcessPoolExecutor(n_workers, mp_context=ctx, initializer=_worker_init,
-                                     initargs=(asdict(cfg), str(spec.source))) as pool:
+            with cpu_only_children(), ProcessPoolExecutor(n_workers, mp_context=ctx, initializer=_worker_init,
+                                                          initargs=(asdict(cfg), str(spec.source))) as pool:
                 for i, (g, secs) in zip(todo, pool.map(_worker_run, [assets[i] for i in todo])):
                     grasps[i] = g
                     report.synth_seconds[assets[i].name] = secs
                     bar.update()
         bar.close()
         for i in todo:
-            headers[i] = {"validated": False, "synth_seconds": report.synth_seconds[assets[i].name], "cfg": asdict(cfg)}
+            headers[i] = {"validated": False, "synth_seconds": report.synth_seconds[assets[i].name], "cfg": cfg_dict}
     if validate:
         need = [i for i in range(len(assets)) if grasps[i] and headers[i].get("lift_cfg") != lift_dict]
         if need:
@@ -245,7 +273,8 @@ def build_pregrasps(
             report.validated = len(results)
             for r in results:
                 g = grasps[need[r.object_index]][r.grasp_index]
-                g.meta.update(held=r.held, lift_m=round(r.lift_m, 4), slip_m=round(r.slip_m, 4))
+                g.meta.update(held=r.held, lift_m=round(r.lift_m, 4), slip_m=round(min(r.slip_m, 1e3), 4),
+                              hold_slip_m=round(min(r.hold_slip_m, 1e3), 4))
             for i in need:
                 headers[i].update(validated=True, lift_cfg=lift_dict)
         for i in range(len(assets)):
@@ -269,23 +298,21 @@ def _attach_one(asset: ObjectAsset, grasps: list[PreGrasp]) -> None:
         asset.meta.pop("pregrasps", None)
 
 
-def attach_pregrasps(
-    assets: Sequence[ObjectAsset], *, spec: HumanoidSpec | None = None, cfg: PreGraspSynthesisCfg | None = None
-) -> int:
+def attach_pregrasps(assets: Sequence[ObjectAsset], *, spec: HumanoidSpec | None = None) -> int:
     """Fill ``asset.meta["pregrasps"]`` (best first; held ones only where validation ran) from the cache.
 
-    Reads only; objects with no cached entry, or none usable, are left as they are (the grasp env then
-    uses :func:`geometric_pregrasps`). ``cfg`` must be the synthesis settings the entries were built with.
-    The attached :class:`PreGrasp` objects are not JSON: attach after saving assets, never before.
+    Reads only (what :func:`build_pregrasps` or ``omnigrasp objects pregrasp`` stored last); objects with no
+    cached entry, or none usable, are left as they are (the grasp env then uses
+    :func:`geometric_pregrasps`). The attached :class:`PreGrasp` objects are not JSON: attach after saving
+    assets, never before.
 
     Returns:
         how many objects got pre-grasps.
     """
     spec = spec or load_humanoid_spec()
-    cfg = cfg or PreGraspSynthesisCfg()
     count = 0
     for a in assets:
-        path = pregrasp_cache_path(a, spec, cfg)
+        path = pregrasp_cache_path(a, spec)
         if not path.is_file():
             continue
         grasps, header = load_pregrasps(path)

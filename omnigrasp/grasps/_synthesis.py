@@ -2,29 +2,35 @@
 
 For an object resting upright on a table (canonical frame, table plane at ``z = −rest_height``):
 
-1. **Approaches.** Palm normals from above (fingers in ``yaws`` directions), oblique (45° down) and from the
-   side (horizontal), each side/oblique one with the thumb up and rolled ``±rolls_deg``; the hand's grasp
-   centre (between thumb and index/middle tips half closed) is aimed at the object's centre of mass plus
-   lateral offsets, with seeded jitter. The open hand slides in along its palm normal until any part of it
-   comes within ``open_clearance`` of the object or the table (the whole path from outside stays clear).
-2. **Closure.** Each finger closes along its synergy (open → closed, :class:`HandModel`) at
-   ``closure_levels`` steps with the wrist fixed; where it first reaches the object is its contact closure
-   (a finger stopped by the table, or closing fully without touching, is free). The pre-grasp opens every
-   touching finger back to ``pre_gap`` from the surface; free fingers rest at ``free_closure``.
-3. **Score.** Contacts (touching fingers, and the palm when within ``palm_contact`` of the surface) give
-   force directions (into the surface) and points; the force-closure residual is the norm of the summed
-   unit wrenches over the contact count (0: the contact forces can balance, 1: all push one way).
-   ``score = 1 − residual + 0.3·fingers/5 + 0.3·palm facing·exp(−palm gap/2 cm) + 0.2·thumb touches
-   + 0.2·exp(−(COM to grasp centre)/5 cm)``. Valid grasps need ``min_contacts`` contacts, a residual at most
-   ``max_residual``, the palm facing the object, touching fingertips within ``tip_range``, no penetration
-   beyond ``max_penetration`` (exact plane tests, both ways) and the table cleared.
-4. **Refinement.** The best ``refine_keep`` valid candidates are perturbed (``refine_deg``, ``refine_m``) and
+1. **Approaches.** Palm normals from above (fingers level or pitched down by ``top_pitch_deg``), oblique
+   (45° down) and from the side (horizontal), in ``yaws`` headings starting at the object's longest
+   horizontal principal axis; side and oblique ones with the thumb up and rolled by ``rolls_deg``. The
+   hand's grasp centre (between thumb and index/middle tips half closed) is aimed at the centre of mass plus
+   lateral ``offsets_m``, with seeded jitter. The open hand (thumb hanging opposite the fingers, see
+   :class:`HandModel`) slides in along its palm normal by sphere tracing on the object's distance grid until
+   a geom comes within ``open_clearance`` of the object, or, coming from above, of the table.
+2. **Closure.** Each finger closes along its synergy at ``closure_levels`` steps with the wrist fixed; where
+   it first reaches the object is its contact closure (a finger stopped by the table, or closing fully
+   without touching, is free). The pre-grasp opens every touching finger back to ``pre_gap`` from the
+   surface; free fingers rest at ``free_closure``. The validation's closing targets add ``squeeze``.
+3. **Score.** Contacts (touching fingers; the palm within ``palm_contact``) give force directions (into the
+   surface, from the grid's gradient) and points. ``opposition`` is the cosine between the thumb's force and
+   the touching fingers' mean force reversed; the force-closure ``residual`` is the norm of the summed unit
+   wrenches over the contact count (0: the forces can balance, 1: all push one way); ``com_axis`` is the
+   distance from the centre of mass to the thumb–fingers contact axis. ``score = opposition
+   + 0.5·(1 − residual) + 0.5·fingers/4 + 0.3·palm facing·exp(−palm gap/2 cm) + exp(−com_axis/2 cm)``.
+   Valid one-hand grasps touch with the thumb and the index or middle finger, have ``min_contacts``
+   contacts, opposition ≥ ``min_opposition``, residual ≤ ``max_residual``, the palm within
+   ``palm_max_gap`` and facing the object (cosine ≥ ``palm_min_facing``), touching fingertips within
+   ``tip_range``, no overlap beyond ``max_penetration`` (exact plane tests, both ways) and the table cleared.
+4. **Refinement.** The best ``refine_keep`` candidates are perturbed (``refine_deg``, ``refine_m``) and
    re-evaluated for ``refine_rounds`` rounds.
 5. **Bimanual.** Along horizontal axes where the object is at least ``bimanual_min_width`` wide, both palms
-   face each other across the centre of mass (thumbs up; level, or tilted up ``bimanual_tilt_deg`` to
-   scoop), each slid in as in 1 and closed as in 2; scored like one-hand grasps with both palms as contacts.
-6. **Selection.** Valid candidates of every kind, best first, with non-maximum suppression (a grasp is kept
-   only if every kept one of its kind differs by ``nms_m`` in wrist position or ``nms_deg`` in rotation).
+   face each other across the centre of mass (flat hands, thumbs up or rolled towards fingers-up, at heights
+   the hands clear the table), each slid in and closed as above; scored by the palms' force closure, their
+   facing and the centre of mass's distance from the palm-to-palm line.
+6. **Selection.** Per kind (right, left, bimanual) best first with non-maximum suppression (``nms_m``,
+   ``nms_deg``), at most ``max_per_kind`` each, the kinds interleaved up to ``max_grasps``.
 """
 
 from __future__ import annotations
@@ -67,7 +73,7 @@ class PreGraspSynthesisCfg:
     """Approach headings around the object (and finger headings of top grasps)."""
     elevations_deg: tuple[float, ...] = (90.0, 45.0, 0.0)
     """Palm-normal angles below the horizontal [deg]: 90 from above, 0 from the side."""
-    top_pitch_deg: tuple[float, ...] = (0.0, 35.0)
+    top_pitch_deg: tuple[float, ...] = (0.0, 35.0, 60.0)
     """Finger pitches below the horizontal of approaches from above [deg] (pitched hands pinch low objects)."""
     rolls_deg: tuple[float, ...] = (-30.0, 0.0, 30.0)
     """Thumb rolls about the palm normal of side and oblique approaches, from thumb-up [deg]."""
@@ -106,7 +112,8 @@ class PreGraspSynthesisCfg:
     palm_min_facing: float = 0.5
     """Least cosine between the palm normal and the direction into the surface at its nearest point."""
     tip_range: tuple[float, float] = (0.005, 0.03)
-    """Allowed gap of touching fingertips to the surface in the pre-grasp [m]."""
+    """Allowed gap of touching fingertips to the surface in one-hand pre-grasps [m] (two-hand grasps: at
+    least the lower end)."""
     max_penetration: float = 0.001
     """Deepest allowed overlap of any hand geom with the object's parts [m]."""
     min_contacts: int = 2
@@ -127,8 +134,13 @@ class PreGraspSynthesisCfg:
     """Shift scale of the perturbations [m]."""
     bimanual_min_width: float = 0.10
     """Least object width along the palm-to-palm axis for two-hand grasps [m]."""
-    bimanual_tilt_deg: tuple[float, ...] = (0.0, 20.0)
-    """Upward tilts of the palms of two-hand grasps [deg]."""
+    bimanual_tilt_deg: tuple[float, ...] = (0.0,)
+    """Upward tilts of the palms of two-hand grasps [deg] (tilted palms squeezing hard push the object up
+    and out: on a 1 kg cylinder 20° made it pop 4 cm above the hands)."""
+    bimanual_rolls_deg: tuple[float, ...] = (0.0, -60.0)
+    """Thumb rolls of two-hand grasps about the palm axis, from thumb-up (fingers forward) towards fingers-up
+    [deg]: the flat hand then reaches 5 cm instead of 7.6 cm below its palm centre, so the palms also fit
+    objects too low for thumb-up hands."""
     bimanual_heights_m: tuple[float, ...] = (-0.02, 0.0, 0.02)
     """Heights of the palm centres relative to the centre of mass in two-hand grasps [m]."""
     nms_m: float = 0.03
@@ -263,39 +275,42 @@ class PreGraspSynthesizer:
     # ---- two hands -----------------------------------------------------------------------------------
     def _bimanual(self, sdf: ConvexPartsSDF, pts: np.ndarray, table_z: float, scale: float, yaw0: float) -> list[PreGrasp]:
         cfg, dev = self.cfg, self.device
-        rows = []
-        # the flat, thumb-up hand reaches this far below its palm centre (pinky side): palms sit high enough
-        # above the table for it, and below the object's top
-        flat_local, _ = self.hands["R"].forward_local(self.hands["R"].closure_q(torch.zeros(5, device=dev), True))
-        rel = flat_local - self.hands["R"].palm_centre
-        low = float((-(rel @ self.hands["R"].thumb_dir) + self.hands["R"].sample_radius).max())
+        hr = self.hands["R"]
+        flat_local, _ = hr.forward_local(hr.closure_q(torch.zeros(5, device=dev), True))
+        rel = flat_local - hr.palm_centre  # flat-hand samples around the palm centre, wrist frame
         z_lo, z_hi = float(pts[:, 2].min()), float(pts[:, 2].max())
+        up = torch.tensor([0.0, 0.0, 1.0], device=dev)
+        rows = []  # (palm normal of the right hand, thumb direction, palm-centre height)
         for k in range(cfg.yaws):
             psi = yaw0 + 2 * math.pi * k / cfg.yaws
-            axis = np.array([math.cos(psi), math.sin(psi), 0.0])  # from the right palm to the left one
-            proj = pts @ axis
+            axis = torch.tensor([math.cos(psi), math.sin(psi), 0.0], device=dev)  # right palm → left palm
+            proj = pts @ axis.cpu().numpy()
             if float(proj.max() - proj.min()) < cfg.bimanual_min_width:
                 continue
-            heights = sorted({round(max(0.5 * (z_lo + z_hi) + h, table_z + low + cfg.table_clearance + 0.005), 4)
-                              for h in cfg.bimanual_heights_m})
             for tilt in cfg.bimanual_tilt_deg:
-                for z in heights:
-                    if z <= z_hi - 0.01:
-                        rows.append((axis, math.radians(tilt), z))
+                t_r = math.radians(tilt)
+                n_r = math.cos(t_r) * axis + math.sin(t_r) * up  # palms tilted up scoop
+                for roll in cfg.bimanual_rolls_deg:
+                    # both thumbs rolled from up about the palm axis: fingers point forward, then forward-down
+                    thumb = quat_apply(axis_angle_to_quat(axis * math.radians(roll)), up)
+                    rot = hr.wrist_rotation(n_r, hr.fingers_for_thumb(n_r, thumb))
+                    # how far the flat hand reaches below its palm centre: the palms sit that high above the
+                    # table (and under the object's top)
+                    low = float((-quat_apply(rot.expand(len(rel), 4), rel)[:, 2] + hr.sample_radius).max())
+                    z_min = table_z + low + cfg.table_clearance + 0.005
+                    heights = sorted({round(max(0.5 * (z_lo + z_hi) + h, z_min), 4) for h in cfg.bimanual_heights_m})
+                    rows += [(n_r, thumb, z) for z in heights if z <= z_hi - 0.01]
         if not rows:
             return []
         evals = {}
-        up = torch.tensor([0.0, 0.0, 1.0], device=dev)
+        line = torch.tensor([[0.0, 0.0, z] for _, _, z in rows], dtype=torch.float32, device=dev)
+        kinds = torch.full((len(rows),), 3, device=dev)
+        thumbs = torch.stack([t for _, t, _ in rows])
         for side, sign in (("R", 1.0), ("L", -1.0)):
             hand = self.hands[side]
-            n = torch.tensor(
-                np.array([sign * math.cos(t) * a + math.sin(t) * np.array([0.0, 0.0, 1.0]) for a, t, _ in rows]),
-                dtype=torch.float32, device=dev,
-            )
-            f = hand.fingers_for_thumb(n, up.expand_as(n))
-            rot = hand.wrist_rotation(n, f)
-            line = torch.tensor([[0.0, 0.0, h] for _, _, h in rows], dtype=torch.float32, device=dev)
-            kinds = torch.full((len(rows),), 3, device=dev)
+            n = torch.stack([n_r for n_r, _, _ in rows])
+            n = torch.cat([sign * n[:, :2], n[:, 2:]], -1)  # the left palm faces back across the axis
+            rot = hand.wrist_rotation(n, hand.fingers_for_thumb(n, thumbs))
             evals[side] = self._evaluate(hand, sdf, rot, line, hand.palm_centre, table_z, scale, kinds, flat=True)
         score, valid = self._score_bimanual(evals["L"], evals["R"], sdf, scale)
         keep = torch.nonzero(valid).flatten()
@@ -498,10 +513,9 @@ class PreGraspSynthesizer:
             + 0.3 * facing.clamp_min(0.0) * torch.exp(-torch.maximum(left.palm_gap, right.palm_gap).clamp_min(0.0) / 0.02)
             + 0.2 * torch.exp(-com_off / 0.05)
         )
-        tips_ok = torch.cat([
-            torch.where(ev.touching, (ev.tip_gap >= cfg.tip_range[0]) & (ev.tip_gap <= cfg.tip_range[1]), ev.tip_gap >= cfg.tip_range[0])
-            for ev in (left, right)
-        ], -1)
+        # the palms carry two-hand grasps: fingers lie along the surface (a tip may be far from it), only
+        # never closer than the near end of ``tip_range``
+        tips_ok = torch.cat([ev.tip_gap >= cfg.tip_range[0] for ev in (left, right)], -1)
         valid = (
             palms.all(-1)
             & (facing >= cfg.palm_min_facing)

@@ -36,7 +36,7 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--split", default="all", choices=("train", "val", "test", "all"))
     p.add_argument("--limit", type=int, default=0, help="at most this many objects, round-robin over families (0: all)")
     p.add_argument("--family", action="append", help="only this family (repeatable)")
-    p.add_argument("--top-k", type=int, default=6, help="grasps per object in the lift test (default 6)")
+    p.add_argument("--top-k", type=int, default=8, help="grasps per object in the lift test (default 8, all that synthesis keeps)")
     p.add_argument("--workers", type=int, default=None,
                    help="synthesis processes on CPU (default: one per core, at most 16; 1: in this process on --synth-device)")
     p.add_argument("--synth-device", default="cpu", help="torch device of synthesis with --workers 1 (default cpu)")

@@ -191,6 +191,9 @@ def test_lift_test_reports_held_and_dropped(spec, shapes):
     assert not res[1].held and abs(res[1].lift_m) < 0.01  # never lifted
     r = res[0]
     assert r.held == (r.lift_m >= cfg.held_fraction * 0.08 and r.slip_m <= cfg.max_slip and r.hold_slip_m <= cfg.max_hold_slip)
+    # the best grasp of a 6 cm wide, 12 cm tall cylinder holds (seen: rose 9.0 cm for the wrists' 8 cm, slid
+    # 1.8 cm in hand, 0.9 cm of it during the hold)
+    assert r.held
 
 
 def test_cache_round_trip_and_attach(spec, shapes, tmp_path, monkeypatch):

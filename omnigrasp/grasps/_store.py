@@ -264,6 +264,7 @@ def build_pregrasps(
         bar.close()
         for i in todo:
             headers[i] = {"validated": False, "synth_seconds": report.synth_seconds[assets[i].name], "cfg": cfg_dict}
+    dirty = set(todo)  # entries to write
     if validate:
         need = [i for i in range(len(assets)) if grasps[i] and headers[i].get("lift_cfg") != lift_dict]
         if need:
@@ -277,11 +278,13 @@ def build_pregrasps(
                               hold_slip_m=round(min(r.hold_slip_m, 1e3), 4))
             for i in need:
                 headers[i].update(validated=True, lift_cfg=lift_dict)
+            dirty.update(need)
         for i in range(len(assets)):
-            if not grasps[i]:
+            if not grasps[i] and headers[i].get("lift_cfg") != lift_dict:
                 headers[i].update(validated=True, lift_cfg=lift_dict)
+                dirty.add(i)
     for i, a in enumerate(assets):
-        if i in todo or (validate and headers[i].get("lift_cfg") == lift_dict):
+        if i in dirty:
             save_pregrasps(paths[i], a.name, grasps[i], headers[i])
         report.grasps.append(sorted(grasps[i], key=lambda g: -g.score))
         report.usable.append(usable(grasps[i], headers[i]))

@@ -275,7 +275,7 @@ def lift_test(
                                                   torch.tensor([0.0, 0.0, cfg.lift_m])).numpy()
             if g.hands[h]:
                 if all(g.hands):  # palms move in along their normals (wrist −z): to the surface, then past it
-                    approach_local[w, h, 2] = -float(np.asarray(g.meta.get("palm_gap_m", np.zeros(2)))[h])
+                    approach_local[w, h, 2] = -float(np.asarray(g.meta.get("palm_approach_m", np.zeros(2)))[h])
                     push_local[w, h, 2] = -cfg.palm_push_m
                 fingers_pre[w, h] = g.finger_q[h]
                 fingers_close[w, h] = np.asarray(g.meta["close_q"])[h]

@@ -19,6 +19,7 @@ import hashlib
 import json
 import os
 import time
+import warnings
 from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor
 from contextlib import contextmanager
@@ -35,7 +36,7 @@ from ._lift import LiftTestCfg, lift_test
 from ._pregrasp import PreGrasp
 from ._synthesis import SYNTHESIS_VERSION, PreGraspSynthesisCfg, PreGraspSynthesizer
 
-_ARRAY_META = ("contact_q", "close_q", "palm_gap_m")
+_ARRAY_META = ("contact_q", "close_q", "palm_approach_m")
 """Meta entries of a synthesised grasp that are arrays (stored as arrays, not JSON)."""
 
 
@@ -85,7 +86,7 @@ def save_pregrasps(path: Path, object_name: str, grasps: Sequence[PreGrasp], hea
         "score": np.array([g.score for g in grasps], np.float32),
     }
     for key in _ARRAY_META:
-        shape = (2,) if key == "palm_gap_m" else (2, 45)
+        shape = (2,) if key == "palm_approach_m" else (2, 45)
         arrays[key] = stack(lambda g, key=key, shape=shape: g.meta.get(key, np.zeros(shape)), shape)
     metas = [{k2: v for k2, v in g.meta.items() if k2 not in _ARRAY_META} for g in grasps]
     info = {"object": object_name, "header": header, "meta": metas, "source": [g.source for g in grasps]}
@@ -318,7 +319,12 @@ def attach_pregrasps(assets: Sequence[ObjectAsset], *, spec: HumanoidSpec | None
         path = pregrasp_cache_path(a, spec)
         if not path.is_file():
             continue
-        grasps, header = load_pregrasps(path)
+        try:
+            grasps, header = load_pregrasps(path)
+        except (OSError, ValueError, KeyError) as err:
+            warnings.warn(f"pre-grasp cache entry {path} of object {a.name!r} is unreadable ({err}); rebuild it with "
+                          "`omnigrasp objects pregrasp SET --rebuild`", stacklevel=2)
+            continue
         good = usable(grasps, header)
         if good:
             a.meta["pregrasps"] = good

@@ -51,7 +51,7 @@ from ._sdf import ConvexPartsSDF, point_segment_distance
 
 _S_MIN = -0.06
 """Deepest slide-in [m]: the hand's reference point at most this far past the object's centre of mass."""
-SYNTHESIS_VERSION = 1
+SYNTHESIS_VERSION = 2
 """Bumped whenever synthesis changes its output (part of the pre-grasp cache key)."""
 
 
@@ -102,7 +102,7 @@ class PreGraspSynthesisCfg:
     squeeze: float = 0.25
     """Closure beyond contact that the validation's PD targets ask for (0.25 ≈ 22° on the first finger
     segment). Measured on 14 procedural objects × 8 grasps: 0.03 held 2 objects, 0.09 8, 0.18 9, 0.3 11
-    (0.48 fewer again: fingers start to flick the object away)."""
+    (0.48 fewer again: fingers start to flick the object away), with a 0.5 s lift."""
     free_squeeze: float = 0.25
     """Closure that fingers touching nothing add when the validation closes the hand."""
     palm_contact: float = 0.02
@@ -181,6 +181,9 @@ class PreGraspSynthesizer:
     def __init__(self, spec: HumanoidSpec, cfg: PreGraspSynthesisCfg | None = None, device: str | torch.device = "cpu"):
         self.spec = spec
         self.cfg = cfg or PreGraspSynthesisCfg()
+        bad = [h for h in self.cfg.hands if h not in ("L", "R")]
+        if bad:
+            raise ValueError(f"PreGraspSynthesisCfg.hands has {bad}; use 'L' and/or 'R'")
         self.device = torch.device(device)
         self.hands = {s: HandModel(spec, s, self.device) for s in ("L", "R")}
         self.slots = hand_slot_bodies(spec)
@@ -540,7 +543,7 @@ class PreGraspSynthesizer:
         finger_q = np.zeros((2, 45), np.float32)
         close_q = np.zeros((2, 45), np.float32)
         contact_q = np.zeros((2, 45), np.float32)
-        squeeze = np.zeros(2, np.float32)
+        approach = np.zeros(2, np.float32)  # two-hand grasps: how far each palm moves in to touch [m]
         info: dict = {"kind": "bimanual" if len(parts) == 2 else ("right" if "R" in parts else "left")}
         for side, (ev, i) in parts.items():
             hand = self.hands[side]
@@ -556,7 +559,7 @@ class PreGraspSynthesizer:
             close_q[h] = hand.closure_q(ev.c_close[i], flat).cpu().numpy()
             contact_q[h] = hand.closure_q(torch.where(ev.touching[i], ev.c_contact[i], ev.c_pre[i]), flat).cpu().numpy()
             if info["kind"] == "bimanual":
-                squeeze[h] = float(ev.palm_gap[i].clamp_min(0.0))
+                approach[h] = float(ev.palm_gap[i].clamp_min(0.0))
             info[f"{side}_touching"] = [bool(t) for t in ev.touching[i].tolist()]
             info[f"{side}_tip_gap_m"] = [round(float(t), 5) for t in ev.tip_gap[i].tolist()]
             info[f"{side}_palm_gap_m"] = round(float(ev.palm_gap[i]), 5)
@@ -569,7 +572,7 @@ class PreGraspSynthesizer:
             info["contacts"] = int(ev.meta["contacts"][i])
         info["contact_q"] = contact_q
         info["close_q"] = close_q
-        info["palm_gap_m"] = squeeze
+        info["palm_approach_m"] = approach
         return PreGrasp(
             hands=("L" in parts, "R" in parts),
             body_pos=body_pos,

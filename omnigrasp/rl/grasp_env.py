@@ -16,7 +16,7 @@ import torch
 import warp as wp
 from tensordict import TensorDict
 
-from ..grasps import PreGrasp, PreGraspBank, geometric_pregrasps, hand_slot_bodies
+from ..grasps import PreGrasp, PreGraspBank, attach_pregrasps, geometric_pregrasps, hand_slot_bodies
 from ..objects._asset import ObjectAsset
 from ..rotations import quat_from_yaw
 from ..sim import Scene, SceneCfg
@@ -147,11 +147,16 @@ class GraspEnv(VecEnvBase):
         self._fingertips = wp.array(np.asarray(fingertips, np.int32), dtype=wp.int32, device=self.scene.device)
         self._priv_bodies = torch.tensor([*fingertips, *self.spec.groups()["wrists"]["bodies"]], device=dev)
         self._priv_slots = torch.tensor([self._slot_index(b) for b in self._priv_bodies.tolist()], device=dev)
+        self.synthesized_pregrasps = 0
+        """How many objects use synthesised (cached) pre-grasps rather than the geometric ones."""
         self.bps = _bps_codes(self.objects, dev)[self.world_object]
         self._rest_height = torch.tensor([o.rest_height for o in self.objects], device=dev)[self.world_object]
         self._hand_of_slot = torch.tensor([0] * 15 + [1] * 15 + [0, 1], device=dev)
         """Which hand (0 left, 1 right) each of the 32 hand slots belongs to."""
         if pregrasps is None:
+            # synthesised, lift-validated pre-grasps from the cache (omnigrasp objects pregrasp SET) where they
+            # exist, the geometric palm-above-top generator elsewhere
+            self.synthesized_pregrasps = attach_pregrasps(self.objects, spec=self.spec)
             pregrasps = [a.meta.get("pregrasps") or geometric_pregrasps(a, self.spec) for a in self.objects]
         self.pregrasp_bank = PreGraspBank(list(pregrasps), dev)
         traj_cfg = cfg.trajectory

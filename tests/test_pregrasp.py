@@ -194,6 +194,9 @@ def test_lift_test_reports_held_and_dropped(spec, shapes):
     # the best grasp of a 6 cm wide, 12 cm tall cylinder holds (seen: rose 9.0 cm for the wrists' 8 cm, slid
     # 1.8 cm in hand, 0.9 cm of it during the hold)
     assert r.held
+    # more worlds than max_worlds: batches of whole objects, indices as if run at once
+    split = lift_test([asset, asset], [[good], [away]], spec, LiftTestCfg(**{**cfg.__dict__, "max_worlds": 1}), device="cpu")
+    assert [(s.object_index, s.grasp_index, s.held) for s in split] == [(0, 0, True), (1, 0, False)]
 
 
 def test_cache_round_trip_and_attach(spec, shapes, tmp_path, monkeypatch):

@@ -88,6 +88,8 @@ class LiftTestCfg:
     """Frictional-to-normal impedance ratio (stiffer friction than normal contact keeps grips from creeping)."""
     cuda_graph: bool = True
     """Capture the stepping in a CUDA graph on CUDA devices."""
+    max_worlds: int = 4096
+    """Most worlds in one model; larger tests run in batches of whole objects."""
 
     @property
     def steps(self) -> tuple[int, int, int, int]:
@@ -223,6 +225,19 @@ def lift_test(
     pairs = [(o, k) for o, gl in enumerate(grasps) for k in range(len(gl))]
     if not pairs:
         return []
+    if len(pairs) > cfg.max_worlds:  # batches of whole objects, each its own model
+        out: list[LiftResult] = []
+        start = 0
+        while start < len(assets):
+            stop, count = start, 0
+            while stop < len(assets) and (count + len(grasps[stop]) <= cfg.max_worlds or stop == start):
+                count += len(grasps[stop])
+                stop += 1
+            for r in lift_test(assets[start:stop], grasps[start:stop], spec, cfg, device=device, trace=trace):
+                r.object_index += start
+                out.append(r)
+            start = stop
+        return out
     for o, k in pairs:
         if "close_q" not in grasps[o][k].meta:
             raise ValueError(

@@ -208,7 +208,7 @@ def build_pregrasps(
     Args:
         assets: objects in their canonical frames (e.g. from :func:`omnigrasp.objects.load_objects`).
         spec: the humanoid (default: the shipped SMPL-X table).
-        cfg: synthesis settings (part of the cache key).
+        cfg: synthesis settings (stored with each entry: other settings synthesise again).
         validate: run the floating-hand lift test on every stored grasp not yet validated with ``lift_cfg``
             and keep only the grasps that held for the env.
         lift_cfg: lift-test settings.

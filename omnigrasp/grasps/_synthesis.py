@@ -73,7 +73,7 @@ class PreGraspSynthesisCfg:
     """Approach headings around the object (and finger headings of top grasps)."""
     elevations_deg: tuple[float, ...] = (90.0, 45.0, 0.0)
     """Palm-normal angles below the horizontal [deg]: 90 from above, 0 from the side."""
-    top_pitch_deg: tuple[float, ...] = (0.0, 35.0, 60.0)
+    top_pitch_deg: tuple[float, ...] = (0.0, 35.0, 60.0, 75.0)
     """Finger pitches below the horizontal of approaches from above [deg] (pitched hands pinch low objects)."""
     rolls_deg: tuple[float, ...] = (-30.0, 0.0, 30.0)
     """Thumb rolls about the palm normal of side and oblique approaches, from thumb-up [deg]."""
@@ -85,7 +85,7 @@ class PreGraspSynthesisCfg:
     """Random lateral shift added to every sampled approach [m]."""
     open_clearance: float = 0.010
     """Gap the open hand keeps from the object while sliding in [m]."""
-    table_clearance: float = 0.004
+    table_clearance: float = 0.003
     """Gap every hand geom keeps above the table plane [m]."""
     standoff_iterations: int = 24
     """Most sphere-tracing steps of the slide-in along the palm normal."""

@@ -19,6 +19,7 @@ import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import mujoco_warp as mjw
 import newton
 import numpy as np
 import torch
@@ -316,8 +317,6 @@ def lift_test(
 
     # solver-iteration limits are reached routinely in squeezed grips and only cost accuracy: no warnings
     # for those (buffer overflows still warn)
-    import mujoco_warp as mjw
-
     opt = solver.mjw_model.opt
     opt.warn_overflow = int(opt.warn_overflow) & ~int(mjw.OverflowType.ITERATIONS | mjw.OverflowType.LS_ITERATIONS)
 

@@ -46,9 +46,10 @@ def train_mode(mode: str, args, objects, curve_path: Path) -> dict:
     scene = SceneCfg(on_overflow="raise" if args.strict_overflow else "warn")
     env_cfg = GraspEnvCfg(num_envs=args.envs, device=args.device, protocol=args.protocol, seed=args.seed, scene=scene)
     env = GraspEnv(env_cfg, objects=objects, action_decoder=decoder)
-    ppo = PPOCfg(num_steps_per_env=args.horizon, save_interval=10**9)
+    ppo = PPOCfg(num_steps_per_env=args.horizon, save_interval=10**9, logger="jsonl")
     if args.small_net:
-        ppo = PPOCfg(num_steps_per_env=args.horizon, save_interval=10**9, mlp_hidden_dims=(256, 128, 64), rnn_hidden_dim=128)
+        ppo = PPOCfg(num_steps_per_env=args.horizon, save_interval=10**9, logger="jsonl", mlp_hidden_dims=(256, 128, 64),
+                     rnn_hidden_dim=128)
     torch.manual_seed(args.seed)
     runner = Runner(env, ppo.runner_dict(args.envs), log_dir=str(Path(args.out) / mode), device=args.device)
     build_s = time.perf_counter() - t_build

@@ -29,7 +29,7 @@ def run(args) -> dict:
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    objects = load_objects("procedural", "train", limit=args.objects)
+    objects = load_objects("procedural", "train", limit=args.objects, device=args.device)
     env_cfg = GraspEnvCfg(num_envs=args.envs, device=args.device, protocol=args.protocol, seed=args.seed)
     env = GraspEnv(env_cfg, objects=objects)
     ppo = PPOCfg(num_steps_per_env=args.horizon, save_interval=10**9, logger="jsonl")

@@ -67,6 +67,7 @@ def run_physics_bench(
         "iterations": cfg.iterations,
         "ls_iterations": cfg.ls_iterations,
         "self_collision": cfg.self_collision,
+        "dense_mass_matrix": cfg.dense_mass_matrix,
         "cuda_graph": scene.summary()["cuda_graph"],
         "nconmax_per_world": scene.nconmax,
         "njmax_per_world": scene.njmax,
@@ -131,6 +132,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--ls-iterations", type=int, default=None, help="line-search iterations")
     p.add_argument("--no-self-collision", action="store_true", help="disable humanoid self-collision")
     p.add_argument("--nconmax", type=int, default=None, help="contacts per world (default: derived from the model)")
+    p.add_argument("--dense-mass-matrix", action="store_true", help="factorise the mass matrix densely (tile Cholesky)")
     p.add_argument("--njmax", type=int, default=None, help="constraint rows per world (default: derived)")
     p.add_argument("--json", action="store_true", help="print JSON lines instead of text")
     p.add_argument("--profile", action="store_true", help="also time every kernel (CUDA only, first --envs size)")
@@ -150,6 +152,8 @@ def run_from_args(args) -> list[dict]:
         overrides["nconmax"] = args.nconmax
     if args.njmax is not None:
         overrides["njmax"] = args.njmax
+    if args.dense_mass_matrix:
+        overrides["dense_mass_matrix"] = True
     results = []
     for n in args.envs:
         r = run_physics_bench(n, args.steps, args.device, **overrides)

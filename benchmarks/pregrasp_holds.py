@@ -73,7 +73,7 @@ def _write(path: str | None, result: dict) -> None:
 def run(args: argparse.Namespace) -> dict:
     result: dict = {"args": vars(args), "stage": "objects"}
     t0 = time.perf_counter()
-    objects = load_objects(args.set, args.split, families=args.family, limit=args.limit or None)
+    objects = load_objects(args.set, args.split, families=args.family, limit=args.limit or None, device=args.device)
     result["objects"] = len(objects)
     result["load_seconds"] = round(time.perf_counter() - t0, 2)
     _write(args.out, result)

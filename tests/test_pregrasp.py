@@ -1,7 +1,5 @@
 """Pre-grasp synthesis, the floating-hand lift test and the pre-grasp cache (CPU, small)."""
 
-import argparse
-
 import numpy as np
 import pytest
 import torch
@@ -224,14 +222,18 @@ def test_cache_round_trip_and_attach(spec, shapes, tmp_path, monkeypatch):
     assert other.cached == 0 and len(load_pregrasps(path)[0]) <= 2
 
 
-def test_cli_pregrasp(tmp_path, monkeypatch):
-    from omnigrasp.cli._pregrasp import register_pregrasp
+def test_cli_pregrasp(tmp_path, monkeypatch, capsys):
+    from omnigrasp.cli import main
 
     monkeypatch.setenv("OMNIGRASP_CACHE", str(tmp_path))
-    parser = argparse.ArgumentParser()
-    register_pregrasp(parser.add_subparsers())
     png = tmp_path / "grasps.png"
-    args = parser.parse_args(["pregrasp", "procedural", "--family", "box", "--limit", "1", "--no-validate", "--workers", "1",
-                              "--max-grasps", "3", "--show", str(png)])
-    assert args.func(args) == 0
+    argv = ["objects", "pregrasp", "procedural", "--family", "box", "--limit", "1", "--no-validate", "--workers", "1",
+            "--max-grasps", "3", "--show", str(png)]
+    assert main(argv) == 0
     assert png.is_file() and png.stat().st_size > 10_000
+    assert "1 objects, 0 from the cache" in capsys.readouterr().out
+    assert main(argv[:-2]) == 0  # the second run reads the cache
+    assert "1 objects, 1 from the cache" in capsys.readouterr().out
+    # a set that does not exist is one clear line and exit code 2, not a traceback
+    assert main(["objects", "pregrasp", "no-such-set"]) == 2
+    assert "no-such-set" in capsys.readouterr().err

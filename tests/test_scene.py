@@ -96,3 +96,25 @@ def test_nonfinite_world_is_reset_and_counted(scene2):
     assert torch.isfinite(s.joint_q_all).all()
     report = s.check_health()
     assert report["nonfinite_resets"] == 1
+
+
+def test_dense_mass_matrix_matches_sparse():
+    """The dense (tile-Cholesky) mass-matrix factorisation is a speed option: same motion as sparse LDL."""
+    import mujoco_warp._src.types as mjw_types
+
+    default_max = mjw_types.M_BLOCK_DENSE_MAX
+    runs = {}
+    for dense in (False, True):
+        s = Scene(SceneCfg(num_worlds=1, dense_mass_matrix=dense, health_check_interval=0))
+        blocks = sorted(t.size for t in s.solver.mjw_model.M_tiles)
+        # the humanoid's 159-DoF tree is one dense block only when asked for; the object's 6 DoF always are
+        assert blocks == ([6, 159] if dense else [6])
+        targets = torch.zeros(1, 153)
+        elbow = 3 * (s.spec.body_index("R_Elbow") - 1) + 2
+        targets[0, elbow] = 1.0
+        for _ in range(5):
+            s.step(targets)
+        runs[dense] = s.joint_q.clone()
+    assert mjw_types.M_BLOCK_DENSE_MAX == default_max  # the library's setting is restored after the build
+    assert runs[False][0, elbow].abs() > 0.05  # the elbow moved: the comparison is not of two rest poses
+    torch.testing.assert_close(runs[True], runs[False], atol=1e-5, rtol=0)

@@ -168,3 +168,7 @@ def register(sub) -> None:
     q = ops.add_parser("remove", help="forget a user set")
     q.add_argument("name", help="set name")
     q.set_defaults(func=_guard(_remove))
+
+    from ._pregrasp import register_pregrasp
+
+    register_pregrasp(ops)

@@ -9,7 +9,8 @@ def _pregrasp(args) -> int:
     from ..grasps import LiftTestCfg, PreGraspSynthesisCfg, build_pregrasps, render_pregrasps
     from ..objects import load_objects
 
-    objects = load_objects(args.name, args.split, families=args.family, limit=args.limit or None, workers=args.workers)
+    objects = load_objects(args.name, args.split, families=args.family, limit=args.limit or None, workers=args.workers,
+                           device=args.device)
     cfg = PreGraspSynthesisCfg(seed=args.seed, max_grasps=args.max_grasps)
     lift = LiftTestCfg(cone=args.cone, impratio=args.impratio)
     report = build_pregrasps(

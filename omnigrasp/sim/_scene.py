@@ -7,6 +7,7 @@ once here and only ever written in place (``copy_``, kernels). Torch views (``jo
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
 import warnings
@@ -100,6 +101,11 @@ class SceneCfg:
     ~70 inactive contacts per standing humanoid; contacts inside the gap carry no force."""
     contact_sensing: bool = False
     """Export solver contacts with forces after each policy step (for hand–object contact sensing)."""
+    dense_mass_matrix: bool = False
+    """Factorise the humanoid's mass matrix as one dense block (tile Cholesky) instead of MuJoCo-Warp's
+    sparse LDL, which it uses for trees of more than 64 DoF. The sparse path launches one kernel per level
+    of the DoF tree (35 levels here) and was 56 % of the GPU step at 4096 worlds; both give the same
+    result to float precision."""
 
     @property
     def steps_per_policy_step(self) -> int:
@@ -116,6 +122,21 @@ class SceneCfg:
     @property
     def table_top(self) -> float:
         return 2.0 * self.table_half_extents[2]
+
+
+@contextlib.contextmanager
+def _mass_matrix_blocks(dense_max: int | None):
+    """Let MuJoCo-Warp factorise diagonal mass-matrix blocks of up to ``dense_max`` DoF densely while a solver
+    is built (the block layout is fixed when the model is put on the device); None keeps its default."""
+    import mujoco_warp._src.types as mjw_types
+
+    old = mjw_types.M_BLOCK_DENSE_MAX
+    if dense_max is not None:
+        mjw_types.M_BLOCK_DENSE_MAX = max(old, dense_max)
+    try:
+        yield
+    finally:
+        mjw_types.M_BLOCK_DENSE_MAX = old
 
 
 def contact_budget(spec: HumanoidSpec, max_hulls: int) -> dict[str, int]:
@@ -266,7 +287,7 @@ class Scene:
         rows_per_contact = 4 if cfg.cone == "pyramidal" else 3
         limited = int(np.sum(np.diff(self.spec.dof_limits(), axis=1)[:, 0] < 2 * math.pi - 1e-6))
         njmax = cfg.njmax if cfg.njmax is not None else rows_per_contact * nconmax + limited
-        with warnings.catch_warnings():
+        with warnings.catch_warnings(), _mass_matrix_blocks(self.spec.dof_count + 6 if cfg.dense_mass_matrix else None):
             warnings.filterwarnings("ignore", message=".*nconmax.*")
             self.solver = newton.solvers.SolverMuJoCo(
                 self.model,

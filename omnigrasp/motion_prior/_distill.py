@@ -31,7 +31,7 @@ import torch
 import yaml
 
 from ..rl.imitation_env import ImitationEnv, ImitationEnvCfg
-from ..rl.train import latest_checkpoint, to_yaml_dict
+from ..rl.train import prepare_run_dir, to_yaml_dict
 from ._imitation import load_imitation_policy
 from ._pulse import PulseX, PulseXCfg, gaussian_kl
 
@@ -151,15 +151,7 @@ def train_distillation(
         teacher: a policy obs → actions (default: loaded from ``cfg.teacher``).
         on_record: called with each iteration's record (as written to ``distill.jsonl``).
     """
-    run_dir = Path(cfg.run_dir or Path("runs") / "distill" / time.strftime("%Y-%m-%d_%H-%M-%S"))
-    run_dir.mkdir(parents=True, exist_ok=True)
-    resume = None
-    if cfg.resume == "auto":
-        resume = latest_checkpoint(run_dir)
-    elif cfg.resume:
-        resume = Path(cfg.resume)
-        if not resume.is_file():
-            raise FileNotFoundError(f"checkpoint {resume} does not exist; pass a model_<it>.pt or --resume auto")
+    run_dir, resume = prepare_run_dir(cfg.run_dir, "distill", cfg.resume)
     (run_dir / "config.yaml").write_text(yaml.safe_dump(to_yaml_dict(cfg), sort_keys=False))
     torch.manual_seed(cfg.seed)
     env = env or ImitationEnv(cfg.env)

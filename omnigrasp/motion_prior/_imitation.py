@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -12,7 +11,7 @@ import yaml
 from tensordict import TensorDict
 
 from ..rl.imitation_env import ImitationEnv, ImitationEnvCfg
-from ..rl.train import PPOCfg, Runner, latest_checkpoint, to_yaml_dict
+from ..rl.train import PPOCfg, Runner, prepare_run_dir, to_yaml_dict
 
 PHC_X_HIDDEN_DIMS = (2048, 1536, 1024, 1024, 512, 512)
 """The paper's PHC-X MLP."""
@@ -98,15 +97,7 @@ def train_imitation(cfg: ImitationTrainCfg, *, env: ImitationEnv | None = None) 
     ``infos["omnigrasp"]`` carries the run's config (``"task": "imitate"``), so a checkpoint loads on its own
     (:func:`load_imitation_policy`).
     """
-    run_dir = Path(cfg.run_dir or Path("runs") / "imitate" / time.strftime("%Y-%m-%d_%H-%M-%S"))
-    run_dir.mkdir(parents=True, exist_ok=True)
-    resume = None
-    if cfg.resume == "auto":
-        resume = latest_checkpoint(run_dir)
-    elif cfg.resume:
-        resume = Path(cfg.resume)
-        if not resume.is_file():
-            raise FileNotFoundError(f"checkpoint {resume} does not exist; pass a model_<it>.pt or --resume auto")
+    run_dir, resume = prepare_run_dir(cfg.run_dir, "imitate", cfg.resume)
     (run_dir / "config.yaml").write_text(yaml.safe_dump(to_yaml_dict(cfg), sort_keys=False))
     torch.manual_seed(cfg.env.seed)
     env = env or ImitationEnv(cfg.env)

@@ -239,10 +239,27 @@ def to_yaml_dict(obj) -> dict:
     return clean(dataclasses.asdict(obj))
 
 
-def make_run_dir(cfg: TrainCfg) -> Path:
-    run_dir = Path(cfg.run_dir or Path("runs") / "grasp" / time.strftime("%Y-%m-%d_%H-%M-%S"))
-    run_dir.mkdir(parents=True, exist_ok=True)
-    return run_dir
+def prepare_run_dir(run_dir: str | None, task: str, resume: str | None) -> tuple[Path, Path | None]:
+    """Create a run folder (None: ``runs/<task>/<date_time>``) and find the checkpoint to resume from.
+
+    Args:
+        run_dir: the folder, or None for a new dated one.
+        task: subfolder of ``runs/`` for new folders ("grasp", "imitate", "distill").
+        resume: None (start afresh), "auto" (the latest ``model_<it>.pt`` in the folder, if any) or a path.
+
+    Returns:
+        (the folder, the checkpoint or None).
+    """
+    folder = Path(run_dir or Path("runs") / task / time.strftime("%Y-%m-%d_%H-%M-%S"))
+    folder.mkdir(parents=True, exist_ok=True)
+    checkpoint = None
+    if resume == "auto":
+        checkpoint = latest_checkpoint(folder)
+    elif resume:
+        checkpoint = Path(resume)
+        if not checkpoint.is_file():
+            raise FileNotFoundError(f"checkpoint {checkpoint} does not exist; pass a model_<it>.pt or --resume auto")
+    return folder, checkpoint
 
 
 def distributed_rank() -> tuple[int, int]:
@@ -259,14 +276,7 @@ def train_grasp(cfg: TrainCfg, *, env: GraspEnv | None = None) -> tuple[Runner, 
     rank, world = distributed_rank()
     if world > 1 and cfg.run_dir is None:
         raise ValueError("distributed training needs an explicit run_dir shared by all ranks (--run-dir)")
-    run_dir = make_run_dir(cfg)
-    resume = None
-    if cfg.resume == "auto":
-        resume = latest_checkpoint(run_dir)
-    elif cfg.resume:
-        resume = Path(cfg.resume)
-        if not resume.is_file():
-            raise FileNotFoundError(f"checkpoint {resume} does not exist; pass a model_<it>.pt or --resume auto")
+    run_dir, resume = prepare_run_dir(cfg.run_dir, "grasp", cfg.resume)
     if rank == 0:
         (run_dir / "config.yaml").write_text(yaml.safe_dump(to_yaml_dict(cfg), sort_keys=False))
     torch.manual_seed(cfg.env.seed + rank)

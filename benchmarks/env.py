@@ -16,6 +16,8 @@ import time
 import torch
 import warp as wp
 
+from omnigrasp.sim import SceneCfg
+
 
 def _sync(env) -> None:
     wp.synchronize_device(env.scene.device)
@@ -27,11 +29,11 @@ def _objects(max_objects: int, device: str = "cpu"):
     return load_objects("procedural", "train", limit=max_objects, device=device)
 
 
-def bench_env(num_envs: int, steps: int, device: str, objects) -> dict:
+def bench_env(num_envs: int, steps: int, device: str, objects, scene: SceneCfg | None = None) -> dict:
     from omnigrasp.rl.grasp_env import GraspEnv, GraspEnvCfg
 
     t0 = time.perf_counter()
-    env = GraspEnv(GraspEnvCfg(num_envs=num_envs, device=device), objects=objects)
+    env = GraspEnv(GraspEnvCfg(num_envs=num_envs, device=device, scene=scene or SceneCfg()), objects=objects)
     build_s = time.perf_counter() - t0
     gen = torch.Generator(device=env.device).manual_seed(0)
     actions = torch.empty(num_envs, env.num_actions, device=env.device)
@@ -70,6 +72,7 @@ def bench_env(num_envs: int, steps: int, device: str, objects) -> dict:
         "num_envs": num_envs,
         "steps": steps,
         "objects": len(objects),
+        "dense_mass_matrix": env.scene.cfg.dense_mass_matrix,
         "build_s": build_s,
         "env_steps_per_s": env_sps,
         "physics_steps_per_s": phys_sps,
@@ -81,11 +84,11 @@ def bench_env(num_envs: int, steps: int, device: str, objects) -> dict:
     }
 
 
-def bench_training(num_envs: int, iterations: int, device: str, objects) -> dict:
+def bench_training(num_envs: int, iterations: int, device: str, objects, scene: SceneCfg | None = None) -> dict:
     from omnigrasp.rl.grasp_env import GraspEnv, GraspEnvCfg
     from omnigrasp.rl.train import PPOCfg, Runner
 
-    env = GraspEnv(GraspEnvCfg(num_envs=num_envs, device=device), objects=objects)
+    env = GraspEnv(GraspEnvCfg(num_envs=num_envs, device=device, scene=scene or SceneCfg()), objects=objects)
     ppo = PPOCfg()
     runner = Runner(env, ppo.runner_dict(num_envs), log_dir=None, device=device)
     runner.learn(1)  # warm-up: allocations, cuBLAS/cuDNN handles
@@ -114,7 +117,9 @@ def main() -> None:
     p.add_argument("--train-envs", type=int, default=0, help="also time PPO training at this many worlds (0: skip)")
     p.add_argument("--train-iterations", type=int, default=3)
     p.add_argument("--out", default=None, help="append JSON lines here as results come")
+    p.add_argument("--dense-mass-matrix", action="store_true", help="factorise the mass matrix densely (tile Cholesky)")
     args = p.parse_args()
+    scene = SceneCfg(dense_mass_matrix=args.dense_mass_matrix)
     from omnigrasp._warp import quiet_warp
 
     quiet_warp()
@@ -128,9 +133,10 @@ def main() -> None:
                 f.write(line + "\n")
 
     for n in args.envs:
-        emit({"bench": "env", **bench_env(n, args.steps, args.device, objects)})
+        emit({"bench": "env", **bench_env(n, args.steps, args.device, objects, scene)})
     if args.train_envs:
-        emit({"bench": "train", **bench_training(args.train_envs, args.train_iterations, args.device, objects)})
+        emit({"bench": "train", "dense_mass_matrix": args.dense_mass_matrix,
+              **bench_training(args.train_envs, args.train_iterations, args.device, objects, scene)})
 
 
 if __name__ == "__main__":

@@ -10,14 +10,14 @@ set -uo pipefail
 . benchmarks/gpu/env.sh
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader
 P="python -m benchmarks.physics --steps 60 --device cuda:0 --json"
-$P --envs 4096 --dense-mass-matrix 2>&1 | grep -E '^\{|Error' | cut -c1-900 | tee -a "$OUT/physics.jsonl"
-$P --envs 4096 2>&1 | grep -E '^\{|Error' | cut -c1-900 | tee -a "$OUT/physics.jsonl"
+$P --envs 4096 --dense-mass-matrix 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics.jsonl"
+$P --envs 4096 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics.jsonl"
 DENSE=$(python -c "
 import json; r=[json.loads(l) for l in open('$OUT/physics.jsonl') if l.startswith('{')]
 d={x['dense_mass_matrix']: x['policy_steps_per_s'] for x in r}
 print('--dense-mass-matrix' if d.get(True, 0) > d.get(False, 0) else '')")
 echo "faster: ${DENSE:-sparse}" 
-$P --envs 1024 8192 $DENSE 2>&1 | grep -E '^\{|Error' | cut -c1-900 | tee -a "$OUT/physics.jsonl"
+$P --envs 1024 8192 $DENSE 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics.jsonl"
 python -m benchmarks.env --envs 4096 1024 8192 --steps 60 --objects 16 --train-envs 4096 --train-iterations 3 $DENSE \
   --device cuda:0 --out "$OUT/env.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-300
 python benchmarks/objects_rest.py --device cuda:0 --json "$OUT/objects_rest.json" 2>&1 | tail -6

@@ -14,6 +14,7 @@ import time
 import warnings
 from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from multiprocessing import get_context
 from pathlib import Path
@@ -23,7 +24,7 @@ import numpy as np
 from .._paths import cache_dir
 from ._asset import ObjectAsset
 from ._bps import bps_basis_digest, compute_bps
-from ._errors import MeshError, MeshWarning
+from ._errors import MeshError, MeshWarning, ObjectSetError
 from ._procedural import Recipe
 from ._process import ProcessCfg, asset_from_file
 
@@ -253,9 +254,16 @@ def _run(sources, todo, *, workers, progress, desc):
             # longest first (CoACD sources, then many-part ones) keeps the cores busy to the end
             order = sorted(range(len(todo)), key=lambda i: -_cost(sources[todo[i]]))
             futures = {pool.submit(_build_one, sources[todo[i]]): i for i in order}
-            for fut in as_completed(futures):
-                results[futures[fut]] = fut.result()
-                bar.update()
+            try:
+                for fut in as_completed(futures):
+                    results[futures[fut]] = fut.result()
+                    bar.update()
+            except BrokenProcessPool as err:
+                raise ObjectSetError(
+                    f"the object build workers died before finishing ({err}). Where this runs from a script, "
+                    "put the script's code under `if __name__ == \"__main__\":` (workers are spawned and import the "
+                    "script again), or pass workers=1; objects built so far stay in the cache"
+                ) from err
     return results
 
 

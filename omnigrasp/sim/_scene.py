@@ -105,7 +105,9 @@ class SceneCfg:
     """Factorise the humanoid's mass matrix as one dense block (tile Cholesky) instead of MuJoCo-Warp's
     sparse LDL, which it uses for trees of more than 64 DoF. The sparse path launches one kernel per level
     of the DoF tree (35 levels here) and was 56 % of the GPU step at 4096 worlds; both give the same
-    result to float precision."""
+    result to float precision (tested on CPU). Experimental: its one GPU try (H100, 4096 worlds, the first run
+    on a fresh machine, so every kernel was compiled first) printed no result within 6 minutes; whether the
+    159×159 tile kernel or the cold compilation took that time is not known yet."""
 
     @property
     def steps_per_policy_step(self) -> int:

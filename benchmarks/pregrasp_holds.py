@@ -165,6 +165,9 @@ def run(args: argparse.Namespace) -> dict:
 
 
 def main(argv=None) -> int:
+    from omnigrasp._warp import quiet_warp
+
+    quiet_warp()
     args = parse_args(argv)
     r = run(args)
     print(f"{r['objects']} objects of {args.set}/{args.split}: synthesis {r['synth_seconds_per_object']['mean']:.2f} s per "

@@ -16,6 +16,7 @@ on() { [[ $STAGES == *$1* ]]; }
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader
 P="python -m benchmarks.physics --steps 60 --device cuda:0 --json"
 on 1 && $P --envs 4096 1024 8192 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics.jsonl"
+on 2 && python -m benchmarks.mining_rebuild --envs 4096 --objects 64 --device cuda:0 2>&1 | grep "^{" | tee "$OUT/mining.jsonl"
 on 2 && python -m benchmarks.env --envs 4096 1024 8192 --steps 60 --objects 16 --train-envs 4096 --train-iterations 3 \
   --device cuda:0 --out "$OUT/env.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-300
 on 3 && python benchmarks/objects_rest.py --device cuda:0 --json "$OUT/objects_rest.json" 2>&1 | tail -6

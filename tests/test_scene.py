@@ -118,3 +118,29 @@ def test_dense_mass_matrix_matches_sparse():
     assert mjw_types.M_BLOCK_DENSE_MAX == default_max  # the library's setting is restored after the build
     assert runs[False][0, elbow].abs() > 0.05  # the elbow moved: the comparison is not of two rest poses
     torch.testing.assert_close(runs[True], runs[False], atol=1e-5, rtol=0)
+
+
+@pytest.mark.parametrize("integrator", ["implicit", "implicitfast"])
+def test_spinning_airborne_humanoid_stays_stable_with_the_default_integrator(integrator):
+    """A recorded state of random joint actions (σ 0.36): the humanoid airborne and spinning, then 14 policy
+    steps of the same PD targets. The default integrator keeps every velocity physical; implicitfast, which
+    drops the Coriolis/centrifugal derivatives, blows up here (the cause of the exploding worlds it had)."""
+    from pathlib import Path
+
+    import numpy as np
+
+    from omnigrasp.objects import load_objects
+
+    rec = np.load(Path(__file__).parent / "data" / "spin_up_replay.npz")
+    obj = load_objects("procedural", "train", families=["sphere"], limit=1, workers=1)
+    assert obj[0].name == "sphere_000"  # the object of the recorded world
+    s = Scene(SceneCfg(num_worlds=1, health_check_interval=0, integrator=integrator), objects=obj)
+    s.reset_worlds([0], joint_q=torch.from_numpy(rec["joint_q"])[None], joint_qd=torch.from_numpy(rec["joint_qd"])[None])
+    peak = 0.0
+    for targets in rec["targets"]:
+        s.step(torch.from_numpy(targets)[None])
+        peak = max(peak, s.joint_qd_all.abs().max().item())
+    if integrator == SceneCfg().integrator:
+        assert peak < 100.0 and s.check_health()["nonfinite_resets"] == 0
+    else:
+        assert peak > 1.0e3

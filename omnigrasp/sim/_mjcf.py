@@ -24,7 +24,7 @@ def humanoid_mjcf(spec: HumanoidSpec, *, floor: bool = True) -> str:
     """
     root = ET.Element("mujoco", model=spec.name)
     ET.SubElement(root, "compiler", angle="radian", autolimits="true")
-    ET.SubElement(root, "option", timestep=f"{1 / 120:.6g}", integrator="implicitfast")
+    ET.SubElement(root, "option", timestep=f"{1 / 120:.6g}", integrator="implicit")
     default = ET.SubElement(root, "default")
     ET.SubElement(default, "joint", armature=f"{spec.armature:g}")
     ET.SubElement(default, "geom", friction=f"{spec.friction:g} 0.005 0.0001")

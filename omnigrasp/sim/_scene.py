@@ -68,8 +68,14 @@ class SceneCfg:
     """Line-search iterations per solver iteration."""
     cone: str = "pyramidal"
     """Friction cone: "pyramidal" or "elliptic"."""
-    integrator: str = "implicitfast"
-    """MuJoCo integrator."""
+    integrator: str = "implicit"
+    """MuJoCo integrator: "implicit" (velocity-implicit with the Coriolis/centrifugal derivatives) or
+    "implicitfast" (drops them; cheaper). Under random joint actions, limbs and the flying root spin up to tens
+    of rad/s, and implicitfast at 1/120 s turns unstable there: in 8 CPU worlds × 300 random policy steps it blew
+    one world up (|q̇| ~ 10⁵ rad/s, then NaN, after overflowing the constraint buffer); replayed from 13 steps
+    before, "implicit" (or a 1/240 s step) stays below 40 rad/s, and the same 8 × 300 run stays below 47 rad/s
+    with no reset or overflow. It costs ~1.4× per step on CPU; the GPU figures in benchmarks/RESULTS.md up to
+    2026-12-12 were measured with implicitfast."""
     impratio: float = 1.0
     """Frictional-to-normal impedance ratio."""
     multiccd: bool = True

@@ -64,6 +64,7 @@ def run_physics_bench(
         "sim_steps_per_s": policy_sps * cfg.steps_per_policy_step,
         "integrator_steps_per_policy_step": cfg.steps_per_policy_step,
         "integrator_dt": cfg.integrator_dt,
+        "integrator": cfg.integrator,
         "iterations": cfg.iterations,
         "ls_iterations": cfg.ls_iterations,
         "self_collision": cfg.self_collision,
@@ -128,6 +129,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--steps", type=int, default=20, help="policy steps to time")
     p.add_argument("--device", default="cpu", help='"cpu" or "cuda:0"')
     p.add_argument("--substeps", type=int, default=None, help="integrator substeps per 1/60 s sim step")
+    p.add_argument("--integrator", default=None, choices=("implicit", "implicitfast"), help="MuJoCo integrator")
     p.add_argument("--iterations", type=int, default=None, help="constraint-solver iterations")
     p.add_argument("--ls-iterations", type=int, default=None, help="line-search iterations")
     p.add_argument("--no-self-collision", action="store_true", help="disable humanoid self-collision")
@@ -142,6 +144,8 @@ def run_from_args(args) -> list[dict]:
     overrides = {}
     if args.substeps is not None:
         overrides["substeps"] = args.substeps
+    if args.integrator is not None:
+        overrides["integrator"] = args.integrator
     if args.iterations is not None:
         overrides["iterations"] = args.iterations
     if args.ls_iterations is not None:

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Every open GPU figure in one call, most needed first, each stage's results written to $OUT as it ends (a call
 # cut off at its time limit still brings back what finished). After the bundle call of ../shared/hooks/device-bundle:
-#   1 physics-only throughput at 4096/1024/8192 worlds (sparse mass matrix)     (issue 2)
+#   1 physics-only throughput at 4096/1024/8192 worlds (sparse mass matrix), implicitfast at 4096 (issue 2)
 #   2 full env throughput vs physics, PPO samples/s at 4096 worlds             (issue 4)
 #   3 the procedural set resting on the table, one batch                       (issue 3)
 #   4 pre-grasps of the procedural set in the floating-hand lift test          (issue 5)
@@ -16,6 +16,7 @@ on() { [[ $STAGES == *$1* ]]; }
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader
 P="python -m benchmarks.physics --steps 60 --device cuda:0 --json"
 on 1 && $P --envs 4096 1024 8192 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics.jsonl"
+on 1 && $P --envs 4096 --integrator implicitfast 2>&1 | grep -E "^\{|Error" | tee -a "$OUT/physics.jsonl"
 on 2 && python -m benchmarks.mining_rebuild --envs 4096 --objects 64 --device cuda:0 2>&1 | grep "^{" | tee "$OUT/mining.jsonl"
 on 2 && python -m benchmarks.env --envs 4096 1024 8192 --steps 60 --objects 16 --train-envs 4096 --train-iterations 3 \
   --device cuda:0 --out "$OUT/env.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-300

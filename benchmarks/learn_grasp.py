@@ -25,13 +25,13 @@ def _mean(ep_extras: list[dict], key: str) -> float | None:
 def run(args) -> dict:
     from omnigrasp.objects import load_objects
     from omnigrasp.rl.grasp_env import GraspEnv, GraspEnvCfg
-    from omnigrasp.rl.train import PPOCfg, Runner
+    from omnigrasp.rl.train import PPOCfg, Runner, action_decoder_for
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     objects = load_objects("procedural", "train", limit=args.objects, device=args.device)
     env_cfg = GraspEnvCfg(num_envs=args.envs, device=args.device, protocol=args.protocol, seed=args.seed)
-    env = GraspEnv(env_cfg, objects=objects)
+    env = GraspEnv(env_cfg, objects=objects, action_decoder=action_decoder_for(args.action, None, args.device))
     ppo = PPOCfg(num_steps_per_env=args.horizon, save_interval=10**9, logger="jsonl")
     runner = Runner(env, ppo.runner_dict(args.envs), log_dir=str(out / "tb"), device=args.device)
     curve_file = (out / "curve.jsonl").open("w")
@@ -69,6 +69,7 @@ def run(args) -> dict:
         "envs": args.envs,
         "objects": [o.name for o in objects],
         "protocol": args.protocol,
+        "action": args.action,
         "iterations": len(records),
         "wall_s": time.perf_counter() - t_start,
         "samples": len(records) * args.envs * args.horizon,
@@ -114,6 +115,8 @@ def main() -> None:
     p.add_argument("--envs", type=int, default=4)
     p.add_argument("--objects", type=int, default=8)
     p.add_argument("--protocol", default="lift", choices=["lift", "generated"])
+    p.add_argument("--action", default="joint", choices=["joint", "latent"],
+                   help="action space (latent: through the shipped motion prior; default joint)")
     p.add_argument("--horizon", type=int, default=32)
     p.add_argument("--minutes", type=float, default=1.0)
     p.add_argument("--chunk", type=int, default=5, help="iterations per learn() call between time checks")

@@ -30,7 +30,7 @@ def _rank(rank: int, world: int, port: int, run_dir: str, out: str) -> None:
 
     env_cfg = GraspEnvCfg(num_envs=1, seed=rank, log_interval=2)
     ppo = PPOCfg(num_steps_per_env=2, mlp_hidden_dims=(16, 16, 16), rnn_hidden_dim=8, save_interval=100)
-    cfg = TrainCfg(env=env_cfg, ppo=ppo, max_iterations=2, run_dir=run_dir)
+    cfg = TrainCfg(env=env_cfg, ppo=ppo, max_iterations=2, run_dir=run_dir, action="joint")
     runner, _ = train_grasp(cfg, env=GraspEnv(env_cfg, objects=[box_asset()]))
     params = {k: v.detach().clone() for k, v in runner.alg.actor.named_parameters()}
     params.update({f"critic.{k}": v.detach().clone() for k, v in runner.alg.critic.named_parameters()})

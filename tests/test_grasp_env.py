@@ -118,7 +118,7 @@ def test_env_contract(env):
 
 def test_train_two_iterations_checkpoint_and_resume(env, tmp_path):
     ppo = PPOCfg(num_steps_per_env=4, mlp_hidden_dims=(64, 64, 64), rnn_hidden_dim=32, save_interval=1)
-    cfg = TrainCfg(env=env.cfg, ppo=ppo, max_iterations=2, run_dir=str(tmp_path))
+    cfg = TrainCfg(env=env.cfg, ppo=ppo, max_iterations=2, run_dir=str(tmp_path), action="joint")
     runner, run_dir = train_grasp(cfg, env=env)
     assert (run_dir / "config.yaml").is_file()
     assert latest_checkpoint(run_dir).name == "model_1.pt"
@@ -128,3 +128,12 @@ def test_train_two_iterations_checkpoint_and_resume(env, tmp_path):
     assert runner.current_learning_iteration == 3  # continued 2, 3 after iterations 0, 1
     assert latest_checkpoint(run_dir).name == "model_3.pt"
     assert any(p.name.startswith("events.out.tfevents") for p in run_dir.iterdir())  # TensorBoard logs
+
+
+def test_train_grasp_refuses_an_env_of_another_action_space(tmp_path):
+    """Checkpoints record TrainCfg.action; an env that acts otherwise would write checkpoints that load wrong."""
+    env = GraspEnv(GraspEnvCfg(num_envs=1), objects=[box_asset()])  # no decoder: joint actions
+    cfg = TrainCfg(env=env.cfg, ppo=PPOCfg(num_steps_per_env=2), max_iterations=1, run_dir=str(tmp_path))
+    assert cfg.action == "latent"  # the default is the paper's latent action space
+    with pytest.raises(ValueError, match=r"acts in joint space but TrainCfg\.action is 'latent'"):
+        train_grasp(cfg, env=env)

@@ -36,7 +36,8 @@ def test_training_with_mining_rebuilds_the_env(tmp_path):
     objects = [box_asset(), box_asset((0.02, 0.05, 0.04), name="flat")]
     env_cfg = GraspEnvCfg(num_envs=3, log_interval=2)
     ppo = PPOCfg(num_steps_per_env=2, mlp_hidden_dims=(32, 32, 32), rnn_hidden_dim=16, save_interval=100)
-    cfg = TrainCfg(env=env_cfg, ppo=ppo, max_iterations=2, run_dir=str(tmp_path), mining=MiningCfg(interval=1))
+    cfg = TrainCfg(env=env_cfg, ppo=ppo, max_iterations=2, run_dir=str(tmp_path), mining=MiningCfg(interval=1),
+                   action="joint")
     runner, run_dir = train_grasp(cfg, env=GraspEnv(env_cfg, objects=objects))
     records = [yaml.safe_load(line) for line in (run_dir / "mining.jsonl").read_text().splitlines()]
     assert len(records) == 1 and records[0]["rebuild_s"] > 0

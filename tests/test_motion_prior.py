@@ -186,7 +186,8 @@ def test_grasp_training_with_latent_actions(distilled, tmp_path):
     )
     assert env.num_actions == 8
     ppo = PPOCfg(num_steps_per_env=4, mlp_hidden_dims=(32, 32, 32), rnn_hidden_dim=16, save_interval=1)
-    _, run_dir = train_grasp(TrainCfg(env=env.cfg, ppo=ppo, max_iterations=2, run_dir=str(tmp_path)), env=env)
+    _, run_dir = train_grasp(TrainCfg(env=env.cfg, ppo=ppo, max_iterations=2, run_dir=str(tmp_path), action="latent",
+                                          prior=str(result.prior_path)), env=env)
     ckpt = latest_checkpoint(run_dir)
     assert ckpt.name == "model_1.pt"
     policy = load_policy(ckpt, env)

@@ -24,7 +24,7 @@ def trained(tmp_path_factory):
     run_dir = tmp_path_factory.mktemp("run")
     env_cfg = GraspEnvCfg(num_envs=2, max_objects=2, protocol="lift")
     ppo = PPOCfg(num_steps_per_env=4, mlp_hidden_dims=(32, 32, 32), rnn_hidden_dim=16, save_interval=1)
-    train_grasp(TrainCfg(env=env_cfg, ppo=ppo, max_iterations=1, run_dir=str(run_dir)))
+    train_grasp(TrainCfg(env=env_cfg, ppo=ppo, max_iterations=1, run_dir=str(run_dir), action="joint"))
     return latest_checkpoint(run_dir)
 
 

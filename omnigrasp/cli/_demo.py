@@ -22,7 +22,15 @@ def _run(args) -> int:
     from ..rl.grasp_env import GraspEnv, GraspEnvCfg, eval_grasp_env_cfg
     from ..rl.metrics import METRIC_NAMES
     from ..rl.rollout import plot_trajectory, record_episode
-    from ..rl.train import PPOCfg, TrainCfg, checkpoint_action_decoder, latest_checkpoint, load_policy, train_grasp
+    from ..rl.train import (
+        PPOCfg,
+        TrainCfg,
+        action_decoder_for,
+        checkpoint_action_decoder,
+        latest_checkpoint,
+        load_policy,
+        train_grasp,
+    )
 
     quiet_warp()
     t0 = time.perf_counter()
@@ -32,11 +40,12 @@ def _run(args) -> int:
     objects = load_objects("procedural", "train", limit=args.objects, device=args.device)
     checkpoint = Path(args.policy) if args.policy else shipped_policy()
     if checkpoint is None:
-        print(f"[demo] no shipped policy: a short training run ({args.iterations} PPO iterations, small network)")
+        print(f"[demo] no shipped policy: a short training run ({args.iterations} PPO iterations, small network, latent actions "
+              "through the shipped motion prior)")
         env_cfg = GraspEnvCfg(num_envs=args.objects, device=args.device, protocol="lift", max_objects=args.objects)
         ppo = PPOCfg(num_steps_per_env=16, mlp_hidden_dims=(256, 128, 64), rnn_hidden_dim=128, save_interval=10**6)
         cfg = TrainCfg(env=env_cfg, ppo=ppo, max_iterations=args.iterations, run_dir=str(out / "train"))
-        train_grasp(cfg, env=GraspEnv(env_cfg, objects=objects))
+        train_grasp(cfg, env=GraspEnv(env_cfg, objects=objects, action_decoder=action_decoder_for(cfg.action, cfg.prior, args.device)))
         checkpoint = latest_checkpoint(out / "train")
     print(f"[demo] policy {checkpoint}; lift protocol (lift 30 cm, hold 3 s), one episode per object")
     env = GraspEnv(

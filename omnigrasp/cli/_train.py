@@ -71,8 +71,9 @@ def register(sub) -> None:
     p = sub.add_parser("train", help="train a policy", description="Train a policy with PPO (rsl-rl).")
     tasks = p.add_subparsers(dest="task", metavar="TASK", required=True)
     g = tasks.add_parser("grasp", help="grasp objects and carry them along trajectories")
-    g.add_argument("--action", choices=["joint", "latent"], default="joint",
-                   help="joint: PPO on the 153 PD targets (the paper's PPO baseline); latent: the motion prior's 48-d space")
+    g.add_argument("--action", choices=["latent", "joint"], default="latent",
+                   help="latent (default): the motion prior's 48-d space, the paper's method; joint: PPO on the 153 PD "
+                        "targets (the paper's PPO baseline)")
     g.add_argument("--prior", metavar="FILE", default=None,
                    help="motion prior file for --action latent (default: the shipped assets/priors/pulsex_small.pt, a CPU-budget prior)")
     g.add_argument("--envs", type=int, default=4096, help="parallel worlds")

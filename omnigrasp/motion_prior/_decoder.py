@@ -105,14 +105,18 @@ class LatentActionDecoder(nn.Module):
         if self.proprio_mean.numel() != self.proprio_dim or self.proprio_std.numel() != self.proprio_dim:
             raise ValueError(f"prior normaliser has {self.proprio_mean.numel()} values, config proprio_dim {self.proprio_dim}")
         self.training_record = data.get("training", {})
+        self.source: str | None = None
+        """The prior file this decoder was read from (None when built from data in memory)."""
         self.requires_grad_(False)
         self.eval()
         self.to(device)
 
     @classmethod
     def load(cls, path: str | Path, device: str | torch.device = "cpu") -> LatentActionDecoder:
-        """Read a prior file (see the module doc) onto ``device``."""
-        return cls(read_prior_file(path), device=device)
+        """Read a prior file (see the module doc) onto ``device``; ``source`` remembers the file."""
+        decoder = cls(read_prior_file(path), device=device)
+        decoder.source = str(path)
+        return decoder
 
     def normalize(self, proprio: torch.Tensor) -> torch.Tensor:
         """The normalised proprioception s_n [B, proprio_dim]."""

@@ -118,8 +118,9 @@ class TrainCfg:
     """A checkpoint to continue from, or "auto": the latest checkpoint in ``run_dir``."""
     mining: MiningCfg = field(default_factory=MiningCfg)
     """Hard-negative mining: reassign objects to worlds every ``mining.interval`` iterations."""
-    action: str = "joint"
-    """"joint": actions are the 153 PD targets (the paper's PPO baseline); "latent": the motion prior's 48-d space."""
+    action: str = "latent"
+    """"latent": the motion prior's 48-d space (the paper's method; the shipped prior by default); "joint": the
+    153 PD targets (the paper's PPO baseline)."""
     prior: str | None = None
     """Motion prior file for ``action="latent"`` (None: the shipped one)."""
 
@@ -267,6 +268,23 @@ def distributed_rank() -> tuple[int, int]:
     return int(os.getenv("RANK", "0")), int(os.getenv("WORLD_SIZE", "1"))
 
 
+def _check_action_space(cfg: TrainCfg, env: GraspEnv) -> None:
+    """A given env must act as ``cfg`` says: checkpoints record ``cfg.action``/``cfg.prior`` and load by them."""
+    actual = "joint" if env.action_decoder is None else "latent"
+    if actual != cfg.action:
+        hint = "TrainCfg(action='joint')" if actual == "joint" else "TrainCfg(action='latent', prior=<its prior file>)"
+        raise ValueError(f"the env passed to train_grasp acts in {actual} space but TrainCfg.action is {cfg.action!r}: "
+                         f"pass {hint}, or build the env with action_decoder=action_decoder_for(cfg.action, cfg.prior, device)")
+    source = getattr(env.action_decoder, "source", None)
+    if actual == "latent" and source is not None:
+        from ..motion_prior import default_prior_path
+
+        expected = Path(cfg.prior) if cfg.prior else default_prior_path()
+        if Path(source).resolve() != expected.resolve():
+            raise ValueError(f"the env's decoder was read from {source} but TrainCfg.prior is {cfg.prior!r} "
+                             f"(= {expected}): pass TrainCfg(prior={source!r}) so checkpoints load with this prior")
+
+
 def train_grasp(cfg: TrainCfg, *, env: GraspEnv | None = None) -> tuple[Runner, Path]:
     """Train (or resume) a grasp policy; returns the runner and the run directory.
 
@@ -280,6 +298,8 @@ def train_grasp(cfg: TrainCfg, *, env: GraspEnv | None = None) -> tuple[Runner, 
     if rank == 0:
         (run_dir / "config.yaml").write_text(yaml.safe_dump(to_yaml_dict(cfg), sort_keys=False))
     torch.manual_seed(cfg.env.seed + rank)
+    if env is not None:
+        _check_action_space(cfg, env)
     env = env or GraspEnv(cfg.env, action_decoder=action_decoder_for(cfg.action, cfg.prior, cfg.env.device))
     runner = Runner(env, cfg.ppo.runner_dict(env.num_envs), log_dir=str(run_dir), device=str(env.device))
     runner.omnigrasp_cfg = to_yaml_dict(cfg)

@@ -20,6 +20,8 @@ from pathlib import Path
 import torch
 import warp as wp
 
+from benchmarks.curve_log import Curve, extras_mean, on_ppo_iteration
+
 KEYS = {
     "reward": "/reward/total",
     "succ_grasp": "/metrics/succ_grasp",
@@ -27,11 +29,6 @@ KEYS = {
     "contact_rate": "/task/contact_rate",
     "episodes": "/metrics/episodes",
 }
-
-
-def _mean(ep_extras: list[dict], key: str) -> float | None:
-    vals = [torch.as_tensor(e[key], dtype=torch.float32).reshape(-1) for e in ep_extras if key in e]
-    return float(torch.cat(vals).mean()) if vals else None
 
 
 def train_mode(mode: str, args, objects, curve_path: Path) -> dict:
@@ -53,25 +50,20 @@ def train_mode(mode: str, args, objects, curve_path: Path) -> dict:
     torch.manual_seed(args.seed)
     runner = Runner(env, ppo.runner_dict(args.envs), log_dir=str(Path(args.out) / mode), device=args.device)
     build_s = time.perf_counter() - t_build
-    records: list[dict] = []
+    curve = Curve(curve_path, mode=mode)
+    records = curve.records
     t0 = time.perf_counter()
-    original_log = runner.logger.log
 
-    def log(**kw):
+    def record(kw: dict) -> None:
         ex = runner.logger.ep_extras
-        rec = {
-            "mode": mode,
+        curve.add({
             "iteration": kw["it"],
             "wall_s": time.perf_counter() - t0,
             "samples": (kw["it"] + 1) * args.envs * args.horizon,
-            **{name: _mean(ex, key) for name, key in KEYS.items()},
-        }
-        records.append(rec)
-        with curve_path.open("a") as f:
-            f.write(json.dumps(rec) + "\n")
-        original_log(**kw)
+            **{name: extras_mean(ex, key) for name, key in KEYS.items()},
+        })
 
-    runner.logger.log = log
+    on_ppo_iteration(runner, record)
     budget = 60.0 * args.minutes / 2
     while not records or time.perf_counter() - t0 < budget:
         runner.learn(args.chunk)

@@ -14,12 +14,9 @@ from pathlib import Path
 
 import torch
 
+from benchmarks.curve_log import Curve, extras_mean, on_ppo_iteration
+
 CURVE_KEYS = ("/reward/total", "/metrics/succ_grasp", "/metrics/succ_traj", "/task/contact_rate", "/metrics/episodes")
-
-
-def _mean(ep_extras: list[dict], key: str) -> float | None:
-    vals = [torch.as_tensor(e[key], dtype=torch.float32).reshape(-1) for e in ep_extras if key in e]
-    return float(torch.cat(vals).mean()) if vals else None
 
 
 def run(args) -> dict:
@@ -34,12 +31,11 @@ def run(args) -> dict:
     env = GraspEnv(env_cfg, objects=objects, action_decoder=action_decoder_for(args.action, None, args.device))
     ppo = PPOCfg(num_steps_per_env=args.horizon, save_interval=10**9, logger="jsonl")
     runner = Runner(env, ppo.runner_dict(args.envs), log_dir=str(out / "tb"), device=args.device)
-    curve_file = (out / "curve.jsonl").open("w")
+    curve = Curve(out / "curve.jsonl", fresh=True)
+    records = curve.records
     t_start = time.perf_counter()
-    records: list[dict] = []
-    original_log = runner.logger.log
 
-    def log(**kw):
+    def record(kw: dict) -> None:
         rec = {
             "iteration": kw["it"],
             "wall_s": time.perf_counter() - t_start,
@@ -50,20 +46,16 @@ def run(args) -> dict:
             else None,
         }
         for key in CURVE_KEYS:
-            rec[key] = _mean(runner.logger.ep_extras, key)
-        records.append(rec)
-        curve_file.write(json.dumps(rec) + "\n")
-        curve_file.flush()
-        original_log(**kw)
+            rec[key] = extras_mean(runner.logger.ep_extras, key)
+        curve.add(rec)
 
-    runner.logger.log = log
+    on_ppo_iteration(runner, record)
     iterations = 0
     while time.perf_counter() - t_start < 60 * args.minutes:
         runner.learn(args.chunk)
         runner.current_learning_iteration += 1  # learn() leaves it at its last, finished iteration
         iterations += args.chunk
     runner.save(str(out / "model_final.pt"))
-    curve_file.close()
     summary = {
         "device": torch.cuda.get_device_name() if torch.cuda.is_available() and args.device.startswith("cuda") else "cpu",
         "envs": args.envs,

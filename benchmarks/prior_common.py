@@ -3,31 +3,12 @@ are flushed to JSONL as they come, a sub-library of the shortest clips for evalu
 
 from __future__ import annotations
 
-import json
 import time
 from pathlib import Path
 
 import torch
 
-
-class Curve:
-    """Records appended to a JSONL file (flushed after each) and kept in memory."""
-
-    def __init__(self, path: Path, stage: str):
-        self.path, self.stage = Path(path), stage
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self.records: list[dict] = []
-
-    def add(self, rec: dict) -> None:
-        rec = {"stage": self.stage, **rec}
-        self.records.append(rec)
-        with self.path.open("a") as f:
-            f.write(json.dumps(rec) + "\n")
-
-
-def _extras_mean(ep_extras: list[dict], key: str) -> float | None:
-    vals = [torch.as_tensor(e[key], dtype=torch.float32).reshape(-1) for e in ep_extras if key in e]
-    return float(torch.cat(vals).mean()) if vals else None
+from benchmarks.curve_log import Curve, extras_mean, on_ppo_iteration
 
 
 def imitation_stage(
@@ -56,29 +37,27 @@ def imitation_stage(
 
     if bc_iterations > 0:
         behaviour_cloning_warmstart(runner, env, cfg, on_iteration=on_bc)
-    original_log = runner.logger.log
 
-    def log(**kw):
+    def record(kw: dict) -> None:
         ex = runner.logger.ep_extras
-        episodes = _extras_mean(ex, "/imitation/episodes")
-        successes = _extras_mean(ex, "/imitation/successes")
+        episodes = extras_mean(ex, "/imitation/episodes")
+        successes = extras_mean(ex, "/imitation/successes")
         rec = {
             "phase": "ppo",
             "iteration": kw["it"],
             "wall_s": time.perf_counter() - t0,
             "samples": (bc_iterations + kw["it"] + 1) * samples_per_it,
             "iteration_s": kw["collect_time"] + kw["learn_time"],
-            "reward": _extras_mean(ex, "/reward/total"),
-            "e_mpjpe_mm": _extras_mean(ex, "/imitation/e_mpjpe_mm"),
-            "e_g_mpjpe_mm": _extras_mean(ex, "/imitation/e_g_mpjpe_mm"),
-            "terminated_rate": _extras_mean(ex, "/imitation/terminated_rate"),
+            "reward": extras_mean(ex, "/reward/total"),
+            "e_mpjpe_mm": extras_mean(ex, "/imitation/e_mpjpe_mm"),
+            "e_g_mpjpe_mm": extras_mean(ex, "/imitation/e_g_mpjpe_mm"),
+            "terminated_rate": extras_mean(ex, "/imitation/terminated_rate"),
             "episodes": episodes,
             "success_rate": successes / episodes if episodes else None,
         }
         curve.add(rec)
-        original_log(**kw)
 
-    runner.logger.log = log
+    on_ppo_iteration(runner, record)
     ppo_iterations = 0
     while ppo_iterations == 0 or time.perf_counter() - t0 < budget_s:
         runner.learn(chunk)

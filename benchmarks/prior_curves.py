@@ -20,7 +20,8 @@ from pathlib import Path
 import torch
 import warp as wp
 
-from benchmarks.prior_common import Curve, imitation_stage, plot_curves, shortest_clips
+from benchmarks.curve_log import Curve
+from benchmarks.prior_common import imitation_stage, plot_curves, shortest_clips
 
 
 def run(args) -> dict:
@@ -53,8 +54,8 @@ def run(args) -> dict:
     setup_s = time.perf_counter() - t_start
     print(f"[prior_curves] {lib.clip_count} clips, {args.envs} worlds on {device}: setup {setup_s:.0f} s", flush=True)
 
-    im_curve = Curve(out / "curves.jsonl", "imitation")
-    di_curve = Curve(out / "curves.jsonl", "distillation")
+    im_curve = Curve(out / "curves.jsonl", stage="imitation")
+    di_curve = Curve(out / "curves.jsonl", stage="distillation")
 
     def redraw() -> None:
         plot_curves(im_curve.records + di_curve.records, out / "curves.png", title)

@@ -23,7 +23,8 @@ from pathlib import Path
 import torch
 import warp as wp
 
-from benchmarks.prior_common import Curve, imitation_stage, shortest_clips
+from benchmarks.curve_log import Curve
+from benchmarks.prior_common import imitation_stage, shortest_clips
 
 
 def _dims(text: str) -> tuple[int, ...]:
@@ -69,7 +70,7 @@ def run(args) -> dict:
     imitation_budget = args.imitation_share * budget - setup_s
     runner, im_info = imitation_stage(
         env, ppo=ppo, run_dir=work / "imitate", budget_s=imitation_budget, bc_iterations=args.bc_iterations,
-        curve=Curve(curves, "imitation"),
+        curve=Curve(curves, stage="imitation"),
     )
     teacher_ckpt = latest_checkpoint(work / "imitate")
 
@@ -93,7 +94,7 @@ def run(args) -> dict:
         aggregate_iterations=args.aggregate,
         run_dir=str(work / "distill"), seed=args.seed,
     )
-    dcurve = Curve(curves, "distillation")
+    dcurve = Curve(curves, stage="distillation")
     result = train_distillation(dcfg, env=env, teacher=teacher, on_record=dcurve.add)
     last = result.records[-1]
 

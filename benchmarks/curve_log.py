@@ -1,0 +1,49 @@
+"""Per-iteration learning curves of the benchmark scripts: JSONL records flushed as they come, and a hook that
+turns each PPO iteration of an rsl-rl runner into a record."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from pathlib import Path
+
+import torch
+
+
+class Curve:
+    """Records appended to a JSONL file (one write per record) and kept in memory.
+
+    ``fields`` (e.g. ``stage="imitation"``) lead every record; ``fresh`` empties the file first.
+    """
+
+    def __init__(self, path: str | Path, *, fresh: bool = False, **fields):
+        self.path, self.fields = Path(path), fields
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        if fresh:
+            self.path.write_text("")
+        self.records: list[dict] = []
+
+    def add(self, rec: dict) -> None:
+        rec = {**self.fields, **rec}
+        self.records.append(rec)
+        with self.path.open("a") as f:
+            f.write(json.dumps(rec) + "\n")
+
+
+def extras_mean(ep_extras: list[dict], key: str) -> float | None:
+    """Mean of one logged key over the episode extras rsl-rl gathered in an iteration (None if never logged)."""
+    vals = [torch.as_tensor(e[key], dtype=torch.float32).reshape(-1) for e in ep_extras if key in e]
+    return float(torch.cat(vals).mean()) if vals else None
+
+
+def on_ppo_iteration(runner, callback: Callable[[dict], None]) -> None:
+    """Call ``callback(kw)`` after each PPO iteration of ``runner``, just before rsl-rl logs it (``kw``: what its
+    ``logger.log`` receives — ``it``, ``collect_time``, ``learn_time``, ...; ``runner.logger.ep_extras`` holds
+    the iteration's episode extras)."""
+    original = runner.logger.log
+
+    def log(**kw):
+        callback(kw)
+        original(**kw)
+
+    runner.logger.log = log

@@ -36,6 +36,9 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--split", default="all", choices=("train", "val", "test", "all"))
     p.add_argument("--limit", type=int, default=0, help="at most this many objects, round-robin over families (0: all)")
     p.add_argument("--family", action="append", help="only this family (repeatable)")
+    p.add_argument("--names", help="only these objects, comma-separated (e.g. box_000,tool_003)")
+    p.add_argument("--synth", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a PreGraspSynthesisCfg field (repeatable; tuples as 0.0,35.0)")
     p.add_argument("--top-k", type=int, default=8, help="grasps per object in the lift test (default 8, all that synthesis keeps)")
     p.add_argument("--workers", type=int, default=None,
                    help="synthesis processes on CPU (default: one per core, at most 16; 1: in this process on --synth-device)")
@@ -45,6 +48,25 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--seed", type=int, default=0, help="synthesis seed")
     p.add_argument("--out", metavar="FILE.json", help="write results as JSON (rewritten after each stage)")
     return p.parse_args(argv)
+
+
+def synth_overrides(items: list[str]) -> dict:
+    """``KEY=VALUE`` strings → PreGraspSynthesisCfg keyword arguments, typed by the field's default."""
+    defaults = PreGraspSynthesisCfg()
+    out: dict = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not hasattr(defaults, key):
+            raise SystemExit(f"--synth {item!r}: expected KEY=VALUE with KEY a PreGraspSynthesisCfg field")
+        d = getattr(defaults, key)
+        if isinstance(d, tuple):
+            kind = type(d[0]) if d else float
+            out[key] = tuple(kind(v) for v in value.split(",") if v)
+        elif isinstance(d, bool):
+            out[key] = value.lower() in ("1", "true", "yes")
+        else:
+            out[key] = type(d)(value)
+    return out
 
 
 _SYN: dict = {}
@@ -74,11 +96,17 @@ def run(args: argparse.Namespace) -> dict:
     result: dict = {"args": vars(args), "stage": "objects"}
     t0 = time.perf_counter()
     objects = load_objects(args.set, args.split, families=args.family, limit=args.limit or None, device=args.device)
+    if args.names:
+        wanted = args.names.split(",")
+        missing = sorted(set(wanted) - {o.name for o in objects})
+        if missing:
+            raise SystemExit(f"--names: no object {missing} in {args.set}/{args.split}")
+        objects = [o for o in objects if o.name in wanted]
     result["objects"] = len(objects)
     result["load_seconds"] = round(time.perf_counter() - t0, 2)
     _write(args.out, result)
 
-    cfg = PreGraspSynthesisCfg(seed=args.seed)
+    cfg = PreGraspSynthesisCfg(seed=args.seed, **synth_overrides(args.synth))
     workers = args.workers if args.workers is not None else min(16, os.cpu_count() or 1)
     workers = max(1, min(workers, len(objects)))
     t0 = time.perf_counter()

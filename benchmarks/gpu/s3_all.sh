@@ -1,28 +1,42 @@
 #!/usr/bin/env bash
-# Every open GPU figure in one call, most needed first, each stage's results written to $OUT as it ends (a call
-# cut off at its time limit still brings back what finished). After the bundle call of ../shared/hooks/device-bundle:
-#   1 physics-only throughput at 4096/1024/8192 worlds (sparse mass matrix), implicitfast at 4096 (issue 2)
+# Every open GPU figure in one call, stages run in the order STAGES lists them, each stage's results written
+# to $OUT as it ends (a call cut off at its time limit still brings back what finished). After the bundle call
+# of ../shared/hooks/device-bundle:
+#   1 physics-only throughput at 4096/1024/8192 worlds (default integrator), implicitfast at 4096 (issue 2)
 #   2 full env throughput vs physics, PPO samples/s at 4096 worlds             (issue 4)
 #   3 the procedural set resting on the table, one batch                       (issue 3)
 #   4 pre-grasps of the procedural set in the floating-hand lift test          (issue 5)
-#   5 latent vs joint actions at equal wall-clock (also the learning evidence) (issues 4, 6)
-#   6 the dense mass-matrix factorisation, time-boxed: its one earlier try (first on a fresh machine, cold
-#     kernel cache) printed nothing in 6 minutes
-# All six take about 12 minutes, more than one call may run: split them, e.g. STAGES=1234 then STAGES=56.
+#   5 latent vs joint actions at equal wall-clock, MIN minutes in all (also the learning evidence; issues 4, 6)
+#   6 the dense mass-matrix factorisation, time-boxed to 240 s (its one earlier try, cold, printed nothing in
+#     6 minutes)
+#   7 hard-negative mining: env rebuild with a new assignment at 4096 worlds (issue 7)
+# e.g. STAGES=1253 MIN=3 bash benchmarks/gpu/s3_all.sh | tee $OUT/log.txt
 set -uo pipefail
 . benchmarks/gpu/env.sh
-STAGES=${STAGES:-123456}
-on() { [[ $STAGES == *$1* ]]; }
+STAGES=${STAGES:-1234567}
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader
 P="python -m benchmarks.physics --steps 60 --device cuda:0 --json"
-on 1 && $P --envs 4096 1024 8192 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics.jsonl"
-on 1 && $P --envs 4096 --integrator implicitfast 2>&1 | grep -E "^\{|Error" | tee -a "$OUT/physics.jsonl"
-on 2 && python -m benchmarks.mining_rebuild --envs 4096 --objects 64 --device cuda:0 2>&1 | grep "^{" | tee "$OUT/mining.jsonl"
-on 2 && python -m benchmarks.env --envs 4096 1024 8192 --steps 60 --objects 16 --train-envs 4096 --train-iterations 3 \
-  --device cuda:0 --out "$OUT/env.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-300
-on 3 && python benchmarks/objects_rest.py --device cuda:0 --json "$OUT/objects_rest.json" 2>&1 | tail -6
-on 4 && python benchmarks/pregrasp_holds.py --device cuda:0 --out "$OUT/pregrasp_holds.json" 2>&1 | grep -v '^Module' | tail -25
-on 5 && python -m benchmarks.ablation_latent_vs_joint --device cuda:0 --envs 4096 --objects 8 --minutes "${MIN:-6}" --out "$OUT/ablation" 2>&1 \
-  | grep -E '^\{|Error|error' | tail -8
-rm -rf "$OUT/ablation/latent" "$OUT/ablation/joint"
-on 6 && timeout 240 $P --envs 4096 --dense-mass-matrix 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics.jsonl"
+stage1() {
+  $P --envs 4096 1024 8192 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics.jsonl"
+  $P --envs 4096 --integrator implicitfast 2>&1 | grep -E "^\{|Error" | tee -a "$OUT/physics.jsonl"
+}
+stage2() {
+  python -m benchmarks.env --envs 4096 1024 8192 --steps 60 --objects 16 --train-envs 4096 --train-iterations 3 \
+    --device cuda:0 --out "$OUT/env.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-300
+}
+stage3() { python benchmarks/objects_rest.py --device cuda:0 --json "$OUT/objects_rest.json" 2>&1 | tail -6; }
+stage4() {
+  python benchmarks/pregrasp_holds.py --device cuda:0 --out "$OUT/pregrasp_holds.json" 2>&1 | grep -v '^Module' | tail -25
+}
+stage5() {
+  python -m benchmarks.ablation_latent_vs_joint --device cuda:0 --envs 4096 --objects 8 --minutes "${MIN:-6}" \
+    --out "$OUT/ablation" 2>&1 | grep -E '^\{|Error|error' | tail -8
+  rm -rf "$OUT/ablation/latent" "$OUT/ablation/joint"  # TensorBoard files: too many to bring back
+}
+stage6() { timeout 240 $P --envs 4096 --dense-mass-matrix 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics.jsonl"; }
+stage7() { python -m benchmarks.mining_rebuild --envs 4096 --objects 64 --device cuda:0 2>&1 | grep "^{" | tee "$OUT/mining.jsonl"; }
+for s in $(echo "$STAGES" | grep -o .); do
+  echo "## stage $s at ${SECONDS}s"
+  "stage$s"
+done
+echo "## done at ${SECONDS}s"

@@ -237,3 +237,17 @@ def test_cli_pregrasp(tmp_path, monkeypatch, capsys):
     # a set that does not exist is one clear line and exit code 2, not a traceback
     assert main(["objects", "pregrasp", "no-such-set"]) == 2
     assert "no-such-set" in capsys.readouterr().err
+
+
+def test_pregrasp_holds_synth_overrides_are_typed_and_checked():
+    """The benchmark's --synth KEY=VALUE: values take the field's type (tuples split on commas); unknown keys or
+    a missing '=' stop with a message naming the item."""
+    from benchmarks.pregrasp_holds import synth_overrides
+
+    got = synth_overrides(["table_clearance=0.002", "top_pitch_deg=0,35", "max_grasps=12", "bimanual=false", "hands=R"])
+    assert got == {"table_clearance": 0.002, "top_pitch_deg": (0.0, 35.0), "max_grasps": 12, "bimanual": False, "hands": ("R",)}
+    assert isinstance(got["max_grasps"], int)
+    with pytest.raises(SystemExit, match="no_such_field"):
+        synth_overrides(["no_such_field=1"])
+    with pytest.raises(SystemExit, match="max_grasps"):
+        synth_overrides(["max_grasps"])

@@ -11,7 +11,7 @@ def _pregrasp(args) -> int:
 
     objects = load_objects(args.name, args.split, families=args.family, limit=args.limit or None, workers=args.workers,
                            device=args.device)
-    cfg = PreGraspSynthesisCfg(seed=args.seed, max_grasps=args.max_grasps)
+    cfg = PreGraspSynthesisCfg(seed=args.seed, **({} if args.max_grasps is None else {"max_grasps": args.max_grasps}))
     lift = LiftTestCfg(cone=args.cone, impratio=args.impratio)
     report = build_pregrasps(
         objects, cfg=cfg, validate=not args.no_validate, lift_cfg=lift, device=args.device, workers=args.workers,
@@ -53,7 +53,7 @@ def register_pregrasp(objects_subparsers) -> None:
     q.add_argument("--device", default="cpu", help="device of the lift test (and of synthesis with --workers 1)")
     q.add_argument("--workers", type=int, help="synthesis processes (default: one per core, at most 8)")
     q.add_argument("--seed", type=int, default=0, help="synthesis seed (default 0)")
-    q.add_argument("--max-grasps", type=int, default=8, help="most grasps kept per object (default 8)")
+    q.add_argument("--max-grasps", type=int, help="most grasps kept per object (default: PreGraspSynthesisCfg's, 16)")
     q.add_argument("--no-validate", action="store_true", help="skip the lift test (keep every synthesised grasp)")
     q.add_argument("--cone", default="elliptic", choices=("elliptic", "pyramidal"), help="friction cone of the lift test")
     q.add_argument("--impratio", type=float, default=10.0, help="friction impedance ratio of the lift test (default 10)")

@@ -51,7 +51,7 @@ from ._sdf import ConvexPartsSDF, point_segment_distance
 
 _S_MIN = -0.06
 """Deepest slide-in [m]: the hand's reference point at most this far past the object's centre of mass."""
-SYNTHESIS_VERSION = 2
+SYNTHESIS_VERSION = 3
 """Bumped whenever synthesis changes its output (part of the pre-grasp cache key)."""
 
 
@@ -61,9 +61,11 @@ class PreGraspSynthesisCfg:
 
     seed: int = 0
     """Seed of the jitter and refinement samples (combined with the object's name)."""
-    max_grasps: int = 8
-    """Most pre-grasps kept per object."""
-    max_per_kind: int = 4
+    max_grasps: int = 16
+    """Most pre-grasps kept per object. The lift test keeps those that hold, and whether a grasp holds is hard
+    to predict from geometry, so more diverse candidates give more objects a grasp: on the 38 procedural
+    objects where none of the best 8 held, the next 8 held for 3 more (the first 8 are unchanged)."""
+    max_per_kind: int = 8
     """Most kept per kind (right hand, left hand, bimanual)."""
     hands: tuple[str, ...] = ("R", "L")
     """Hands that get one-hand grasps ("R", "L")."""
@@ -73,8 +75,9 @@ class PreGraspSynthesisCfg:
     """Approach headings around the object (and finger headings of top grasps)."""
     elevations_deg: tuple[float, ...] = (90.0, 45.0, 0.0)
     """Palm-normal angles below the horizontal [deg]: 90 from above, 0 from the side."""
-    top_pitch_deg: tuple[float, ...] = (0.0, 35.0, 60.0, 75.0)
-    """Finger pitches below the horizontal of approaches from above [deg] (pitched hands pinch low objects)."""
+    top_pitch_deg: tuple[float, ...] = (0.0, 35.0, 60.0, 75.0, 85.0)
+    """Finger pitches below the horizontal of approaches from above [deg] (pitched hands pinch low objects;
+    85° fingers nearly vertical reach the sides of flat ones)."""
     rolls_deg: tuple[float, ...] = (-30.0, 0.0, 30.0)
     """Thumb rolls about the palm normal of side and oblique approaches, from thumb-up [deg]."""
     offsets_m: tuple[float, ...] = (-0.03, 0.0, 0.03)
@@ -85,8 +88,11 @@ class PreGraspSynthesisCfg:
     """Random lateral shift added to every sampled approach [m]."""
     open_clearance: float = 0.010
     """Gap the open hand keeps from the object while sliding in [m]."""
-    table_clearance: float = 0.003
-    """Gap every hand geom keeps above the table plane [m]."""
+    table_clearance: float = 0.001
+    """Gap every hand geom keeps above the table plane [m]. The fingertip capsules (radius 6.4 mm) then
+    touch side faces from 7.4 mm up: flat objects (3–4 cm boxes, small spheres, lying tools) need it low.
+    With 0.003 and four pitches 274 of the 312 procedural objects held, with 0.001 and the 85° pitch also
+    274 but a different 7 failed (2-core CPU, 8 grasps each)."""
     standoff_iterations: int = 24
     """Most sphere-tracing steps of the slide-in along the palm normal."""
     standoff_tol: float = 0.0015

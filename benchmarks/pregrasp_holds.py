@@ -39,7 +39,7 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--names", help="only these objects, comma-separated (e.g. box_000,tool_003)")
     p.add_argument("--synth", action="append", default=[], metavar="KEY=VALUE",
                    help="override a PreGraspSynthesisCfg field (repeatable; tuples as 0.0,35.0)")
-    p.add_argument("--top-k", type=int, default=16, help="grasps per object in the lift test (default 16, all that synthesis keeps)")
+    p.add_argument("--top-k", type=int, default=None, help="grasps per object in the lift test (default: all that synthesis keeps)")
     p.add_argument("--workers", type=int, default=None,
                    help="synthesis processes on CPU (default: one per core, at most 16; 1: in this process on --synth-device)")
     p.add_argument("--synth-device", default="cpu", help="torch device of synthesis with --workers 1 (default cpu)")

@@ -11,7 +11,9 @@ def _pregrasp(args) -> int:
 
     objects = load_objects(args.name, args.split, families=args.family, limit=args.limit or None, workers=args.workers,
                            device=args.device)
-    cfg = PreGraspSynthesisCfg(seed=args.seed, **({} if args.max_grasps is None else {"max_grasps": args.max_grasps}))
+    cfg = PreGraspSynthesisCfg(seed=args.seed)
+    if args.max_grasps is not None:
+        cfg.max_grasps = args.max_grasps
     lift = LiftTestCfg(cone=args.cone, impratio=args.impratio)
     report = build_pregrasps(
         objects, cfg=cfg, validate=not args.no_validate, lift_cfg=lift, device=args.device, workers=args.workers,

@@ -91,8 +91,8 @@ class PreGraspSynthesisCfg:
     table_clearance: float = 0.001
     """Gap every hand geom keeps above the table plane [m]. The fingertip capsules (radius 6.4 mm) then
     touch side faces from 7.4 mm up: flat objects (3–4 cm boxes, small spheres, lying tools) need it low.
-    With 0.003 and four pitches 274 of the 312 procedural objects held, with 0.001 and the 85° pitch also
-    274 but a different 7 failed (2-core CPU, 8 grasps each)."""
+    With 16 grasps per object, 0.003 (and pitches to 75°) let 277 of the 312 procedural objects hold, 0.001
+    (and the 85° pitch) 281 (benchmarks/RESULTS.md)."""
     standoff_iterations: int = 24
     """Most sphere-tracing steps of the slide-in along the palm normal."""
     standoff_tol: float = 0.0015

@@ -64,7 +64,8 @@ class PreGraspSynthesisCfg:
     max_grasps: int = 16
     """Most pre-grasps kept per object. The lift test keeps those that hold, and whether a grasp holds is hard
     to predict from geometry, so more diverse candidates give more objects a grasp: on the 38 procedural
-    objects where none of the best 8 held, the next 8 held for 3 more (the first 8 are unchanged)."""
+    objects where none of the best 8 held, the next 8 held for 7 more (the first 8 are unchanged; 274 → 281
+    of 312, benchmarks/RESULTS.md)."""
     max_per_kind: int = 8
     """Most kept per kind (right hand, left hand, bimanual)."""
     hands: tuple[str, ...] = ("R", "L")

@@ -39,6 +39,8 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--names", help="only these objects, comma-separated (e.g. box_000,tool_003)")
     p.add_argument("--synth", action="append", default=[], metavar="KEY=VALUE",
                    help="override a PreGraspSynthesisCfg field (repeatable; tuples as 0.0,35.0)")
+    p.add_argument("--lift", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a LiftTestCfg field (repeatable; --cone and --impratio set those two)")
     p.add_argument("--top-k", type=int, default=None, help="grasps per object in the lift test (default: all that synthesis keeps)")
     p.add_argument("--workers", type=int, default=None,
                    help="synthesis processes on CPU (default: one per core, at most 16; 1: in this process on --synth-device)")
@@ -50,14 +52,14 @@ def parse_args(argv=None) -> argparse.Namespace:
     return p.parse_args(argv)
 
 
-def synth_overrides(items: list[str]) -> dict:
-    """``KEY=VALUE`` strings → PreGraspSynthesisCfg keyword arguments, typed by the field's default."""
-    defaults = PreGraspSynthesisCfg()
+def cfg_overrides(cls, items: list[str], flag: str = "--synth") -> dict:
+    """``KEY=VALUE`` strings → keyword arguments of the dataclass ``cls``, typed by the field's default."""
+    defaults = cls()
     out: dict = {}
     for item in items:
         key, sep, value = item.partition("=")
         if not sep or not hasattr(defaults, key):
-            raise SystemExit(f"--synth {item!r}: expected KEY=VALUE with KEY a PreGraspSynthesisCfg field")
+            raise SystemExit(f"{flag} {item!r}: expected KEY=VALUE with KEY a {cls.__name__} field")
         d = getattr(defaults, key)
         if isinstance(d, tuple):
             kind = type(d[0]) if d else float
@@ -67,6 +69,11 @@ def synth_overrides(items: list[str]) -> dict:
         else:
             out[key] = type(d)(value)
     return out
+
+
+def synth_overrides(items: list[str]) -> dict:
+    """``--synth`` items → PreGraspSynthesisCfg keyword arguments."""
+    return cfg_overrides(PreGraspSynthesisCfg, items, "--synth")
 
 
 _SYN: dict = {}
@@ -151,7 +158,7 @@ def run(args: argparse.Namespace) -> dict:
     _write(args.out, result)
 
     spec = load_humanoid_spec()
-    lift = LiftTestCfg(cone=args.cone, impratio=args.impratio)
+    lift = LiftTestCfg(**{"cone": args.cone, "impratio": args.impratio, **cfg_overrides(LiftTestCfg, args.lift, "--lift")})
     worlds = sum(len(g) for g in grasps)
     t0 = time.perf_counter()
     res = lift_test(objects, grasps, spec, lift, device=args.device) if worlds else []

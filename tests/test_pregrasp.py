@@ -189,12 +189,29 @@ def test_lift_test_reports_held_and_dropped(spec, shapes):
     assert not res[1].held and abs(res[1].lift_m) < 0.01  # never lifted
     r = res[0]
     assert r.held == (r.lift_m >= cfg.held_fraction * 0.08 and r.slip_m <= cfg.max_slip and r.hold_slip_m <= cfg.max_hold_slip)
-    # the best grasp of a 6 cm wide, 12 cm tall cylinder holds (seen: rose 9.0 cm for the wrists' 8 cm, slid
-    # 1.8 cm in hand, 0.9 cm of it during the hold)
+    # the best grasp of a 6 cm wide, 12 cm tall cylinder holds (seen: rose 7.8 cm for the wrists' 8 cm, slid
+    # 1.3 cm in hand, 0.25 cm of it during the hold)
     assert r.held
     # more worlds than max_worlds: batches of whole objects, indices as if run at once
     split = lift_test([asset, asset], [[good], [away]], spec, LiftTestCfg(**{**cfg.__dict__, "max_worlds": 1}), device="cpu")
     assert [(s.object_index, s.grasp_index, s.held) for s in split] == [(0, 0, True), (1, 0, False)]
+
+
+def test_lift_test_two_hands_hold_a_heavy_box_without_pumping_energy(spec):
+    """A 17 × 19 × 16 cm box (5.2 kg) in two palms: the wrist drives are stable at the 1/120 s step, so the box
+    follows the wrists (it never rises faster than them) and holds. With the earlier stiffer wrist slides
+    (2·10⁴ N/m, ω·dt ≈ 2) every two-hand grasp of such a box squeezed it out and flung it off."""
+    heavy = box_asset((0.085, 0.095, 0.08), name="heavy")
+    both = [g for g in synthesize_pregrasps(heavy, spec, FAST) if all(g.hands)][:2]
+    assert both, "a 17 × 19 cm box gets two-hand grasps"
+    cfg = LiftTestCfg()
+    trace: list = []
+    res = lift_test([heavy], [both], spec, cfg, device="cpu", trace=trace)
+    poses = torch.stack(trace)  # [T, worlds, bodies, 7]: body 0 the object, 1 the left wrist, 17 the right
+    rise_obj = poses[:, :, 0, 2] - poses[0, :, 0, 2]
+    rise_wrists = (poses[:, :, 1, 2] + poses[:, :, 17, 2]) / 2 - (poses[0, :, 1, 2] + poses[0, :, 17, 2]) / 2
+    assert float((rise_obj - rise_wrists).max()) < 0.01
+    assert [r.held for r in res] == [True] * len(both)
 
 
 def test_cache_round_trip_and_attach(spec, shapes, tmp_path, monkeypatch):
@@ -251,3 +268,9 @@ def test_pregrasp_holds_synth_overrides_are_typed_and_checked():
         synth_overrides(["no_such_field=1"])
     with pytest.raises(SystemExit, match="max_grasps"):
         synth_overrides(["max_grasps"])
+    from benchmarks.pregrasp_holds import cfg_overrides
+    from omnigrasp.grasps import LiftTestCfg
+
+    assert cfg_overrides(LiftTestCfg, ["wrist_ke=5000", "cuda_graph=0"], "--lift") == {"wrist_ke": 5000.0, "cuda_graph": False}
+    with pytest.raises(SystemExit, match="--lift 'wrist_k=1'.*LiftTestCfg"):
+        cfg_overrides(LiftTestCfg, ["wrist_k=1"], "--lift")

@@ -66,16 +66,21 @@ class LiftTestCfg:
     max_hold_slip: float = 0.015
     """Largest drift relative to the wrists during the hold [m]: a grip still sliding out does not hold."""
     palm_push_m: float = 0.02
-    """Two-hand grasps: how far past the surface each palm's target moves while closing [m] (with
-    ``wrist_ke`` 2·10⁴ N/m up to 400 N per palm; part of it goes through the compliant fingers and thumb,
-    which touch first). On 3 two-hand objects: 0.01 m let a 1.3 kg box slide 5 cm, 0.02 m held all three."""
-    wrist_ke: float = 2.0e4
-    """Stiffness of the wrist slides [N/m]."""
-    wrist_kd: float = 400.0
-    """Damping of the wrist slides [N·s/m]."""
-    wrist_ke_rot: float = 500.0
-    """Stiffness of the wrist hinges [N·m/rad]."""
-    wrist_kd_rot: float = 20.0
+    """Two-hand grasps: how far past the surface each palm's target moves while closing [m] (with ``wrist_ke``
+    5·10³ N/m up to 100 N per palm; part of it goes through the compliant fingers and thumb, which touch
+    first)."""
+    wrist_ke: float = 5.0e3
+    """Stiffness of the wrist slides [N/m]. The drive is stable at the step ``dt`` only while ω·dt ≲ 1, with
+    ω = √(ke/m) and m ≈ 0.36 kg (the hand's 0.34 kg plus the armature 0.02): 5·10³ N/m gives ω·dt = 0.98 at
+    1/120 s. The earlier 2·10⁴ N/m (ω·dt = 1.96) pumped energy into squeezed objects: two-hand grasps of
+    3–6 kg boxes shot them out of the palms (rising faster than the wrists, then flying off). All eight
+    grasps of box_012 (5.1 kg) failed at 2·10⁴ N/m and held at 5·10³ N/m, or at 2·10⁴ N/m with dt 1/240 s."""
+    wrist_kd: float = 100.0
+    """Damping of the wrist slides [N·s/m] (damping ratio ≈ 1.2 on the hand's mass)."""
+    wrist_ke_rot: float = 300.0
+    """Stiffness of the wrist hinges [N·m/rad] (ω·dt ≈ 1 on the armature 0.02 plus the hand's own inertia
+    about the wrist, under 0.002 kg·m²)."""
+    wrist_kd_rot: float = 10.0
     """Damping of the wrist hinges [N·m·s/rad]."""
     iterations: int = 10
     """Constraint-solver iterations per step (as the scene)."""

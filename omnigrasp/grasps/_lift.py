@@ -78,8 +78,8 @@ class LiftTestCfg:
     wrist_kd: float = 100.0
     """Damping of the wrist slides [N·s/m] (damping ratio ≈ 1.2 on the hand's mass)."""
     wrist_ke_rot: float = 300.0
-    """Stiffness of the wrist hinges [N·m/rad] (ω·dt ≈ 1 on the armature 0.02 plus the hand's own inertia
-    about the wrist, under 0.002 kg·m²)."""
+    """Stiffness of the wrist hinges [N·m/rad]: the humanoid's own wrist kp, ω·dt ≈ 1 on the armature 0.02 plus
+    the hand's own inertia about the wrist (under 0.002 kg·m²)."""
     wrist_kd_rot: float = 10.0
     """Damping of the wrist hinges [N·m·s/rad]."""
     iterations: int = 10

@@ -85,6 +85,18 @@ def test_undersized_buffer_is_reported():
         s.check_health()
 
 
+def test_iteration_limit_is_counted_not_raised():
+    """A solver stopped at its iteration limit is a less accurate step, not a lost contact: counted, no error
+    (at 4096 GPU worlds 15 worlds hit the limit of 10 within 60 steps; treating it as an overflow stopped the
+    env benchmark)."""
+    s = Scene(SceneCfg(num_worlds=1, iterations=1, ls_iterations=1, health_check_interval=0))
+    for _ in range(3):
+        s.step(torch.zeros(1, 153))
+    report = s.check_health()
+    assert report["iteration_limit_worlds"] == 1
+    assert report["overflow_worlds"] == 0
+
+
 def test_nonfinite_world_is_reset_and_counted(scene2):
     s = scene2
     s.reset_worlds(torch.ones(2, dtype=torch.bool))

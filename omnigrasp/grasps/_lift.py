@@ -19,7 +19,6 @@ import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-import mujoco_warp as mjw
 import newton
 import numpy as np
 import torch
@@ -29,7 +28,7 @@ from ..objects._asset import ObjectAsset
 from ..rotations import quat_apply_inverse
 from ..sim import HumanoidSpec
 from ..sim._humanoid_builder import capsule_frame
-from ..sim._scene import _hull_indices
+from ..sim._scene import ITERATION_LIMIT_BITS, _hull_indices
 from ._pregrasp import PreGrasp
 
 _AXES = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
@@ -323,7 +322,7 @@ def lift_test(
     # solver-iteration limits are reached routinely in squeezed grips and only cost accuracy: no warnings
     # for those (buffer overflows still warn)
     opt = solver.mjw_model.opt
-    opt.warn_overflow = int(opt.warn_overflow) & ~int(mjw.OverflowType.ITERATIONS | mjw.OverflowType.LS_ITERATIONS)
+    opt.warn_overflow = int(opt.warn_overflow) & ~ITERATION_LIMIT_BITS
 
     # torch views
     targets = wp.to_torch(control.joint_target_q).view(n, cpw)

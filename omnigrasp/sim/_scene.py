@@ -14,6 +14,7 @@ import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import mujoco_warp as mjw
 import newton
 import numpy as np
 import torch
@@ -313,6 +314,10 @@ class Scene:
             )
         self.nconmax = int(self.solver.mjw_data.naconmax // self.cfg.num_worlds)
         self.njmax = int(self.solver.mjw_data.njmax)
+        # reaching the solver's iteration limits only costs accuracy (check_health counts those worlds); MuJoCo-Warp
+        # would print a line for them on every step
+        opt = self.solver.mjw_model.opt
+        opt.warn_overflow = int(opt.warn_overflow) & ~ITERATION_LIMIT_BITS
 
     def _allocate(self) -> None:
         m, n, dev = self.model, self.cfg.num_worlds, self.device
@@ -536,20 +541,25 @@ class Scene:
     def check_health(self) -> dict[str, int]:
         """Read (one host sync) the overflow bits and the non-finite reset count since the last call.
 
-        Raises :class:`ContactBufferOverflow` (or warns, per ``cfg.on_overflow``) when any world
-        overflowed a solver buffer.
+        Raises :class:`ContactBufferOverflow` (or warns, per ``cfg.on_overflow``) when any world overflowed a
+        solver buffer. Worlds whose constraint solver stopped at its iteration or line-search limit are counted
+        (``iteration_limit_worlds``), not raised: the step is less accurate, nothing was dropped.
         """
         acc = self._overflow_acc.numpy().copy()  # on CPU .numpy() aliases the array
         count = int(self._nonfinite_count.numpy()[0])
         self._overflow_acc.zero_()
         self._nonfinite_count.zero_()
         self.nonfinite_resets_total = getattr(self, "nonfinite_resets_total", 0) + count
-        worlds = np.flatnonzero(acc)
-        report = {"overflow_worlds": len(worlds), "nonfinite_resets": count}
+        worlds = np.flatnonzero(acc & ~ITERATION_LIMIT_BITS)
+        report = {
+            "overflow_worlds": len(worlds),
+            "nonfinite_resets": count,
+            "iteration_limit_worlds": int(np.count_nonzero(acc & ITERATION_LIMIT_BITS)),
+        }
         if count:
             log.warning("%d world(s) turned non-finite and were reset to their start state", count)
         if len(worlds):
-            bits = int(np.bitwise_or.reduce(acc[worlds]))
+            bits = int(np.bitwise_or.reduce(acc[worlds])) & ~ITERATION_LIMIT_BITS
             msg = (
                 f"solver buffers overflowed in {len(worlds)} of {self.cfg.num_worlds} worlds "
                 f"(overflow bits {bits:#x}: {describe_overflow(bits)}); nconmax={self.nconmax}, njmax={self.njmax} "
@@ -576,21 +586,14 @@ class Scene:
         }
 
 
+ITERATION_LIMIT_BITS = int(mjw.OverflowType.ITERATIONS | mjw.OverflowType.LS_ITERATIONS)
+"""Bits of the solver's overflow mask that mean "stopped at the iteration limit", not "a buffer overflowed"."""
+
+
 def describe_overflow(bits: int) -> str:
     """Names of the set bits of a SolverMuJoCo overflow mask."""
-    names = []
-    try:
-        import mujoco_warp
-
-        for flag in mujoco_warp.OverflowType:
-            if bits & int(flag):
-                names.append(flag.name)
-    except (ImportError, AttributeError):
-        pass
-    for flag in newton.solvers.SolverMuJoCo.OverflowBits:
-        if bits & int(flag):
-            names.append(flag.name)
-    return ", ".join(names) or "unknown"
+    flags = [*mjw.OverflowType, *newton.solvers.SolverMuJoCo.OverflowBits]
+    return ", ".join(f.name for f in flags if bits & int(f)) or "unknown"
 
 
 def _hull_indices(vertices: np.ndarray) -> np.ndarray:

@@ -52,7 +52,7 @@ def parse_args(argv=None) -> argparse.Namespace:
     return p.parse_args(argv)
 
 
-def cfg_overrides(cls, items: list[str], flag: str = "--synth") -> dict:
+def cfg_overrides(cls, items: list[str], flag: str) -> dict:
     """``KEY=VALUE`` strings → keyword arguments of the dataclass ``cls``, typed by the field's default."""
     defaults = cls()
     out: dict = {}
@@ -69,11 +69,6 @@ def cfg_overrides(cls, items: list[str], flag: str = "--synth") -> dict:
         else:
             out[key] = type(d)(value)
     return out
-
-
-def synth_overrides(items: list[str]) -> dict:
-    """``--synth`` items → PreGraspSynthesisCfg keyword arguments."""
-    return cfg_overrides(PreGraspSynthesisCfg, items, "--synth")
 
 
 _SYN: dict = {}
@@ -113,7 +108,7 @@ def run(args: argparse.Namespace) -> dict:
     result["load_seconds"] = round(time.perf_counter() - t0, 2)
     _write(args.out, result)
 
-    cfg = PreGraspSynthesisCfg(seed=args.seed, **synth_overrides(args.synth))
+    cfg = PreGraspSynthesisCfg(seed=args.seed, **cfg_overrides(PreGraspSynthesisCfg, args.synth, "--synth"))
     workers = args.workers if args.workers is not None else min(16, os.cpu_count() or 1)
     workers = max(1, min(workers, len(objects)))
     t0 = time.perf_counter()

@@ -259,7 +259,10 @@ def test_cli_pregrasp(tmp_path, monkeypatch, capsys):
 def test_pregrasp_holds_synth_overrides_are_typed_and_checked():
     """The benchmark's --synth KEY=VALUE: values take the field's type (tuples split on commas); unknown keys or
     a missing '=' stop with a message naming the item."""
-    from benchmarks.pregrasp_holds import synth_overrides
+    from benchmarks.pregrasp_holds import cfg_overrides
+
+    def synth_overrides(items):
+        return cfg_overrides(PreGraspSynthesisCfg, items, "--synth")
 
     got = synth_overrides(["table_clearance=0.002", "top_pitch_deg=0,35", "max_grasps=12", "bimanual=false", "hands=R"])
     assert got == {"table_clearance": 0.002, "top_pitch_deg": (0.0, 35.0), "max_grasps": 12, "bimanual": False, "hands": ("R",)}
@@ -268,9 +271,6 @@ def test_pregrasp_holds_synth_overrides_are_typed_and_checked():
         synth_overrides(["no_such_field=1"])
     with pytest.raises(SystemExit, match="max_grasps"):
         synth_overrides(["max_grasps"])
-    from benchmarks.pregrasp_holds import cfg_overrides
-    from omnigrasp.grasps import LiftTestCfg
-
     assert cfg_overrides(LiftTestCfg, ["wrist_ke=5000", "cuda_graph=0"], "--lift") == {"wrist_ke": 5000.0, "cuda_graph": False}
-    with pytest.raises(SystemExit, match="--lift 'wrist_k=1'.*LiftTestCfg"):
+    with pytest.raises(SystemExit, match=r"--lift 'wrist_k=1'.*LiftTestCfg"):
         cfg_overrides(LiftTestCfg, ["wrist_k=1"], "--lift")

@@ -28,7 +28,7 @@ from ..objects._asset import ObjectAsset
 from ..rotations import quat_apply_inverse
 from ..sim import HumanoidSpec
 from ..sim._humanoid_builder import capsule_frame
-from ..sim._scene import ITERATION_LIMIT_BITS, _hull_indices
+from ..sim._scene import _hull_indices, quiet_iteration_limits
 from ._pregrasp import PreGrasp
 
 _AXES = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
@@ -319,10 +319,7 @@ def lift_test(
             enable_multiccd=True, use_mujoco_contacts=True, kinematic_switchable_roots=False,
         )
 
-    # solver-iteration limits are reached routinely in squeezed grips and only cost accuracy: no warnings
-    # for those (buffer overflows still warn)
-    opt = solver.mjw_model.opt
-    opt.warn_overflow = int(opt.warn_overflow) & ~ITERATION_LIMIT_BITS
+    quiet_iteration_limits(solver)  # reached routinely in squeezed grips
 
     # torch views
     targets = wp.to_torch(control.joint_target_q).view(n, cpw)

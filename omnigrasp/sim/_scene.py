@@ -314,10 +314,7 @@ class Scene:
             )
         self.nconmax = int(self.solver.mjw_data.naconmax // self.cfg.num_worlds)
         self.njmax = int(self.solver.mjw_data.njmax)
-        # reaching the solver's iteration limits only costs accuracy (check_health counts those worlds); MuJoCo-Warp
-        # would print a line for them on every step
-        opt = self.solver.mjw_model.opt
-        opt.warn_overflow = int(opt.warn_overflow) & ~ITERATION_LIMIT_BITS
+        quiet_iteration_limits(self.solver)  # check_health counts those worlds
 
     def _allocate(self) -> None:
         m, n, dev = self.model, self.cfg.num_worlds, self.device
@@ -550,7 +547,8 @@ class Scene:
         self._overflow_acc.zero_()
         self._nonfinite_count.zero_()
         self.nonfinite_resets_total = getattr(self, "nonfinite_resets_total", 0) + count
-        worlds = np.flatnonzero(acc & ~ITERATION_LIMIT_BITS)
+        buffers = acc & ~ITERATION_LIMIT_BITS
+        worlds = np.flatnonzero(buffers)
         report = {
             "overflow_worlds": len(worlds),
             "nonfinite_resets": count,
@@ -559,7 +557,7 @@ class Scene:
         if count:
             log.warning("%d world(s) turned non-finite and were reset to their start state", count)
         if len(worlds):
-            bits = int(np.bitwise_or.reduce(acc[worlds])) & ~ITERATION_LIMIT_BITS
+            bits = int(np.bitwise_or.reduce(buffers[worlds]))
             msg = (
                 f"solver buffers overflowed in {len(worlds)} of {self.cfg.num_worlds} worlds "
                 f"(overflow bits {bits:#x}: {describe_overflow(bits)}); nconmax={self.nconmax}, njmax={self.njmax} "
@@ -588,6 +586,13 @@ class Scene:
 
 ITERATION_LIMIT_BITS = int(mjw.OverflowType.ITERATIONS | mjw.OverflowType.LS_ITERATIONS)
 """Bits of the solver's overflow mask that mean "stopped at the iteration limit", not "a buffer overflowed"."""
+
+
+def quiet_iteration_limits(solver: newton.solvers.SolverMuJoCo) -> None:
+    """Stop MuJoCo-Warp printing a line on every step where a world's solver reached its iteration or line-search
+    limit: that only costs accuracy (buffer overflows still print)."""
+    opt = solver.mjw_model.opt
+    opt.warn_overflow = int(opt.warn_overflow) & ~ITERATION_LIMIT_BITS
 
 
 def describe_overflow(bits: int) -> str:

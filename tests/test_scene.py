@@ -132,27 +132,35 @@ def test_dense_mass_matrix_matches_sparse():
     torch.testing.assert_close(runs[True], runs[False], atol=1e-5, rtol=0)
 
 
-@pytest.mark.parametrize("integrator", ["implicit", "implicitfast"])
-def test_spinning_airborne_humanoid_stays_stable_with_the_default_integrator(integrator):
-    """A recorded state of random joint actions (σ 0.36): the humanoid airborne and spinning, then 14 policy
-    steps of the same PD targets. The default integrator keeps every velocity physical; implicitfast, which
-    drops the Coriolis/centrifugal derivatives, blows up here (the cause of the exploding worlds it had)."""
+@pytest.mark.parametrize(
+    ("integrator", "substeps", "stable"),
+    [("implicitfast", 4, True), ("implicit", 2, True), ("implicitfast", 2, False)],
+    ids=["default-implicitfast-240Hz", "implicit-120Hz", "implicitfast-120Hz"],
+)
+def test_spinning_airborne_humanoid_stays_stable_with_the_default_integrator(integrator, substeps, stable):
+    """A recorded state of random joint actions (σ 0.36): the humanoid airborne, its root spinning at ~40 rad/s,
+    then 14 policy steps of the same PD targets. The default (implicitfast at 240 Hz) and implicit at 120 Hz
+    keep every velocity physical; implicitfast at 120 Hz, the paper's step, blows up here (the cause of the
+    exploding worlds it had)."""
     from pathlib import Path
 
     import numpy as np
 
     from omnigrasp.objects import load_objects
 
+    default = SceneCfg()
+    assert (integrator, substeps, stable) != (default.integrator, default.substeps, False)
     rec = np.load(Path(__file__).parent / "data" / "spin_up_replay.npz")
     obj = load_objects("procedural", "train", families=["sphere"], limit=1, workers=1)
     assert obj[0].name == "sphere_000"  # the object of the recorded world
-    s = Scene(SceneCfg(num_worlds=1, health_check_interval=0, integrator=integrator), objects=obj)
+    cfg = SceneCfg(num_worlds=1, health_check_interval=0, integrator=integrator, substeps=substeps)
+    s = Scene(cfg, objects=obj)
     s.reset_worlds([0], joint_q=torch.from_numpy(rec["joint_q"])[None], joint_qd=torch.from_numpy(rec["joint_qd"])[None])
     peak = 0.0
     for targets in rec["targets"]:
         s.step(torch.from_numpy(targets)[None])
         peak = max(peak, s.joint_qd_all.abs().max().item())
-    if integrator == SceneCfg().integrator:
+    if stable:
         assert peak < 100.0 and s.check_health()["nonfinite_resets"] == 0
     else:
         assert peak > 1.0e3

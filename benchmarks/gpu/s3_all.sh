@@ -2,7 +2,8 @@
 # Every open GPU figure in one call, stages run in the order STAGES lists them, each stage's results written
 # to $OUT as it ends (a call cut off at its time limit still brings back what finished). After the bundle call
 # of ../shared/hooks/device-bundle:
-#   1 physics-only throughput at 4096/1024/8192 worlds (default integrator), implicitfast at 4096 (issue 2)
+#   1 physics-only throughput at 4096/1024/8192 worlds (default: implicitfast, 4 substeps), kernel profile at 4096
+#     (issue 2)
 #   2 full env throughput vs physics, PPO samples/s at 4096 worlds             (issue 4)
 #   3 the procedural set resting on the table, one batch                       (issue 3)
 #   4 pre-grasps of the procedural set in the floating-hand lift test          (issue 5)
@@ -10,15 +11,18 @@
 #   6 the dense mass-matrix factorisation, time-boxed to 240 s (its one earlier try, cold, printed nothing in
 #     6 minutes)
 #   7 hard-negative mining: env rebuild with a new assignment at 4096 worlds (issue 7)
+#   8 the integrator baselines at 4096 worlds: implicit and implicitfast at 2 substeps (the paper's 120 Hz)
+# Stage 4's synthesis runs WORKERS CPU processes (default one per core, at most 16).
 # e.g. STAGES=1253 MIN=3 bash benchmarks/gpu/s3_all.sh | tee $OUT/log.txt
 set -uo pipefail
 . benchmarks/gpu/env.sh
-STAGES=${STAGES:-1234567}
+STAGES=${STAGES:-12345678}
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader
 P="python -m benchmarks.physics --steps 60 --device cuda:0 --json"
-stage1() {
-  $P --envs 4096 1024 8192 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics.jsonl"
-  $P --envs 4096 --integrator implicitfast 2>&1 | grep -E "^\{|Error" | tee -a "$OUT/physics.jsonl"
+stage1() { $P --envs 4096 1024 8192 --profile 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics.jsonl"; }
+stage8() {
+  $P --envs 4096 --integrator implicit --substeps 2 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics.jsonl"
+  $P --envs 4096 --integrator implicitfast --substeps 2 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics.jsonl"
 }
 stage2() {
   python -m benchmarks.env --envs 4096 1024 8192 --steps 60 --objects 16 --train-envs 4096 --train-iterations 3 \
@@ -26,7 +30,7 @@ stage2() {
 }
 stage3() { python benchmarks/objects_rest.py --device cuda:0 --json "$OUT/objects_rest.json" 2>&1 | tail -6; }
 stage4() {
-  python benchmarks/pregrasp_holds.py --device cuda:0 --out "$OUT/pregrasp_holds.json" 2>&1 | grep -v '^Module' | tail -25
+  python benchmarks/pregrasp_holds.py --device cuda:0 ${WORKERS:+--workers $WORKERS} --out "$OUT/pregrasp_holds.json" 2>&1 | grep -v '^Module' | tail -25
 }
 stage5() {
   python -m benchmarks.ablation_latent_vs_joint --device cuda:0 --envs 4096 --objects 8 --minutes "${MIN:-6}" \

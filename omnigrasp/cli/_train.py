@@ -36,7 +36,6 @@ def _grasp(args) -> int:
         args.seed += rank
     from ..rl.grasp_env import GraspEnvCfg
     from ..rl.train import PPOCfg, TrainCfg, train_grasp
-    from ..sim import SceneCfg
 
     quiet_warp()
     env = GraspEnvCfg(
@@ -47,8 +46,9 @@ def _grasp(args) -> int:
         split=args.split,
         max_objects=args.max_objects,
         protocol=args.protocol,
-        scene=SceneCfg(substeps=args.substeps),
     )
+    if args.substeps is not None:
+        env.scene.substeps = args.substeps
     ppo = PPOCfg(num_steps_per_env=args.horizon, save_interval=args.save_interval)
     if args.small_net:
         ppo = PPOCfg(
@@ -84,7 +84,8 @@ def register(sub) -> None:
     g.add_argument("--protocol", choices=["generated", "lift", "given"], default="generated", help="reference trajectories")
     g.add_argument("--max-iterations", type=int, default=1000)
     g.add_argument("--horizon", type=int, default=32, help="rollout steps per iteration")
-    g.add_argument("--substeps", type=int, default=2, help="integrator substeps per 1/60 s sim step")
+    g.add_argument("--substeps", type=int, default=None,
+                   help="integrator substeps per 1/60 s sim step (default: SceneCfg's, 4)")
     g.add_argument("--save-interval", type=int, default=50, help="iterations between checkpoints")
     g.add_argument("--small-net", action="store_true", help="a small network (quick CPU runs)")
     g.add_argument("--mining-interval", type=int, default=0,

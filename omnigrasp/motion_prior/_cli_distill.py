@@ -12,7 +12,6 @@ def _run(args) -> int:
     import warp as wp
 
     from ..rl.imitation_env import ImitationEnvCfg
-    from ..sim import SceneCfg
     from ._distill import DistillCfg, train_distillation
     from ._imitation import read_imitation_checkpoint
     from ._pulse import PulseXCfg
@@ -28,8 +27,10 @@ def _run(args) -> int:
         procedural_clips=args.clips or t_env.get("procedural_clips", 400),
         motion_seed=t_env.get("motion_seed", 0),
         max_clips=args.max_clips if args.max_clips is not None else t_env.get("max_clips"),
-        scene=SceneCfg(substeps=args.substeps),
     )
+    substeps = args.substeps if args.substeps is not None else t_env.get("scene", {}).get("substeps")
+    if substeps is not None:  # the student acts in the teacher's physics unless told otherwise
+        env.scene.substeps = substeps
     hidden = (256, 256) if args.small_net else _dims(args.hidden)
     pulse = PulseXCfg(
         latent_dim=args.latent_dim, encoder_hidden_dims=hidden, prior_hidden_dims=hidden, decoder_hidden_dims=hidden
@@ -80,7 +81,8 @@ def register(tasks) -> None:
     p.add_argument("--kl-min", type=float, default=1.0e-3, help="KL weight β at the start of the warm-up")
     p.add_argument("--kl-max", type=float, default=1.0e-2, help="KL weight β after the warm-up")
     p.add_argument("--kl-anneal", type=int, default=1000, help="iterations of the linear β warm-up")
-    p.add_argument("--substeps", type=int, default=2, help="integrator substeps per 1/60 s sim step")
+    p.add_argument("--substeps", type=int, default=None,
+                   help="integrator substeps per 1/60 s sim step (default: SceneCfg's, 4)")
     p.add_argument("--save-interval", type=int, default=50, help="iterations between checkpoints")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--run-dir", default=None, help="run folder (default runs/distill/<date_time>)")

@@ -17,17 +17,18 @@ def _dims(text: str) -> tuple[int, ...]:
 
 def _env_cfg(args):
     from ..rl.imitation_env import ImitationEnvCfg
-    from ..sim import SceneCfg
 
-    return ImitationEnvCfg(
+    cfg = ImitationEnvCfg(
         num_envs=args.envs,
         device=args.device,
         seed=args.seed,
         motions=args.motions or "procedural",
         procedural_clips=args.clips or 400,
         max_clips=args.max_clips,
-        scene=SceneCfg(substeps=args.substeps),
     )
+    if args.substeps is not None:
+        cfg.scene.substeps = args.substeps
+    return cfg
 
 
 def _run(args) -> int:
@@ -104,7 +105,8 @@ def register(tasks) -> None:
     p.add_argument("--std", type=float, default=0.05, help="fixed action σ (paper 0.05)")
     p.add_argument("--bc-iterations", type=int, default=0,
                    help="behaviour-cloning warm start on the reference poses before PPO (0: off, as the paper)")
-    p.add_argument("--substeps", type=int, default=2, help="integrator substeps per 1/60 s sim step")
+    p.add_argument("--substeps", type=int, default=None,
+                   help="integrator substeps per 1/60 s sim step (default: SceneCfg's, 4)")
     p.add_argument("--save-interval", type=int, default=50, help="iterations between checkpoints")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--run-dir", default=None, help="run folder (default runs/imitate/<date_time>)")

@@ -22,9 +22,12 @@ def humanoid_mjcf(spec: HumanoidSpec, *, floor: bool = True) -> str:
     every pair inside a ``self_collision_groups`` entry, as the simulation does (MuJoCo already
     filters parent–child pairs).
     """
+    from ._scene import SceneCfg
+
+    sim = SceneCfg()  # the simulation's integrator and step, so MuJoCo's viewer behaves as our worlds do
     root = ET.Element("mujoco", model=spec.name)
     ET.SubElement(root, "compiler", angle="radian", autolimits="true")
-    ET.SubElement(root, "option", timestep=f"{1 / 120:.6g}", integrator="implicit")
+    ET.SubElement(root, "option", timestep=f"{sim.integrator_dt:.6g}", integrator=sim.integrator)
     default = ET.SubElement(root, "default")
     ET.SubElement(default, "joint", armature=f"{spec.armature:g}")
     ET.SubElement(default, "geom", friction=f"{spec.friction:g} 0.005 0.0001")

@@ -59,24 +59,28 @@ class SceneCfg:
     """Policy step [s] (30 Hz)."""
     sim_dt: float = 1.0 / 60.0
     """Simulation step [s] (paper: 1/60)."""
-    substeps: int = 2
-    """Integrator substeps per simulation step. 2 (integrator at 120 Hz) is what the paper's Isaac Gym
-    setting (dt 1/60, 2 substeps) does; with 1 (60 Hz) contacts turn soft and a PD-standing humanoid
-    tips over within 3 s."""
+    substeps: int = 4
+    """Integrator substeps per simulation step (integrator at 240 Hz). The paper's Isaac Gym setting is dt 1/60
+    with 2 substeps (120 Hz); with MuJoCo's ``implicitfast`` integrator 120 Hz is not enough for a humanoid that
+    random joint actions throw into a spin (see ``integrator``), 240 Hz is. With 1 substep (60 Hz) contacts turn
+    soft and a PD-standing humanoid tips over within 3 s."""
     iterations: int = 10
     """Constraint-solver (Newton) iterations per integrator step."""
     ls_iterations: int = 10
     """Line-search iterations per solver iteration."""
     cone: str = "pyramidal"
     """Friction cone: "pyramidal" or "elliptic"."""
-    integrator: str = "implicit"
-    """MuJoCo integrator: "implicit" (velocity-implicit with the Coriolis/centrifugal derivatives) or
-    "implicitfast" (drops them; cheaper). Under random joint actions, limbs and the flying root spin up to tens
-    of rad/s, and implicitfast at 1/120 s turns unstable there: in 8 CPU worlds × 300 random policy steps it blew
-    one world up (|q̇| ~ 10⁵ rad/s, then NaN, after overflowing the constraint buffer); replayed from 13 steps
-    before, "implicit" (or a 1/240 s step) stays below 40 rad/s, and the same 8 × 300 run stays below 47 rad/s
-    with no reset or overflow. It costs ~1.4× per step on CPU; the GPU figures in benchmarks/RESULTS.md up to
-    2026-12-12 were measured with implicitfast."""
+    integrator: str = "implicitfast"
+    """MuJoCo integrator: "implicitfast" (velocity-implicit in damping and actuation, explicit in the
+    Coriolis/centrifugal forces) or "implicit" (also their velocity derivatives). Under random joint actions
+    (σ 0.36, the start of joint-space PPO) the humanoid is thrown into the air with its root spinning at 40–100
+    rad/s; there implicitfast at 120 Hz blows up, while implicitfast at 240 Hz and implicit at 120 Hz both stay
+    physical. 8 CPU worlds × 300 random policy steps (benchmarks/results/cpu_2026-12-17/integrator/): implicitfast
+    at 120 Hz reset 3 non-finite worlds (|q̇| up to 2·10⁷ rad/s); at 240 Hz peak |q̇| 69–73 rad/s over 3 seeds,
+    implicit at 120 Hz 57–93 over 2, neither with a reset or an overflow. The default is the cheaper pair on the GPU: MuJoCo-Warp's implicit integrator zeroes
+    dense [N, nbody, nv] derivative buffers and factorises one world per thread, so it was 6.3× slower than
+    implicitfast at 120 Hz on the H100 (benchmarks/RESULTS.md); on CPU implicitfast at 240 Hz costs ~1.3×
+    implicit at 120 Hz."""
     impratio: float = 1.0
     """Frictional-to-normal impedance ratio."""
     multiccd: bool = True

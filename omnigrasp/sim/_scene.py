@@ -75,7 +75,7 @@ class SceneCfg:
     Coriolis/centrifugal forces) or "implicit" (also their velocity derivatives). Under random joint actions
     (σ 0.36, the start of joint-space PPO) the humanoid is thrown into the air with its root spinning at 40–100
     rad/s; there implicitfast at 120 Hz blows up, while implicitfast at 240 Hz and implicit at 120 Hz both stay
-    physical. 8 CPU worlds × 300 random policy steps (benchmarks/results/cpu_2026-12-17/integrator/): implicitfast
+    physical. 8 CPU worlds × 300 random policy steps (benchmarks/integrator_stability.py): implicitfast
     at 120 Hz reset 3 non-finite worlds (|q̇| up to 2·10⁷ rad/s); at 240 Hz peak |q̇| 69–73 rad/s over 3 seeds,
     implicit at 120 Hz 57–93 over 2, neither with a reset or an overflow. The default is the cheaper pair on the GPU: MuJoCo-Warp's implicit integrator zeroes
     dense [N, nbody, nv] derivative buffers and factorises one world per thread, so it was 6.3× slower than

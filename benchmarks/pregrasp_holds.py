@@ -48,6 +48,8 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--cone", default="elliptic", choices=("elliptic", "pyramidal"), help="friction cone of the lift test")
     p.add_argument("--impratio", type=float, default=10.0, help="friction impedance ratio of the lift test")
     p.add_argument("--seed", type=int, default=0, help="synthesis seed")
+    p.add_argument("--lift-after", metavar="FILE",
+                   help="start the lift test only once FILE exists (another job is timing the GPU until then)")
     p.add_argument("--out", metavar="FILE.json", help="write results as JSON (rewritten after each stage)")
     return p.parse_args(argv)
 
@@ -155,6 +157,11 @@ def run(args: argparse.Namespace) -> dict:
     spec = load_humanoid_spec()
     lift = LiftTestCfg(**{"cone": args.cone, "impratio": args.impratio, **cfg_overrides(LiftTestCfg, args.lift, "--lift")})
     worlds = sum(len(g) for g in grasps)
+    if args.lift_after:
+        waited = time.perf_counter()
+        while not os.path.exists(args.lift_after):
+            time.sleep(1.0)
+        result["lift_waited_s"] = round(time.perf_counter() - waited, 1)
     t0 = time.perf_counter()
     res = lift_test(objects, grasps, spec, lift, device=args.device) if worlds else []
     lift_seconds = time.perf_counter() - t0

@@ -12,7 +12,8 @@
 #     6 minutes)
 #   7 hard-negative mining: env rebuild with a new assignment at 4096 worlds (issue 7)
 #   8 the integrator baselines at 4096 worlds: implicit and implicitfast at 2 substeps (the paper's 120 Hz)
-# Stage 4's synthesis runs WORKERS CPU processes (default one per core, at most 16).
+# Stage 4's synthesis runs WORKERS CPU processes (default one per core, at most 16); with LIFT_AFTER=FILE its
+# lift test waits for FILE (run stage 4 beside the timed stages; stage T touches /tmp/timed.done).
 # e.g. STAGES=1253 MIN=3 bash benchmarks/gpu/s3_all.sh | tee $OUT/log.txt
 set -uo pipefail
 . benchmarks/gpu/env.sh
@@ -30,7 +31,7 @@ stage2() {
 }
 stage3() { python benchmarks/objects_rest.py --device cuda:0 --json "$OUT/objects_rest.json" 2>&1 | tail -6; }
 stage4() {
-  python benchmarks/pregrasp_holds.py --device cuda:0 ${WORKERS:+--workers $WORKERS} --out "$OUT/pregrasp_holds.json" 2>&1 | grep -v '^Module' | tail -25
+  python benchmarks/pregrasp_holds.py --device cuda:0 ${WORKERS:+--workers $WORKERS} ${LIFT_AFTER:+--lift-after $LIFT_AFTER} --out "$OUT/pregrasp_holds.json" 2>&1 | grep -v '^Module' | tail -25
 }
 stage5() {
   python -m benchmarks.ablation_latent_vs_joint --device cuda:0 --envs 4096 --objects 8 --minutes "${MIN:-6}" \
@@ -39,6 +40,7 @@ stage5() {
 }
 stage6() { timeout 240 $P --envs 4096 --dense-mass-matrix 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics.jsonl"; }
 stage7() { python -m benchmarks.mining_rebuild --envs 4096 --objects 64 --device cuda:0 2>&1 | grep "^{" | tee "$OUT/mining.jsonl"; }
+stageT() { touch /tmp/timed.done; }
 for s in $(echo "$STAGES" | grep -o .); do
   echo "## stage $s at ${SECONDS}s"
   "stage$s"

@@ -77,10 +77,11 @@ class SceneCfg:
     rad/s; there implicitfast at 120 Hz blows up, while implicitfast at 240 Hz and implicit at 120 Hz both stay
     physical. 8 CPU worlds × 300 random policy steps (benchmarks/integrator_stability.py): implicitfast
     at 120 Hz reset 3 non-finite worlds (|q̇| up to 2·10⁷ rad/s); at 240 Hz peak |q̇| 69–73 rad/s over 3 seeds,
-    implicit at 120 Hz 57–93 over 2, neither with a reset or an overflow. The default is the cheaper pair on the GPU: MuJoCo-Warp's implicit integrator zeroes
-    dense [N, nbody, nv] derivative buffers and factorises one world per thread, so it was 6.3× slower than
-    implicitfast at 120 Hz on the H100 (benchmarks/RESULTS.md); on CPU implicitfast at 240 Hz costs ~1.3×
-    implicit at 120 Hz."""
+    implicit at 120 Hz 57–93 over 2, neither with a reset or an overflow. The default is the pair that should be
+    cheaper on the GPU: MuJoCo-Warp's implicit integrator zeroes dense [N, nbody, nv] derivative buffers and
+    factorises one world per thread, and was 6.3× slower than implicitfast at 120 Hz on the H100
+    (benchmarks/RESULTS.md; implicitfast at 240 Hz is not yet timed there); on CPU implicitfast at 240 Hz costs
+    ~1.3× implicit at 120 Hz."""
     impratio: float = 1.0
     """Frictional-to-normal impedance ratio."""
     multiccd: bool = True

@@ -134,8 +134,8 @@ def test_dense_mass_matrix_matches_sparse():
 
 @pytest.mark.parametrize(
     ("integrator", "substeps", "stable"),
-    [("implicitfast", 4, True), ("implicit", 2, True), ("implicitfast", 2, False)],
-    ids=["default-implicitfast-240Hz", "implicit-120Hz", "implicitfast-120Hz"],
+    [(None, None, True), ("implicit", 2, True), ("implicitfast", 2, False)],
+    ids=["default", "implicit-120Hz", "implicitfast-120Hz"],
 )
 def test_spinning_airborne_humanoid_stays_stable_with_the_default_integrator(integrator, substeps, stable):
     """A recorded state of random joint actions (σ 0.36): the humanoid airborne, its root spinning at ~40 rad/s,
@@ -148,12 +148,12 @@ def test_spinning_airborne_humanoid_stays_stable_with_the_default_integrator(int
 
     from omnigrasp.objects import load_objects
 
-    default = SceneCfg()
-    assert (integrator, substeps, stable) != (default.integrator, default.substeps, False)
     rec = np.load(Path(__file__).parent / "data" / "spin_up_replay.npz")
     obj = load_objects("procedural", "train", families=["sphere"], limit=1, workers=1)
     assert obj[0].name == "sphere_000"  # the object of the recorded world
-    cfg = SceneCfg(num_worlds=1, health_check_interval=0, integrator=integrator, substeps=substeps)
+    cfg = SceneCfg(num_worlds=1, health_check_interval=0)  # None: the default's integrator and step
+    cfg.integrator = integrator or cfg.integrator
+    cfg.substeps = substeps or cfg.substeps
     s = Scene(cfg, objects=obj)
     s.reset_worlds([0], joint_q=torch.from_numpy(rec["joint_q"])[None], joint_qd=torch.from_numpy(rec["joint_qd"])[None])
     peak = 0.0

@@ -85,7 +85,7 @@ def register(sub) -> None:
     g.add_argument("--max-iterations", type=int, default=1000)
     g.add_argument("--horizon", type=int, default=32, help="rollout steps per iteration")
     g.add_argument("--substeps", type=int, default=None,
-                   help="integrator substeps per 1/60 s sim step (default: SceneCfg's, 4)")
+                   help="integrator substeps per 1/60 s sim step (default: SceneCfg.substeps)")
     g.add_argument("--save-interval", type=int, default=50, help="iterations between checkpoints")
     g.add_argument("--small-net", action="store_true", help="a small network (quick CPU runs)")
     g.add_argument("--mining-interval", type=int, default=0,

@@ -82,7 +82,7 @@ def register(tasks) -> None:
     p.add_argument("--kl-max", type=float, default=1.0e-2, help="KL weight β after the warm-up")
     p.add_argument("--kl-anneal", type=int, default=1000, help="iterations of the linear β warm-up")
     p.add_argument("--substeps", type=int, default=None,
-                   help="integrator substeps per 1/60 s sim step (default: SceneCfg's, 4)")
+                   help="integrator substeps per 1/60 s sim step (default: SceneCfg.substeps)")
     p.add_argument("--save-interval", type=int, default=50, help="iterations between checkpoints")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--run-dir", default=None, help="run folder (default runs/distill/<date_time>)")

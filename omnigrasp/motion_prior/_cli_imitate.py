@@ -106,7 +106,7 @@ def register(tasks) -> None:
     p.add_argument("--bc-iterations", type=int, default=0,
                    help="behaviour-cloning warm start on the reference poses before PPO (0: off, as the paper)")
     p.add_argument("--substeps", type=int, default=None,
-                   help="integrator substeps per 1/60 s sim step (default: SceneCfg's, 4)")
+                   help="integrator substeps per 1/60 s sim step (default: SceneCfg.substeps)")
     p.add_argument("--save-interval", type=int, default=50, help="iterations between checkpoints")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--run-dir", default=None, help="run folder (default runs/imitate/<date_time>)")

@@ -12,6 +12,8 @@
 #     6 minutes)
 #   7 hard-negative mining: env rebuild with a new assignment at 4096 worlds (issue 7)
 #   8 the integrator baselines at 4096 worlds: implicit and implicitfast at 2 substeps (the paper's 120 Hz)
+#   9 the motion prior on the GPU: PHC-X imitation + PULSE-X distillation in PMIN minutes (default 4), the prior
+#     written to $OUT/pulsex_gpu.pt with its record and curves (issue 6); PRIOR=FILE makes stage 5 use a prior file
 # Stage 4's synthesis runs WORKERS CPU processes (default one per core, at most 16); with LIFT_AFTER=FILE its
 # lift test waits for FILE (run stage 4 beside the timed stages; stage T touches /tmp/timed.done).
 # e.g. STAGES=1253 MIN=3 bash benchmarks/gpu/s3_all.sh | tee $OUT/log.txt
@@ -38,11 +40,17 @@ stage4() {
 }
 stage5() {
   python -m benchmarks.ablation_latent_vs_joint --device cuda:0 --envs 4096 --objects 8 --minutes "${MIN:-6}" \
-    --out "$OUT/ablation" 2>&1 | grep -E '^\{|Error|error' | tail -8
+    ${PRIOR:+--prior $PRIOR} --out "$OUT/ablation" 2>&1 | grep -E '^\{|Error|error' | tail -8
   rm -rf "$OUT/ablation/latent" "$OUT/ablation/joint"  # TensorBoard files: too many to bring back
 }
 stage6() { timeout 240 $P --envs 4096 --dense-mass-matrix 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics.jsonl"; }
 stage7() { python -m benchmarks.mining_rebuild --envs 4096 --objects 64 --device cuda:0 2>&1 | grep "^{" | tee "$OUT/mining.jsonl"; }
+stage9() {
+  python -m benchmarks.prior_train --device cuda:0 --envs 4096 --clips 200 --minutes "${PMIN:-4}" --bc-iterations 30 \
+    --out "$OUT/pulsex_gpu.pt" --work /tmp/prior_work --label "GPU prior: ${PMIN:-4} minutes on one $(nvidia-smi --query-gpu=name --format=csv,noheader | head -1)" \
+    2>&1 | grep -E '^\[prior_train\]|Error|error' | tail -12
+  cp /tmp/prior_work/curves.jsonl "$OUT/prior_curves.jsonl" 2>/dev/null
+}
 stageT() { touch /tmp/timed.done; }
 for s in $(echo "$STAGES" | grep -o .); do
   echo "## stage $s at ${SECONDS}s"

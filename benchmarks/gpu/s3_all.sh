@@ -17,12 +17,13 @@
 # Stage 4's synthesis runs WORKERS CPU processes (default one per core, at most 16); with LIFT_AFTER=FILE its
 # lift test waits for FILE (run stage 4 beside the timed stages; stage T touches /tmp/timed.done).
 # e.g. STAGES=1253 MIN=3 bash benchmarks/gpu/s3_all.sh | tee $OUT/log.txt
+# The prior, then the ablation on it: STAGES=95 PMIN=4 MIN=4 PRIOR=$OUT/pulsex_gpu.pt bash benchmarks/gpu/s3_all.sh
 # One call of ~8 minutes for stages 1, 2, 3 and 4 (4's CPU synthesis beside the timed stages, its lift after them):
 #   { STAGES=4 WORKERS=12 LIFT_AFTER=/tmp/timed.done bash benchmarks/gpu/s3_all.sh > $OUT/log4.txt 2>&1 & }
 #   STAGES=12T3 bash benchmarks/gpu/s3_all.sh 2>&1 | tee $OUT/log.txt; wait
 set -uo pipefail
 . benchmarks/gpu/env.sh
-STAGES=${STAGES:-12345678}
+STAGES=${STAGES:-123456789}
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader
 P="python -m benchmarks.physics --steps 60 --device cuda:0 --json"
 stage1() { $P --envs 4096 1024 8192 --profile 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics.jsonl"; }

@@ -19,7 +19,7 @@
 # e.g. STAGES=1253 MIN=3 bash benchmarks/gpu/s3_all.sh | tee $OUT/log.txt
 # The prior, then the ablation on it: STAGES=95 PMIN=4 MIN=4 PRIOR=$OUT/pulsex_gpu.pt bash benchmarks/gpu/s3_all.sh
 # One call of ~8 minutes for stages 1, 2, 3 and 4 (4's CPU synthesis beside the timed stages, its lift after them):
-#   { STAGES=4 WORKERS=12 LIFT_AFTER=/tmp/timed.done bash benchmarks/gpu/s3_all.sh > $OUT/log4.txt 2>&1 & }
+#   rm -f /tmp/timed.done; { STAGES=4 WORKERS=12 LIFT_AFTER=/tmp/timed.done bash benchmarks/gpu/s3_all.sh > $OUT/log4.txt 2>&1 & }
 #   STAGES=12T3 bash benchmarks/gpu/s3_all.sh 2>&1 | tee $OUT/log.txt; wait
 set -uo pipefail
 . benchmarks/gpu/env.sh

@@ -50,6 +50,8 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--seed", type=int, default=0, help="synthesis seed")
     p.add_argument("--lift-after", metavar="FILE",
                    help="start the lift test only once FILE exists (another job is timing the GPU until then)")
+    p.add_argument("--lift-wait-max", type=float, default=900.0, metavar="S",
+                   help="with --lift-after: start the lift test anyway after S seconds of waiting")
     p.add_argument("--out", metavar="FILE.json", help="write results as JSON (rewritten after each stage)")
     return p.parse_args(argv)
 
@@ -160,6 +162,11 @@ def run(args: argparse.Namespace) -> dict:
     if args.lift_after:
         waited = time.perf_counter()
         while not os.path.exists(args.lift_after):
+            if time.perf_counter() - waited > args.lift_wait_max:
+                print(f"[pregrasp_holds] {args.lift_after} did not appear within {args.lift_wait_max:.0f} s; "
+                      "starting the lift test anyway", flush=True)
+                result["lift_wait_timed_out"] = True
+                break
             time.sleep(1.0)
         result["lift_waited_s"] = round(time.perf_counter() - waited, 1)
     t0 = time.perf_counter()

@@ -47,13 +47,15 @@ stage5() {
 stage6() { timeout 240 $P --envs 4096 --dense-mass-matrix 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics.jsonl"; }
 stage7() { python -m benchmarks.mining_rebuild --envs 4096 --objects 64 --device cuda:0 2>&1 | grep "^{" | tee "$OUT/mining.jsonl"; }
 stage9() {
+  local work=/tmp/prior_work
+  curves_back() { cp "$work/curves.jsonl" "$OUT/prior_curves.jsonl" 2>/dev/null; }
   # the curves come back even when the call is cut off: copied every 15 s while the prior trains
-  ( while sleep 15; do cp /tmp/prior_work/curves.jsonl "$OUT/prior_curves.jsonl" 2>/dev/null; done ) & local copier=$!
+  ( while sleep 15; do curves_back; done ) & local copier=$!
   python -m benchmarks.prior_train --device cuda:0 --envs 4096 --clips 200 --minutes "${PMIN:-4}" --bc-iterations 10 \
-    --out "$OUT/pulsex_gpu.pt" --work /tmp/prior_work --label "GPU prior: ${PMIN:-4} minutes on one $(nvidia-smi --query-gpu=name --format=csv,noheader | head -1)" \
+    --out "$OUT/pulsex_gpu.pt" --work "$work" --label "GPU prior: ${PMIN:-4} minutes on one $(nvidia-smi --query-gpu=name --format=csv,noheader | head -1)" \
     2>&1 | grep -E '^\[prior_train\]|Error|error' | tail -12
   kill "$copier" 2>/dev/null
-  cp /tmp/prior_work/curves.jsonl "$OUT/prior_curves.jsonl" 2>/dev/null
+  curves_back
 }
 stageT() { touch /tmp/timed.done; }
 for s in $(echo "$STAGES" | grep -o .); do

@@ -58,6 +58,16 @@ stage9() {
   curves_back
 }
 stageT() { touch /tmp/timed.done; }
+# K unpacks the kernels prebuilt on CPU by prebuild_kernels.sh into the Warp cache (run it first); C counts
+# the cache's cubins against them (run it last): what the prebuilt set saved and what still compiled here
+KERNELS=.wkc/kernels.tar.xz
+cubins() { find "$WARP_CACHE_PATH" -name "*.cubin" 2>/dev/null | wc -l; }
+stageK() {
+  [ -f "$KERNELS" ] || { echo "no $KERNELS; the kernel cache holds $(cubins) modules"; return; }
+  mkdir -p "$WARP_CACHE_PATH/1.19.0" && tar -xJf "$KERNELS" -C "$WARP_CACHE_PATH/1.19.0"
+  echo "prebuilt kernels: $(cubins) modules" | tee "$OUT/kernels.txt"
+}
+stageC() { echo "kernel cache now: $(cubins) modules" | tee -a "$OUT/kernels.txt"; }
 for s in $(echo "$STAGES" | grep -o .); do
   echo "## stage $s at ${SECONDS}s"
   "stage$s"

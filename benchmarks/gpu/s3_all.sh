@@ -21,6 +21,8 @@
 # One call of ~8 minutes for stages 1, 2, 3 and 4 (4's CPU synthesis beside the timed stages, its lift after them):
 #   rm -f /tmp/timed.done; { STAGES=4 WORKERS=12 LIFT_AFTER=/tmp/timed.done bash benchmarks/gpu/s3_all.sh > $OUT/log4.txt 2>&1 & }
 #   STAGES=12T3 bash benchmarks/gpu/s3_all.sh 2>&1 | tee $OUT/log.txt; wait
+# Cold kernel compilation (~3 min of the first stage) is mostly done beforehand on CPU: prebuild_kernels.sh
+# writes .wkc/kernels.tar.xz; carry .wkc in the first call and run STAGES=K there; end the last call with C.
 set -uo pipefail
 . benchmarks/gpu/env.sh
 STAGES=${STAGES:-123456789}

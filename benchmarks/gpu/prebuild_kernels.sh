@@ -5,7 +5,7 @@
 # metadata go into one archive that the device call unpacks into its Warp kernel cache (WARP_CACHE_PATH of
 # env.sh). Modules that only a CUDA run builds (other block sizes, GPU-only code paths, world-count
 # specialisations) still compile there. Same Warp/Newton/MuJoCo-Warp versions on both sides, or nothing matches.
-#   bash benchmarks/gpu/prebuild_kernels.sh            # writes .wkc/kernels.tar.xz (git-ignored), ~10 min
+#   bash benchmarks/gpu/prebuild_kernels.sh            # writes .wkc/kernels.tar.xz (git-ignored), ~12 min on 2 cores
 set -euo pipefail
 ARCH=${ARCH:-90}
 OUT_TAR=${OUT_TAR:-.wkc/kernels.tar.xz}
@@ -26,7 +26,7 @@ run python -m benchmarks.prior_train --device cpu --envs 8 --clips 8 --minutes 0
   --out /tmp/prebuild_prior.pt --work /tmp/prebuild_prior
 cache=$(python -c "import warp as wp; wp.init(); print('CACHE=' + wp.config.kernel_cache_dir)" | sed -n 's/^CACHE=//p')
 mkdir -p "$(dirname "$OUT_TAR")"
-# each cubin with its module's metadata, paths relative to the cache
+# each cubin with its module's metadata, paths relative to the cache (every sm_$ARCH cubin the cache holds)
 (cd "$cache" && find . -name "*.sm${ARCH}.cubin" | while read -r f; do echo "$f"; echo "${f%.sm${ARCH}.cubin}.meta"; done) \
   | tar -C "$cache" -cJf "$OUT_TAR" -T -
 echo "[prebuild] $(tar -tJf "$OUT_TAR" | grep -c cubin) modules for sm_$ARCH in $OUT_TAR ($(du -h "$OUT_TAR" | cut -f1))"

@@ -4,7 +4,9 @@ Python imports this file at start-up when its folder is on ``PYTHONPATH`` (see `
 ``OMNIGRASP_AOT_ARCH`` set (e.g. ``90`` for the H100 and H200), every Warp module that a CPU run loads is
 also compiled by NVRTC for that CUDA architecture, into the same kernel cache: the ``.sm90.cubin`` file that
 the GPU machine would otherwise spend minutes building on its first launch. Copy the cache there (same Warp,
-Newton and MuJoCo-Warp versions) and those modules load as ``(cached)``.
+Newton and MuJoCo-Warp versions) and those modules should load as ``(cached)``: the cubins' names match
+what a CUDA launch looks up (tests/test_gpu_prebuild.py), but a GPU run with them has not been measured yet
+(stage C of s3_all.sh counts what still compiles there).
 
 Two things differ between a CPU and a CUDA launch, and this hook undoes both:
 - block size: a CPU launch resolves its block size to 1 while CUDA uses the requested one (256 when none

@@ -5,7 +5,7 @@
 # metadata go into one archive that the device call unpacks into its Warp kernel cache (WARP_CACHE_PATH of
 # env.sh). Modules that only a CUDA run builds (other block sizes, GPU-only code paths, world-count
 # specialisations) still compile there. Same Warp/Newton/MuJoCo-Warp versions on both sides, or nothing matches.
-#   bash benchmarks/gpu/prebuild_kernels.sh            # writes .wkc/kernels.tar.xz (git-ignored), ~12 min on 2 cores
+#   bash benchmarks/gpu/prebuild_kernels.sh            # writes .wkc/kernels.tar.xz (git-ignored), 22 min on 2 cores from an empty kernel cache
 set -euo pipefail
 ARCH=${ARCH:-90}
 OUT_TAR=${OUT_TAR:-.wkc/kernels.tar.xz}
@@ -24,7 +24,7 @@ run python -m benchmarks.ablation_latent_vs_joint --device cpu --envs 8 --object
   --out /tmp/prebuild_ablation
 run python -m benchmarks.prior_train --device cpu --envs 8 --clips 8 --minutes 0.6 --bc-iterations 1 \
   --out /tmp/prebuild_prior.pt --work /tmp/prebuild_prior
-cache=$(python -c "import warp as wp; wp.init(); print('CACHE=' + wp.config.kernel_cache_dir)" | sed -n 's/^CACHE=//p')
+cache=$(python -c "import warp as wp; wp.init(); print('CACHE=' + wp.config.kernel_cache_dir)" 2>/dev/null | sed -n 's/^CACHE=//p')
 mkdir -p "$(dirname "$OUT_TAR")"
 # each cubin with its module's metadata, paths relative to the cache (every sm_$ARCH cubin the cache holds)
 (cd "$cache" && find . -name "*.sm${ARCH}.cubin" | while read -r f; do echo "$f"; echo "${f%.sm${ARCH}.cubin}.meta"; done) \

@@ -26,7 +26,9 @@ run python -m benchmarks.prior_train --device cpu --envs 8 --clips 8 --minutes 0
   --out /tmp/prebuild_prior.pt --work /tmp/prebuild_prior
 cache=$(python -c "import warp as wp; wp.init(); print('CACHE=' + wp.config.kernel_cache_dir)" 2>/dev/null | sed -n 's/^CACHE=//p')
 mkdir -p "$(dirname "$OUT_TAR")"
-# each cubin with its module's metadata, paths relative to the cache (every sm_$ARCH cubin the cache holds)
-(cd "$cache" && find . -name "*.sm${ARCH}.cubin" | while read -r f; do echo "$f"; echo "${f%.sm${ARCH}.cubin}.meta"; done) \
-  | tar -C "$cache" -cJf "$OUT_TAR" -T -
+# each cubin with its module's metadata (every sm_$ARCH cubin the cache holds), under the cache's Warp-version
+# folder, so that unpacking into a WARP_CACHE_PATH puts them where that Warp version looks
+base=$(dirname "$cache")
+(cd "$base" && find "$(basename "$cache")" -name "*.sm${ARCH}.cubin" | while read -r f; do echo "$f"; echo "${f%.sm${ARCH}.cubin}.meta"; done) \
+  | tar -C "$base" -cJf "$OUT_TAR" -T -
 echo "[prebuild] $(tar -tJf "$OUT_TAR" | grep -c cubin) modules for sm_$ARCH in $OUT_TAR ($(du -h "$OUT_TAR" | cut -f1))"

@@ -66,7 +66,7 @@ KERNELS=.wkc/kernels.tar.xz
 cubins() { find "$WARP_CACHE_PATH" -name "*.cubin" 2>/dev/null | wc -l; }
 stageK() {
   [ -f "$KERNELS" ] || { echo "no $KERNELS; the kernel cache holds $(cubins) modules"; return; }
-  mkdir -p "$WARP_CACHE_PATH/1.19.0" && tar -xJf "$KERNELS" -C "$WARP_CACHE_PATH/1.19.0"
+  mkdir -p "$WARP_CACHE_PATH" && tar -xJf "$KERNELS" -C "$WARP_CACHE_PATH"
   echo "prebuilt kernels: $(cubins) modules" | tee "$OUT/kernels.txt"
 }
 stageC() { echo "kernel cache now: $(cubins) modules" | tee -a "$OUT/kernels.txt"; }

@@ -122,6 +122,8 @@ def test_distillation_writes_checkpoints_and_a_prior(distilled, imitation_env):
     assert [json.loads(x)["iteration"] for x in lines] == [0, 1]
     rec = result.records[-1]
     assert rec["beta"] == pytest.approx(cfg.beta(1)) and math.isfinite(rec["action_mse"]) and rec["kl"] >= 0.0
+    # the pre-clip gradient norm is logged as its mean and peak over the iteration's steps
+    assert 0.0 < rec["grad_norm"] <= rec["grad_norm_max"] and math.isfinite(rec["grad_norm_max"])
     assert latest_checkpoint(run).name == "model_1.pt" and not list(run.glob("*.tmp"))
     model = load_pulsex(run / "model_1.pt")
     with torch.no_grad():

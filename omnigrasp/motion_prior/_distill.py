@@ -209,7 +209,8 @@ def train_distillation(
         memory.append((obs_buf, label_buf, cont))
         model.train()
         beta = cfg.beta(it)
-        sums = torch.zeros(4, device=dev)
+        sums = torch.zeros(5, device=dev)
+        grad_peak = torch.zeros((), device=dev)
         batches = 0
         for _ in range(cfg.num_learning_epochs):
             for b in torch.randperm(len(memory)).tolist():
@@ -217,7 +218,9 @@ def train_distillation(
                 perm = torch.randperm(n, device=dev)
                 for s in range(0, n, worlds_per_mb):
                     idx = perm[s : s + worlds_per_mb]
-                    sums += _update(model, opt, cfg, beta, obs_b[:, idx], label_b[:, idx], cont_b[:, idx])
+                    step = _update(model, opt, cfg, beta, obs_b[:, idx], label_b[:, idx], cont_b[:, idx])
+                    sums += step
+                    grad_peak = torch.maximum(grad_peak, step[4])
                     batches += 1
         sums = (sums / max(batches, 1)).tolist()
 
@@ -229,6 +232,8 @@ def train_distillation(
             "action_mse": sums[1],
             "kl": sums[2],
             "smooth": sums[3],
+            "grad_norm": sums[4],
+            "grad_norm_max": float(grad_peak),
             "reward": float(rew_sum) / horizon,
             "e_mpjpe_mm": float(err_sum) / horizon,
             "episodes": episodes,
@@ -241,7 +246,7 @@ def train_distillation(
         log_file.write(json.dumps(rec) + "\n")
         log_file.flush()
         if writer is not None:
-            for k in ("loss", "action_mse", "kl", "smooth", "beta", "reward", "e_mpjpe_mm"):
+            for k in ("loss", "action_mse", "kl", "smooth", "grad_norm", "grad_norm_max", "beta", "reward", "e_mpjpe_mm"):
                 writer.add_scalar(f"Distill/{k}", rec[k], it)
         print(
             f"[distill] it {it}: loss {rec['loss']:.4f} (mse {rec['action_mse']:.4f}, kl {rec['kl']:.3f}, β {beta:.4f}), "
@@ -271,7 +276,11 @@ def train_distillation(
 
 
 def _update(model: PulseX, opt, cfg: DistillCfg, beta: float, obs, labels, cont) -> torch.Tensor:
-    """One gradient step on rollouts [T, m, ·] of m worlds; returns (loss, mse, kl, smooth)."""
+    """One gradient step on rollouts [T, m, ·] of m worlds.
+
+    Returns (loss, mse, kl, smooth, gradient norm before clipping): the norm is logged so that a loss
+    spike can be told apart as one large step (norm far above its usual value) or drifting labels.
+    """
     horizon, m = obs.shape[:2]
     s_n, mu_q, ls_q, mu_p, ls_p = model.distributions(obs.reshape(horizon * m, -1))
     z = mu_q + torch.exp(ls_q) * torch.randn_like(mu_q)
@@ -286,9 +295,9 @@ def _update(model: PulseX, opt, cfg: DistillCfg, beta: float, obs, labels, cont)
     loss = fit + beta * kl + cfg.smooth_coef * smooth
     opt.zero_grad()
     loss.backward()
-    torch.nn.utils.clip_grad_norm_(model.parameters(), cfg.max_grad_norm)
+    grad_norm = torch.nn.utils.clip_grad_norm_(model.parameters(), cfg.max_grad_norm)
     opt.step()
-    return torch.stack([loss.detach(), mse.detach(), kl.detach(), smooth.detach()])
+    return torch.stack([loss.detach(), mse.detach(), kl.detach(), smooth.detach(), grad_norm.detach()])
 
 
 def _checkpoint(model: PulseX, opt: torch.optim.Optimizer, it: int, cfg: DistillCfg) -> dict:

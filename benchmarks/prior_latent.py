@@ -1,0 +1,129 @@
+"""How much does a PULSE-X prior's latent carry? Optionally distil a PHC-X teacher first, then probe the result.
+
+The probe answers why a latent-action policy can or cannot steer the body through a prior:
+
+- the encoder's shift from the prior (rms of μ_q − μ_p per dimension) and both σ's;
+- the error against the teacher's own actions, along the teacher's rollouts, of the decoder fed the encoder's
+  mean (z = μ_q) and fed the prior's mean alone (z = μ_p), normalised by the per-hinge action spread, next to
+  the labels' variance: if both errors are equal, the goal adds nothing the prior cannot guess from
+  proprioception, and the latent is collapsed;
+- the mean |Δa| for random latent steps of a few sizes (0.36: the grasp policy's σ) and the singular values
+  of the decoder's Jacobian in z at one state.
+
+Usage::
+
+    python -m benchmarks.prior_latent --teacher RUN/imitate/model_119.pt --kl-max 1e-3 --kl-min 1e-4 \\
+        --minutes 10 --work /tmp/beta/b1e3 --out result.json
+    python -m benchmarks.prior_latent --teacher ... --student RUN/distill/model_61.pt   # probe only
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import torch
+
+
+def _probe_states(env, teacher, rounds: int, steps: int):
+    """Policy observations and teacher actions along teacher rollouts from ``rounds`` batches of clip starts."""
+    obs, labels = [], []
+    for _ in range(rounds):
+        env.start_clips(*env.sample_starts())
+        for _ in range(steps):
+            td = env.get_observations()
+            with torch.no_grad():
+                a = teacher(td)
+            obs.append(td["policy"].clone())
+            labels.append(a.clone())
+            env.step(a)
+    return torch.cat(obs), torch.cat(labels)
+
+
+def probe(model, obs: torch.Tensor, labels: torch.Tensor, seed: int = 0) -> dict:
+    """The latent figures of a PulseX ``model`` on policy observations ``obs`` with teacher actions ``labels``."""
+    model.eval()
+    gen = torch.Generator(device=obs.device).manual_seed(seed)
+    with torch.no_grad():
+        s_n, mu_q, ls_q, mu_p, ls_p = model.distributions(obs)
+        sd = model.action_norm.std + model.action_norm.eps
+        a_p = model.decode(s_n, mu_p)
+        out = {
+            "states": int(obs.shape[0]),
+            "encoder_shift_rms": float((mu_q - mu_p).square().mean().sqrt()),
+            "sigma_q_mean": float(ls_q.exp().mean()),
+            "sigma_p_mean": float(ls_p.exp().mean()),
+            "label_var_normalised": float((((labels - labels.mean(0)) / sd) ** 2).mean()),
+            "error_normalised_encoder": float(((model.decode(s_n, mu_q) - labels) / sd).square().mean()),
+            "error_normalised_prior_only": float(((a_p - labels) / sd).square().mean()),
+            "action_rms": float(a_p.square().mean().sqrt()),
+        }
+        for scale in (0.36, 1.0, 3.0):
+            z = mu_p + scale * torch.randn(mu_p.shape, device=obs.device, generator=gen)
+            out[f"mean_abs_da_step_{scale}"] = float((model.decode(s_n, z) - a_p).abs().mean())
+    jac = torch.autograd.functional.jacobian(lambda z: model.decode(s_n[:1], z), mu_p[:1].detach())[0, :, 0, :]
+    sv = torch.linalg.svdvals(jac)
+    out["jacobian_singular_values_top5"] = [float(x) for x in sv[:5]]
+    out["jacobian_singular_value_median"] = float(sv.median())
+    return out
+
+
+def main(argv=None) -> dict:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--teacher", required=True, help="PHC-X checkpoint (labels the probe states; distillation teacher)")
+    ap.add_argument("--student", default=None, help="a PULSE-X checkpoint to probe; without it one is distilled first")
+    ap.add_argument("--kl-max", type=float, default=1.0e-2)
+    ap.add_argument("--kl-min", type=float, default=1.0e-3)
+    ap.add_argument("--kl-anneal", type=int, default=20)
+    ap.add_argument("--minutes", type=float, default=10.0, help="distillation wall-clock budget")
+    ap.add_argument("--envs", type=int, default=8)
+    ap.add_argument("--clips", type=int, default=32)
+    ap.add_argument("--hidden", default="512,512")
+    ap.add_argument("--aggregate", type=int, default=1000)
+    ap.add_argument("--device", default="cpu")
+    ap.add_argument("--work", default="runs/prior_latent")
+    ap.add_argument("--out", default=None, help="write the figures here as JSON")
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args(argv)
+    if args.device == "cpu":
+        torch.set_num_threads(1)
+
+    from omnigrasp.motion_prior import DistillCfg, PulseXCfg, load_imitation_policy, load_pulsex, train_distillation
+    from omnigrasp.rl.imitation_env import ImitationEnv, ImitationEnvCfg
+
+    env_cfg = ImitationEnvCfg(
+        num_envs=args.envs, device=args.device, seed=args.seed, motions="procedural", procedural_clips=args.clips
+    )
+    env = ImitationEnv(env_cfg)
+    result: dict = {"teacher": args.teacher, "device": args.device, "created": time.strftime("%Y-%m-%d %H:%M:%S")}
+    student = args.student
+    if student is None:
+        hidden = tuple(int(x) for x in args.hidden.split(","))
+        pulse = PulseXCfg(latent_dim=48, encoder_hidden_dims=hidden, prior_hidden_dims=hidden, decoder_hidden_dims=hidden)
+        dcfg = DistillCfg(
+            teacher=args.teacher, env=env_cfg, pulse=pulse, kl_coef_min=args.kl_min, kl_coef_max=args.kl_max,
+            kl_anneal_iterations=args.kl_anneal, aggregate_iterations=args.aggregate, max_iterations=10**9,
+            max_wall_s=60.0 * args.minutes, save_interval=10**9, run_dir=args.work, seed=args.seed,
+        )
+        run = train_distillation(dcfg, env=env)
+        last = run.records[-1]
+        student = str(Path(args.work) / f"model_{last['iteration']}.pt")
+        result["distillation"] = {
+            "kl_min": args.kl_min, "kl_max": args.kl_max, "iterations": len(run.records), "wall_s": last["wall_s"],
+            "final": {k: last[k] for k in ("loss", "action_mse", "kl", "grad_norm", "grad_norm_max")},
+        }
+    result["student"] = student
+    teacher = load_imitation_policy(args.teacher, env)
+    obs, labels = _probe_states(env, teacher, rounds=4, steps=30)
+    result["probe"] = probe(load_pulsex(student), obs, labels, seed=args.seed)
+    print(json.dumps(result, indent=1))
+    if args.out:
+        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.out).write_text(json.dumps(result, indent=1) + "\n")
+    return result
+
+
+if __name__ == "__main__":
+    main()

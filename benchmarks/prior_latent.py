@@ -82,6 +82,7 @@ def main(argv=None) -> dict:
     ap.add_argument("--clips", type=int, default=32)
     ap.add_argument("--hidden", default="512,512")
     ap.add_argument("--aggregate", type=int, default=1000)
+    ap.add_argument("--max-grad-norm", type=float, default=50.0, help="gradient norm clip of the distillation")
     ap.add_argument("--device", default="cpu")
     ap.add_argument("--work", default="runs/prior_latent")
     ap.add_argument("--out", default=None, help="write the figures here as JSON")
@@ -101,17 +102,21 @@ def main(argv=None) -> dict:
     student = args.student
     if student is None:
         hidden = tuple(int(x) for x in args.hidden.split(","))
-        pulse = PulseXCfg(latent_dim=48, encoder_hidden_dims=hidden, prior_hidden_dims=hidden, decoder_hidden_dims=hidden)
+        pulse = PulseXCfg(
+            latent_dim=48, encoder_hidden_dims=hidden, prior_hidden_dims=hidden, decoder_hidden_dims=hidden
+        )
         dcfg = DistillCfg(
             teacher=args.teacher, env=env_cfg, pulse=pulse, kl_coef_min=args.kl_min, kl_coef_max=args.kl_max,
             kl_anneal_iterations=args.kl_anneal, aggregate_iterations=args.aggregate, max_iterations=10**9,
             max_wall_s=60.0 * args.minutes, save_interval=10**9, run_dir=args.work, seed=args.seed,
+            max_grad_norm=args.max_grad_norm,
         )
         run = train_distillation(dcfg, env=env)
         last = run.records[-1]
         student = str(Path(args.work) / f"model_{last['iteration']}.pt")
         result["distillation"] = {
-            "kl_min": args.kl_min, "kl_max": args.kl_max, "iterations": len(run.records), "wall_s": last["wall_s"],
+            "kl_min": args.kl_min, "kl_max": args.kl_max, "max_grad_norm": args.max_grad_norm,
+            "iterations": len(run.records), "wall_s": last["wall_s"],
             "final": {k: last[k] for k in ("loss", "action_mse", "kl", "grad_norm", "grad_norm_max")},
         }
     result["student"] = student

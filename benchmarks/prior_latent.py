@@ -82,7 +82,7 @@ def main(argv=None) -> dict:
     ap.add_argument("--clips", type=int, default=32)
     ap.add_argument("--hidden", default="512,512")
     ap.add_argument("--aggregate", type=int, default=1000)
-    ap.add_argument("--max-grad-norm", type=float, default=50.0, help="gradient norm clip of the distillation")
+    ap.add_argument("--max-grad-norm", type=float, default=5.0, help="gradient norm clip of the distillation")
     ap.add_argument("--device", default="cpu")
     ap.add_argument("--work", default="runs/prior_latent")
     ap.add_argument("--out", default=None, help="write the figures here as JSON")

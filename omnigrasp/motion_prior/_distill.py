@@ -65,8 +65,11 @@ class DistillCfg:
     """Iterations of the linear warm-up of β."""
     smooth_coef: float = 5.0e-3
     """Weight c of the latent smoothness term."""
-    max_grad_norm: float = 50.0
-    """Gradient norm clip."""
+    max_grad_norm: float = 5.0
+    """Gradient norm clip. Usual norms are about 1. With a clip of 50 (the PPO value), steps of norm 52–121 made
+    the loss jump about 4× for an iteration or two in two 10-minute CPU runs (and 700× once in the shipped prior's
+    run, whose norms were not logged); a clip of 5 showed no spike in 48 iterations (benchmarks/RESULTS.md,
+    "Distillation loss spikes")."""
     normalize_action_error: bool = True
     """Measure the action error in units of the teacher's per-hinge action spread (running std + ε): the
     normalised PD actions are small (a few hundredths), and in raw units β·KL would outweigh the

@@ -44,6 +44,8 @@ def _probe_states(env, teacher, rounds: int, steps: int):
 
 def probe(model, obs: torch.Tensor, labels: torch.Tensor, seed: int = 0) -> dict:
     """The latent figures of a PulseX ``model`` on policy observations ``obs`` with teacher actions ``labels``."""
+    from omnigrasp.motion_prior import LatentActionDecoder
+
     model.eval()
     gen = torch.Generator(device=obs.device).manual_seed(seed)
     with torch.no_grad():
@@ -60,9 +62,9 @@ def probe(model, obs: torch.Tensor, labels: torch.Tensor, seed: int = 0) -> dict
             "error_normalised_prior_only": float(((a_p - labels) / sd).square().mean()),
             "action_rms": float(a_p.square().mean().sqrt()),
         }
+        decoder = LatentActionDecoder(model.export(), device=obs.device)
         for scale in (0.36, 1.0, 3.0):
-            z = mu_p + scale * torch.randn(mu_p.shape, device=obs.device, generator=gen)
-            out[f"mean_abs_da_step_{scale}"] = float((model.decode(s_n, z) - a_p).abs().mean())
+            out[f"mean_abs_da_step_{scale}"] = decoder.latent_sensitivity(obs[:, : decoder.proprio_dim], scale, gen)
     jac = torch.autograd.functional.jacobian(lambda z: model.decode(s_n[:1], z), mu_p[:1].detach())[0, :, 0, :]
     sv = torch.linalg.svdvals(jac)
     out["jacobian_singular_values_top5"] = [float(x) for x in sv[:5]]

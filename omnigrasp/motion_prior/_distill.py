@@ -249,7 +249,9 @@ def train_distillation(
         log_file.write(json.dumps(rec) + "\n")
         log_file.flush()
         if writer is not None:
-            for k in ("loss", "action_mse", "kl", "smooth", "grad_norm", "grad_norm_max", "beta", "reward", "e_mpjpe_mm"):
+            for k in (
+                "loss", "action_mse", "kl", "smooth", "grad_norm", "grad_norm_max", "beta", "reward", "e_mpjpe_mm"
+            ):
                 writer.add_scalar(f"Distill/{k}", rec[k], it)
         print(
             f"[distill] it {it}: loss {rec['loss']:.4f} (mse {rec['action_mse']:.4f}, kl {rec['kl']:.3f}, β {beta:.4f}), "

@@ -10,12 +10,12 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import torch
 from tqdm import tqdm
 
 from ..objects._asset import ObjectAsset
 from .grasp_env import GraspEnv, GraspEnvCfg, eval_grasp_env_cfg
 from .metrics import METRIC_NAMES
+from .rollout import FirstEpisodes
 
 TABLE_COLUMNS = (
     ("succ_grasp", "Succ_grasp", "%"),
@@ -105,26 +105,15 @@ def evaluate(
 
 
 def _run_one_episode_each(env: GraspEnv, policy, *, progress: bool) -> dict[str, np.ndarray]:
-    n = env.num_envs
-    recorded = torch.zeros(n, dtype=torch.bool, device=env.device)
-    results = {k: torch.full((n,), float("nan"), device=env.device) for k in METRIC_NAMES}
-    obs = env.get_observations()
-    bar = tqdm(total=env.max_episode_length + 1, desc=f"eval {n} worlds", disable=not progress, leave=False)
+    episodes = FirstEpisodes(env, policy)
+    bar = tqdm(total=env.max_episode_length + 1, desc=f"eval {env.num_envs} worlds", disable=not progress, leave=False)
     for step in range(env.max_episode_length + 1):
-        with torch.inference_mode():
-            actions = policy(obs)
-            obs, _, done, _ = env.step(actions)
-            if hasattr(policy, "reset"):
-                policy.reset(done)
-        new = done & ~recorded
-        for k in METRIC_NAMES:
-            results[k] = torch.where(new, env.last_episode_metrics[k], results[k])
-        recorded |= new
+        episodes.step()
         bar.update(1)
-        if step % 30 == 29 and bool(recorded.all()):
+        if step % 30 == 29 and bool(episodes.finished.all()):
             break
     bar.close()
-    return {k: v.cpu().numpy() for k, v in results.items()}
+    return episodes.metrics()
 
 
 def summarize(values: np.ndarray, names: list[str], cfg: EvalCfg) -> dict:

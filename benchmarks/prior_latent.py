@@ -8,7 +8,11 @@ The probe answers why a latent-action policy can or cannot steer the body throug
   the labels' variance: if both errors are equal, the goal adds nothing the prior cannot guess from
   proprioception, and the latent is collapsed;
 - the mean |Δa| for random latent steps of a few sizes (0.36: the grasp policy's σ) and the singular values
-  of the decoder's Jacobian in z at one state.
+  of the decoder's Jacobian in z at one state;
+- how much the actions depend on the goal at all, for the teacher and for the student (encoder → decoder):
+  the normalised mean square change of the action when each state's goal is swapped for another probe
+  state's goal, proprioception kept. A teacher that ignores its goal cannot give the student a latent to
+  learn; a student far below its teacher lost the goal in the distillation.
 
 Usage::
 
@@ -29,7 +33,7 @@ import torch
 
 def _probe_states(env, teacher, rounds: int, steps: int):
     """Policy observations and teacher actions along teacher rollouts from ``rounds`` batches of clip starts."""
-    obs, labels = [], []
+    obs, labels, tds = [], [], []
     for _ in range(rounds):
         env.start_clips(*env.sample_starts())
         for _ in range(steps):
@@ -38,12 +42,26 @@ def _probe_states(env, teacher, rounds: int, steps: int):
                 a = teacher(td)
             obs.append(td["policy"].clone())
             labels.append(a.clone())
+            tds.append(td.clone())
             env.step(a)
-    return torch.cat(obs), torch.cat(labels)
+    return torch.cat(obs), torch.cat(labels), torch.cat(tds)
 
 
-def probe(model, obs: torch.Tensor, labels: torch.Tensor, seed: int = 0) -> dict:
-    """The latent figures of a PulseX ``model`` on policy observations ``obs`` with teacher actions ``labels``."""
+def goal_dependence(act, obs: torch.Tensor, proprio_dim: int, scale: torch.Tensor, seed: int = 0) -> float:
+    """Mean over states and hinges of ((act(s, g) − act(s, g'))/scale)², g' the goal of a random other state.
+
+    ``act`` maps observations [B, proprio_dim + goal_dim] to actions; 0 means the goal is ignored.
+    """
+    gen = torch.Generator(device=obs.device).manual_seed(seed)
+    perm = torch.randperm(obs.shape[0], generator=gen, device=obs.device)
+    swapped = torch.cat([obs[:, :proprio_dim], obs[perm, proprio_dim:]], dim=-1)
+    with torch.no_grad():
+        return float(((act(obs) - act(swapped)) / scale).square().mean())
+
+
+def probe(model, obs: torch.Tensor, labels: torch.Tensor, seed: int = 0, teacher_act=None) -> dict:
+    """The latent figures of a PulseX ``model`` on policy observations ``obs`` with teacher actions ``labels``;
+    with ``teacher_act`` (observations → the teacher's actions) also the teacher's goal dependence."""
     from omnigrasp.motion_prior import LatentActionDecoder
 
     model.eval()
@@ -61,7 +79,10 @@ def probe(model, obs: torch.Tensor, labels: torch.Tensor, seed: int = 0) -> dict
             "error_normalised_encoder": float(((model.decode(s_n, mu_q) - labels) / sd).square().mean()),
             "error_normalised_prior_only": float(((a_p - labels) / sd).square().mean()),
             "action_rms": float(a_p.square().mean().sqrt()),
+            "goal_dependence_student": goal_dependence(model.act, obs, model.proprio_dim, sd, seed),
         }
+        if teacher_act is not None:
+            out["goal_dependence_teacher"] = goal_dependence(teacher_act, obs, model.proprio_dim, sd, seed)
         decoder = LatentActionDecoder(model.export(), device=obs.device)
         for scale in (0.36, 1.0, 3.0):
             out[f"mean_abs_da_step_{scale}"] = decoder.latent_sensitivity(obs[:, : decoder.proprio_dim], scale, gen)
@@ -84,6 +105,7 @@ def main(argv=None) -> dict:
     ap.add_argument("--clips", type=int, default=32)
     ap.add_argument("--hidden", default="512,512")
     ap.add_argument("--aggregate", type=int, default=1000)
+    ap.add_argument("--action-loss", default="mse", choices=["mse", "norm"], help="DistillCfg.action_loss")
     ap.add_argument("--max-grad-norm", type=float, default=5.0, help="gradient norm clip of the distillation")
     ap.add_argument("--device", default="cpu")
     ap.add_argument("--work", default="runs/prior_latent")
@@ -111,20 +133,27 @@ def main(argv=None) -> dict:
             teacher=args.teacher, env=env_cfg, pulse=pulse, kl_coef_min=args.kl_min, kl_coef_max=args.kl_max,
             kl_anneal_iterations=args.kl_anneal, aggregate_iterations=args.aggregate, max_iterations=10**9,
             max_wall_s=60.0 * args.minutes, save_interval=10**9, run_dir=args.work, seed=args.seed,
-            max_grad_norm=args.max_grad_norm,
+            max_grad_norm=args.max_grad_norm, action_loss=args.action_loss,
         )
         run = train_distillation(dcfg, env=env)
         last = run.records[-1]
         student = str(Path(args.work) / f"model_{last['iteration']}.pt")
         result["distillation"] = {
             "kl_min": args.kl_min, "kl_max": args.kl_max, "max_grad_norm": args.max_grad_norm,
+            "action_loss": args.action_loss,
             "iterations": len(run.records), "wall_s": last["wall_s"],
             "final": {k: last[k] for k in ("loss", "action_mse", "kl", "grad_norm", "grad_norm_max")},
         }
     result["student"] = student
     teacher = load_imitation_policy(args.teacher, env)
-    obs, labels = _probe_states(env, teacher, rounds=4, steps=30)
-    result["probe"] = probe(load_pulsex(student), obs, labels, seed=args.seed)
+    obs, labels, tds = _probe_states(env, teacher, rounds=4, steps=30)
+
+    def teacher_act(policy_obs: torch.Tensor) -> torch.Tensor:
+        td = tds.clone()
+        td["policy"] = policy_obs
+        return teacher(td)
+
+    result["probe"] = probe(load_pulsex(student), obs, labels, seed=args.seed, teacher_act=teacher_act)
     print(json.dumps(result, indent=1))
     if args.out:
         Path(args.out).parent.mkdir(parents=True, exist_ok=True)

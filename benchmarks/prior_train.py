@@ -144,6 +144,8 @@ def run(args) -> dict:
             "hidden_dims": list(ph),
             "learning_rate": dcfg.learning_rate,
             "beta": {"min": dcfg.kl_coef_min, "max": dcfg.kl_coef_max, "warm_up_iterations": dcfg.kl_anneal_iterations},
+            "action_loss": dcfg.action_loss,
+            "max_grad_norm": dcfg.max_grad_norm,
             "iterations": last["iteration"] + 1,
             "samples": last["samples"],
             "wall_s": last["wall_s"],
@@ -203,7 +205,8 @@ E_mpjpe {_f(ev.get('e_mpjpe_all'))} mm, E_acc {_f(ev.get('e_acc_all'))} mm/frame
 
 ## PULSE-X (distillation)
 {di['worlds']} worlds, horizon {di['horizon']}, latent {di['latent_dim']}, MLPs {di['hidden_dims']}, lr {di['learning_rate']},
-β {di['beta']['min']} → {di['beta']['max']} over {di['beta']['warm_up_iterations']} iterations.
+β {di['beta']['min']} → {di['beta']['max']} over {di['beta']['warm_up_iterations']} iterations,
+action loss "{di.get('action_loss', 'mse')}" (`DistillCfg.action_loss`), gradient clip {di.get('max_grad_norm', 50.0)}.
 {di['iterations']} iterations, {di['samples']} samples in {di['wall_s'] / 60:.1f} min.
 Final loss {_f(di['final_loss'], 4)} (action MSE {_f(di['final_action_mse'], 4)}, KL {_f(di['final_kl'], 3)});
 student rollout E_mpjpe {_f(di['final_rollout_e_mpjpe_mm'])} mm. DAgger memory: the last {di['aggregate_iterations']} iterations.

@@ -20,6 +20,7 @@ from omnigrasp.motion_prior import (
     ImitationTrainCfg,
     PulseXCfg,
     RunningNorm,
+    action_fit,
     default_prior_path,
     gaussian_kl,
     latent_action_decoder,
@@ -61,6 +62,14 @@ def test_kl_weight_warm_up():
     assert cfg.beta(0) == pytest.approx(1e-3)
     assert cfg.beta(500) == pytest.approx(5.5e-3)  # halfway: 0.001 + 0.5·0.009
     assert cfg.beta(5000) == pytest.approx(1e-2)
+
+
+def test_action_fit_by_hand():
+    err = torch.tensor([[3.0, 4.0], [0.0, 1.0]])
+    assert float(action_fit(err, "norm")) == pytest.approx(3.0)  # (5 + 1) / 2
+    assert float(action_fit(err, "mse")) == pytest.approx(6.5)  # (9 + 16 + 0 + 1) / 4
+    with pytest.raises(ValueError, match="action_loss"):
+        DistillCfg(action_loss="l1")
 
 
 def test_latent_decoder_by_hand(tmp_path):

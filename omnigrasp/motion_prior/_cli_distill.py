@@ -44,6 +44,7 @@ def _run(args) -> int:
         kl_coef_min=args.kl_min,
         kl_coef_max=args.kl_max,
         kl_anneal_iterations=args.kl_anneal,
+        action_loss=args.action_loss,
         max_iterations=args.max_iterations,
         save_interval=args.save_interval,
         run_dir=args.run_dir,
@@ -81,6 +82,8 @@ def register(tasks) -> None:
     p.add_argument("--kl-min", type=float, default=1.0e-3, help="KL weight β at the start of the warm-up")
     p.add_argument("--kl-max", type=float, default=1.0e-2, help="KL weight β after the warm-up")
     p.add_argument("--kl-anneal", type=int, default=1000, help="iterations of the linear β warm-up")
+    p.add_argument("--action-loss", default="norm", choices=["norm", "mse"],
+                   help="reduction of the action error over the hinges: its norm (PULSE's code) or mean square")
     p.add_argument("--substeps", type=int, default=None,
                    help="integrator substeps per 1/60 s sim step (default: SceneCfg.substeps)")
     p.add_argument("--save-interval", type=int, default=50, help="iterations between checkpoints")

@@ -4,13 +4,15 @@ Each iteration rolls out the student (encoder → z ~ q → decoder) in the imit
 ``num_steps_per_env`` steps, labels every visited state with the teacher's deterministic action, then
 minimises over minibatches of whole world rollouts
 
-    L = mean ((D(s_p, z) − a_teacher) / σ_a)²  +  β · mean KL(q(z | s_p, s_g) ‖ p(z | s_p))  +  c · mean ‖μ_q,t − μ_q,t−1‖² / 48
+    L = mean ‖(D(s_p, z) − a_teacher) / σ_a‖  +  β · mean KL(q(z | s_p, s_g) ‖ p(z | s_p))  +  c · mean ‖μ_q,t − μ_q,t−1‖² / 48
 
 with z = μ_q + σ_q·ε drawn by reparameterisation and σ_a the running std (+ 0.01) of the teacher's action per
-hinge (``normalize_action_error``; the records' ``action_mse`` is the plain, unscaled error). β follows a KL warm-up, linearly from
-``kl_coef_min`` (0.001) to ``kl_coef_max`` (0.01) over ``kl_anneal_iterations`` and constant after (the
-PULSE family's ``kld_coefficient_min`` / ``_max``); the last term (c = 0.005, the PULSE family's AR(1)
-coefficient) keeps consecutive latent means of one episode close. Adam at lr 5e-4 (paper).
+hinge (``normalize_action_error``; the records' ``action_mse`` is the plain, unscaled error). The first term is
+the norm of the error vector, as in the PULSE reference code (``action_loss``; "mse" takes the mean of squares
+instead). β follows a KL warm-up, linearly from ``kl_coef_min`` (0.001) to ``kl_coef_max`` (0.01) over
+``kl_anneal_iterations`` and constant after. These are the PULSE family's ``kld_coefficient_min`` / ``_max``,
+but its reference code anneals the other way, from 0.01 down to 0.001. The last term (c = 0.005, the PULSE
+family's AR(1) coefficient) keeps consecutive latent means of one episode close. Adam at lr 5e-4 (paper).
 
 The run directory holds ``config.yaml``, ``distill.jsonl`` (one record per iteration), TensorBoard logs,
 ``model_<it>.pt`` checkpoints (full model + optimiser, atomic) and ``prior.pt``, the self-contained
@@ -36,6 +38,14 @@ from ._imitation import load_imitation_policy
 from ._pulse import PulseX, PulseXCfg, gaussian_kl
 
 _CKPT_FORMAT = "omnigrasp.pulsex_distill"
+ACTION_LOSSES = ("norm", "mse")
+"""The reductions of :attr:`DistillCfg.action_loss`."""
+
+
+def action_fit(err: torch.Tensor, kind: str = "norm") -> torch.Tensor:
+    """The reconstruction term of a batch of action errors [B, A]: mean over B of ‖e‖₂ ("norm") or mean of
+    e² over B and A ("mse")."""
+    return err.norm(dim=-1).mean() if kind == "norm" else err.square().mean()
 
 
 @dataclass(kw_only=True)
@@ -70,6 +80,12 @@ class DistillCfg:
     the loss jump about 4× for an iteration or two in two 10-minute CPU runs (and 700× once in the shipped prior's
     run, whose norms were not logged); a clip of 5 showed no spike in 48 iterations (benchmarks/RESULTS.md,
     "Distillation loss spikes")."""
+    action_loss: str = "norm"
+    """How a sample's action error is reduced over the hinges (see :func:`action_fit`): "norm", the Euclidean
+    norm of the error vector (the PULSE reference code's loss); "mse", the mean of squares. Against β·KL, "mse"
+    weighs the reconstruction about 2·‖e‖/153 as much as "norm" does (‖e‖ ≈ 2–4.5 here, so 17–36× less), and
+    with it the latent collapsed onto the prior (KL 0.2 nats, an encoder that adds nothing); "norm" kept
+    19 nats and cut the error 4× in the same 10 CPU minutes (benchmarks/RESULTS.md, "The action loss")."""
     normalize_action_error: bool = True
     """Measure the action error in units of the teacher's per-hinge action spread (running std + ε): the
     normalised PD actions are small (a few hundredths), and in raw units β·KL would outweigh the
@@ -88,6 +104,10 @@ class DistillCfg:
     """A checkpoint to continue from, or "auto": the latest in ``run_dir``."""
     seed: int = 0
     """Seed of torch (weights, latent draws)."""
+
+    def __post_init__(self):
+        if self.action_loss not in ACTION_LOSSES:
+            raise ValueError(f"DistillCfg.action_loss = {self.action_loss!r}; use one of {ACTION_LOSSES}")
 
     def beta(self, iteration: int) -> float:
         """The KL weight of an iteration."""
@@ -291,7 +311,8 @@ def _update(model: PulseX, opt, cfg: DistillCfg, beta: float, obs, labels, cont)
     z = mu_q + torch.exp(ls_q) * torch.randn_like(mu_q)
     err = model.decode(s_n, z) - labels.reshape(horizon * m, -1)
     mse = err.square().mean()
-    fit = (err / (model.action_norm.std + model.action_norm.eps)).square().mean() if cfg.normalize_action_error else mse
+    scaled = err / (model.action_norm.std + model.action_norm.eps) if cfg.normalize_action_error else err
+    fit = action_fit(scaled, cfg.action_loss)
     kl = gaussian_kl(mu_q, ls_q, mu_p, ls_p).mean()
     mu_seq = mu_q.reshape(horizon, m, -1)
     pairs = cont[:-1].float()

@@ -105,7 +105,7 @@ def main(argv=None) -> dict:
     ap.add_argument("--clips", type=int, default=32)
     ap.add_argument("--hidden", default="512,512")
     ap.add_argument("--aggregate", type=int, default=1000)
-    ap.add_argument("--action-loss", default="mse", choices=["mse", "norm"], help="DistillCfg.action_loss")
+    ap.add_argument("--action-loss", default="norm", choices=["norm", "mse"], help="DistillCfg.action_loss")
     ap.add_argument("--max-grad-norm", type=float, default=5.0, help="gradient norm clip of the distillation")
     ap.add_argument("--device", default="cpu")
     ap.add_argument("--work", default="runs/prior_latent")

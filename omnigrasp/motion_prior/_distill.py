@@ -76,10 +76,11 @@ class DistillCfg:
     smooth_coef: float = 5.0e-3
     """Weight c of the latent smoothness term."""
     max_grad_norm: float = 5.0
-    """Gradient norm clip. Usual norms are about 1. With a clip of 50 (the PPO value), steps of norm 52–121 made
-    the loss jump about 4× for an iteration or two in two 10-minute CPU runs (and 700× once in the shipped prior's
-    run, whose norms were not logged); a clip of 5 showed no spike in 48 iterations (benchmarks/RESULTS.md,
-    "Distillation loss spikes")."""
+    """Gradient norm clip. With the mean-square action loss, usual norms were about 1, and with a clip of 50 (the
+    PPO value) steps of norm 52–121 made the loss jump about 4× for an iteration or two in two 10-minute CPU runs;
+    a clip of 5 showed no spike in 48 iterations (benchmarks/RESULTS.md, "Distillation loss spikes"). With the
+    norm loss (the default) usual norms are 15–20, so the clip binds on every step; under Adam that only evens
+    out the step sizes."""
     action_loss: str = "norm"
     """How a sample's action error is reduced over the hinges (see :func:`action_fit`): "norm", the Euclidean
     norm of the error vector (the PULSE reference code's loss); "mse", the mean of squares. Against β·KL, "mse"

@@ -30,6 +30,8 @@ from pathlib import Path
 
 import torch
 
+from omnigrasp.motion_prior import ACTION_LOSSES
+
 
 def _probe_states(env, teacher, rounds: int, steps: int):
     """Policy observations and teacher actions along teacher rollouts from ``rounds`` batches of clip starts."""
@@ -105,7 +107,7 @@ def main(argv=None) -> dict:
     ap.add_argument("--clips", type=int, default=32)
     ap.add_argument("--hidden", default="512,512")
     ap.add_argument("--aggregate", type=int, default=1000)
-    ap.add_argument("--action-loss", default="norm", choices=["norm", "mse"], help="DistillCfg.action_loss")
+    ap.add_argument("--action-loss", default="norm", choices=ACTION_LOSSES, help="DistillCfg.action_loss")
     ap.add_argument("--max-grad-norm", type=float, default=5.0, help="gradient norm clip of the distillation")
     ap.add_argument("--device", default="cpu")
     ap.add_argument("--work", default="runs/prior_latent")

@@ -24,7 +24,7 @@ from ._decoder import (
     latent_action_decoder,
     read_prior_file,
 )
-from ._pulse import PulseX, PulseXCfg, RunningNorm, gaussian_kl
+from ._pulse import ACTION_LOSSES, PulseX, PulseXCfg, RunningNorm, action_fit, gaussian_kl
 
 _LAZY = {
     "PHC_X_HIDDEN_DIMS": "._imitation",
@@ -36,7 +36,6 @@ _LAZY = {
     "train_imitation": "._imitation",
     "DistillCfg": "._distill",
     "DistillResult": "._distill",
-    "action_fit": "._distill",
     "load_pulsex": "._distill",
     "pulsex_policy": "._distill",
     "train_distillation": "._distill",
@@ -59,6 +58,7 @@ def __getattr__(name: str):
 
 
 __all__ = [
+    "ACTION_LOSSES",
     "PHC_X_HIDDEN_DIMS",
     "PRIOR_FORMAT",
     "PRIOR_VERSION",

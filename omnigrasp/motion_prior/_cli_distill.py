@@ -6,6 +6,7 @@ import shutil
 from pathlib import Path
 
 from ._cli_imitate import _dims
+from ._pulse import ACTION_LOSSES
 
 
 def _run(args) -> int:
@@ -82,7 +83,7 @@ def register(tasks) -> None:
     p.add_argument("--kl-min", type=float, default=1.0e-3, help="KL weight β at the start of the warm-up")
     p.add_argument("--kl-max", type=float, default=1.0e-2, help="KL weight β after the warm-up")
     p.add_argument("--kl-anneal", type=int, default=1000, help="iterations of the linear β warm-up")
-    p.add_argument("--action-loss", default="norm", choices=["norm", "mse"],
+    p.add_argument("--action-loss", default="norm", choices=ACTION_LOSSES,
                    help="reduction of the action error over the hinges: its norm (PULSE's code) or mean square")
     p.add_argument("--substeps", type=int, default=None,
                    help="integrator substeps per 1/60 s sim step (default: SceneCfg.substeps)")

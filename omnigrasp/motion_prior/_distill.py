@@ -35,17 +35,9 @@ import yaml
 from ..rl.imitation_env import ImitationEnv, ImitationEnvCfg
 from ..rl.train import prepare_run_dir, to_yaml_dict
 from ._imitation import load_imitation_policy
-from ._pulse import PulseX, PulseXCfg, gaussian_kl
+from ._pulse import ACTION_LOSSES, PulseX, PulseXCfg, action_fit, gaussian_kl
 
 _CKPT_FORMAT = "omnigrasp.pulsex_distill"
-ACTION_LOSSES = ("norm", "mse")
-"""The reductions of :attr:`DistillCfg.action_loss`."""
-
-
-def action_fit(err: torch.Tensor, kind: str = "norm") -> torch.Tensor:
-    """The reconstruction term of a batch of action errors [B, A]: mean over B of ‖e‖₂ ("norm") or mean of
-    e² over B and A ("mse")."""
-    return err.norm(dim=-1).mean() if kind == "norm" else err.square().mean()
 
 
 @dataclass(kw_only=True)

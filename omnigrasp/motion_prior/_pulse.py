@@ -79,6 +79,16 @@ class RunningNorm(nn.Module):
         return ((x - self.mean) / (self.std + self.eps)).clamp(-self.clip, self.clip)
 
 
+ACTION_LOSSES = ("norm", "mse")
+"""The reductions of the distillation's action error (``DistillCfg.action_loss``)."""
+
+
+def action_fit(err: torch.Tensor, kind: str = "norm") -> torch.Tensor:
+    """The reconstruction term of a batch of action errors [B, A]: mean over B of ‖e‖₂ ("norm") or mean of
+    e² over B and A ("mse")."""
+    return err.norm(dim=-1).mean() if kind == "norm" else err.square().mean()
+
+
 def gaussian_kl(mu_q: torch.Tensor, log_std_q: torch.Tensor, mu_p: torch.Tensor, log_std_p: torch.Tensor) -> torch.Tensor:
     """KL(N(μ_q, σ_q) ‖ N(μ_p, σ_p)) of diagonal Gaussians, summed over the last axis [...]."""
     var_q = torch.exp(2.0 * log_std_q)

@@ -64,7 +64,10 @@ class DistillCfg:
     kl_coef_max: float = 1.0e-2
     """β after the warm-up."""
     kl_anneal_iterations: int = 1000
-    """Iterations of the linear warm-up of β."""
+    """Iterations of the linear warm-up of β. This goes the other way from PULSE's reference code, which holds β at
+    0.01 for 2,500 epochs and then lowers it linearly to 0.001 by epoch 5,000. Passing ``kl_coef_min=0.01,
+    kl_coef_max=0.001`` gives a falling ramp of that kind, starting at iteration 0. A run shorter than the warm-up
+    keeps β below 0.01, where the reference would still hold 0.01."""
     smooth_coef: float = 5.0e-3
     """Weight c of the latent smoothness term."""
     max_grad_norm: float = 5.0

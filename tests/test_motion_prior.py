@@ -70,6 +70,8 @@ def test_action_fit_by_hand():
     assert float(action_fit(err, "mse")) == pytest.approx(6.5)  # (9 + 16 + 0 + 1) / 4
     with pytest.raises(ValueError, match="action_loss"):
         DistillCfg(action_loss="l1")
+    with pytest.raises(ValueError, match="'l1'"):
+        action_fit(err, "l1")
 
 
 def test_latent_decoder_by_hand(tmp_path):

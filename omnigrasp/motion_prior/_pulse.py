@@ -86,7 +86,11 @@ ACTION_LOSSES = ("norm", "mse")
 def action_fit(err: torch.Tensor, kind: str = "norm") -> torch.Tensor:
     """The reconstruction term of a batch of action errors [B, A]: mean over B of ‖e‖₂ ("norm") or mean of
     e² over B and A ("mse")."""
-    return err.norm(dim=-1).mean() if kind == "norm" else err.square().mean()
+    if kind == "norm":
+        return err.norm(dim=-1).mean()
+    if kind == "mse":
+        return err.square().mean()
+    raise ValueError(f"action_fit kind = {kind!r}; use one of {ACTION_LOSSES}")
 
 
 def gaussian_kl(mu_q: torch.Tensor, log_std_q: torch.Tensor, mu_p: torch.Tensor, log_std_p: torch.Tensor) -> torch.Tensor:

@@ -4,7 +4,8 @@ the physics-only step of the same scene, and end-to-end PPO training samples/s.
     python -m benchmarks.env --envs 1024 4096 8192 --steps 100 --device cuda:0 [--train-envs 4096] [--out FILE]
 
 Every figure is checked before it is reported: observations finite, the worlds moved, and on CUDA the env
-step is run once under ``torch.cuda.set_sync_debug_mode("error")`` to prove it has no host sync.
+step is run once under ``torch.cuda.set_sync_debug_mode("warn")`` to prove it has no host sync (or to name the
+source lines that synchronise; ``tests/host_sync.py`` finds the same calls on CPU).
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from __future__ import annotations
 import argparse
 import json
 import time
+import warnings
 
 import torch
 import warp as wp
@@ -21,6 +23,20 @@ from omnigrasp.sim import SceneCfg
 
 def _sync(env) -> None:
     wp.synchronize_device(env.scene.device)
+
+
+def _host_syncs(step) -> str | None:
+    """Run ``step`` once under torch's CUDA sync check; None if it never synchronised, else where it did
+    (the source lines of the synchronising calls, from the check's warnings)."""
+    torch.cuda.set_sync_debug_mode("warn")
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            step()
+    finally:
+        torch.cuda.set_sync_debug_mode(0)
+    where = sorted({f"{w.filename}:{w.lineno}" for w in caught if "synchronizing CUDA operation" in str(w.message)})
+    return f"host sync in env.step at {', '.join(where)}" if where else None
 
 
 def _objects(max_objects: int, device: str = "cpu"):
@@ -41,14 +57,8 @@ def bench_env(num_envs: int, steps: int, device: str, objects, scene: SceneCfg |
         env.step(actions.normal_(0.0, 0.36, generator=gen))
     no_sync = None
     if env.device.type == "cuda":
-        torch.cuda.set_sync_debug_mode("error")
-        try:
-            env.step(actions.normal_(0.0, 0.36, generator=gen))
-            no_sync = True
-        except RuntimeError as err:
-            no_sync = f"host sync in env.step: {err}"
-        finally:
-            torch.cuda.set_sync_debug_mode(0)
+        syncs = _host_syncs(lambda: env.step(actions.normal_(0.0, 0.36, generator=gen)))
+        no_sync = True if syncs is None else syncs
     _sync(env)
     start_root = env.scene.body_pos[:, 0].clone()
     t1 = time.perf_counter()

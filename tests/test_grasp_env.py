@@ -1,10 +1,12 @@
 """The grasp env: observation layout and heading invariance, the rsl-rl contract, training and resume."""
 
+import dataclasses
 import math
 
 import pytest
 import torch
 import warp as wp
+from host_sync import HostSyncDetector
 
 from omnigrasp.objects._asset import box_asset
 from omnigrasp.rl.grasp_env import GraspEnv, GraspEnvCfg, PDActionMap
@@ -114,6 +116,43 @@ def test_env_contract(env):
     assert not env.table_present.any()
     env.step(torch.zeros(4, 153))  # the simulated table pose follows on the next physics step
     assert (env.scene.body_q[:, env.scene.table_body, 2] < -1.0).all()  # parked below the ground
+
+
+def test_host_sync_detector_catches_syncs_and_passes_device_work():
+    x = torch.arange(6.0).reshape(2, 3)
+    with HostSyncDetector(package="tests") as sync:
+        x[:, 1] = 2.0  # a Python scalar travels as a kernel argument
+        wp.to_torch(wp.zeros(3, dtype=float, device="cpu"))  # a zero-copy view
+        torch.where(x > 1.0, x, torch.zeros_like(x)).sum(dim=0)
+    assert not sync.hits, sync.report()
+    with HostSyncDetector(package="tests") as sync:
+        x.sum().item()
+        x[x > 1.0]
+        x[:, [0, 2]]
+    ops = [op for op, _ in sync.hits]
+    assert ops[0] == "aten._local_scalar_dense.default"
+    assert "aten.index.Tensor" in ops and "aten.lift_fresh.default" in ops
+    assert all("test_grasp_env.py" in where for _, where in sync.hits)
+
+
+def test_env_step_has_no_host_sync(env):
+    """Every step kind (plain, logging, table removal, episode end with resets, the power term) does device
+    work only: on CUDA a read-back or an upload in env.step would stall the GPU pipeline every step."""
+    reward = env.cfg.reward
+    env.cfg.reward = dataclasses.replace(reward, power_coef=0.0005)
+    env.step(torch.zeros(4, 153))
+    try:
+        with HostSyncDetector() as sync:
+            for _ in range(4):  # log_interval 4: one step writes the metrics window
+                env.step(torch.zeros(4, 153))
+            env.episode_length_buf = torch.full((4,), 44)  # the table leaves at 1.5 s
+            env.step(torch.zeros(4, 153))
+            env.episode_length_buf = torch.full((4,), env.max_episode_length - 1)
+            _, _, done, _ = env.step(torch.zeros(4, 153))
+    finally:
+        env.cfg.reward = reward
+    assert done.all()  # the last step ended every episode and reset every world
+    assert not sync.hits, sync.report()
 
 
 def test_train_two_iterations_checkpoint_and_resume(env, tmp_path):

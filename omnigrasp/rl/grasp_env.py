@@ -153,6 +153,9 @@ class GraspEnv(VecEnvBase):
         self._rest_height = torch.tensor([o.rest_height for o in self.objects], device=dev)[self.world_object]
         self._hand_of_slot = torch.tensor([0] * 15 + [1] * 15 + [0, 1], device=dev)
         """Which hand (0 left, 1 right) each of the 32 hand slots belongs to."""
+        kp, kd = self.spec.dof_gains()
+        self._kp = torch.tensor(kp, dtype=torch.float32, device=dev)
+        self._kd = torch.tensor(kd, dtype=torch.float32, device=dev)
         if pregrasps is None:
             # synthesised, lift-validated pre-grasps from the cache (omnigrasp objects pregrasp SET) where they
             # exist, the geometric palm-above-top generator elsewhere
@@ -219,7 +222,7 @@ class GraspEnv(VecEnvBase):
         obj_pos, obj_rot = scene.object_pose[:, :3], scene.object_pose[:, 3:]
         torques = joint_vel = None
         if self.cfg.reward.power_coef != 0.0:
-            kp, kd = self._gains()
+            kp, kd = self._kp, self._kd
             joint_vel = scene.joint_qd
             torques = kp * (scene.pd_targets - scene.joint_q) - kd * joint_vel
         reward = grasp_reward(
@@ -342,22 +345,15 @@ class GraspEnv(VecEnvBase):
 
     def _pregrasp_used(self) -> torch.Tensor:
         """Hand slots the current pre-grasps use [N, 32]: the grasp's hands, and only bodies near the object."""
-        hand_of_slot = [0] * 15 + [1] * 15 + [0, 1]
-        by_hand = self.pregrasp_hands[:, hand_of_slot]
+        by_hand = self.pregrasp_hands[:, self._hand_of_slot]
         near = pregrasp_used_mask(
             self.pregrasp_pos,
             self._start_object_pose[:, :3],
             radius=self.cfg.reward.close_distance,
-            hand_of_body=hand_of_slot,
+            hand_of_body=self._hand_of_slot,
         )
         return by_hand & near
 
-    def _gains(self) -> tuple[torch.Tensor, torch.Tensor]:
-        kp, kd = self.spec.dof_gains()
-        return (
-            torch.tensor(kp, dtype=torch.float32, device=self.device),
-            torch.tensor(kd, dtype=torch.float32, device=self.device),
-        )
 
     def _slot_index(self, body: int) -> int:
         return hand_slot_bodies(self.spec).index(body)

@@ -209,7 +209,7 @@ def pregrasp_used_mask(
     ref_obj_pos: torch.Tensor,
     *,
     radius: float = 0.2,
-    hand_of_body: Sequence[int] | None = None,
+    hand_of_body: Sequence[int] | torch.Tensor | None = None,
 ) -> torch.Tensor:
     """The paper's indicator 1{‖p̂_pre − p̂_obj‖ ≤ radius}: which pre-grasp hand bodies the grasp uses.
 
@@ -218,7 +218,8 @@ def pregrasp_used_mask(
         ref_obj_pos: [K, 3] the object's reference position the pre-grasp belongs to.
         radius: [m].
         hand_of_body: None: decide per body (ref impl). A hand index per body (e.g. 0 left, 1 right):
-            every body of a hand is used when any of that hand's bodies is within ``radius``.
+            every body of a hand is used when any of that hand's bodies is within ``radius``. Pass a long
+            tensor on the device in a step loop: a list is uploaded on every call (a host sync on CUDA).
 
     Returns:
         [K, H] bool.
@@ -226,14 +227,17 @@ def pregrasp_used_mask(
     close = (pregrasp_pos - ref_obj_pos.unsqueeze(1)).norm(dim=-1) <= radius
     if hand_of_body is None:
         return close
-    groups = list(hand_of_body)
-    if len(groups) != pregrasp_pos.shape[1]:
-        raise ValueError(
-            f"hand_of_body has {len(groups)} entries, expected one per hand body ({pregrasp_pos.shape[1]})"
-        )
-    index = torch.tensor(groups, dtype=torch.long, device=close.device)
-    num_hands = max(groups) + 1
-    per_hand = torch.zeros((close.shape[0], num_hands), dtype=torch.float32, device=close.device)
+    h = pregrasp_pos.shape[1]
+    if isinstance(hand_of_body, torch.Tensor):
+        index = hand_of_body.to(device=close.device, dtype=torch.long)  # values are not read back to be checked
+    else:
+        groups = list(hand_of_body)
+        if any(not 0 <= g < h for g in groups):
+            raise ValueError(f"hand_of_body holds hand indices outside [0, {h}): {groups}")
+        index = torch.tensor(groups, dtype=torch.long, device=close.device)
+    if index.shape != (h,):
+        raise ValueError(f"hand_of_body has {index.numel()} entries, expected one per hand body ({h})")
+    per_hand = torch.zeros((close.shape[0], h), dtype=torch.float32, device=close.device)
     per_hand.scatter_reduce_(1, index.expand_as(close), close.float(), reduce="amax")
     return per_hand.gather(1, index.expand_as(close)) > 0.5
 

@@ -21,6 +21,7 @@ from omnigrasp.motion_prior import (
     PulseXCfg,
     RunningNorm,
     action_fit,
+    dagger_memory_iterations,
     default_prior_path,
     gaussian_kl,
     latent_action_decoder,
@@ -62,6 +63,13 @@ def test_kl_weight_warm_up():
     assert cfg.beta(0) == pytest.approx(1e-3)
     assert cfg.beta(500) == pytest.approx(5.5e-3)  # halfway: 0.001 + 0.5·0.009
     assert cfg.beta(5000) == pytest.approx(1e-2)
+
+
+def test_dagger_memory_is_bounded_in_samples():
+    cfg = DistillCfg(num_steps_per_env=16, aggregate_iterations=1000)  # 2**20 samples by default
+    assert dagger_memory_iterations(cfg, 8) == 1000  # 128 samples per iteration: the iteration count binds
+    assert dagger_memory_iterations(cfg, 4096) == 16  # 65,536 per iteration: 16 fill 2**20
+    assert dagger_memory_iterations(DistillCfg(num_steps_per_env=16, aggregate_max_samples=10), 4096) == 1
 
 
 def test_action_fit_by_hand():

@@ -57,6 +57,11 @@ class DistillCfg:
     aggregate_iterations: int = 1
     """DAgger's dataset aggregation: each update trains on the rollouts of the last this-many iterations
     (1: the newest only). Short runs with few worlds gain most from a long memory."""
+    aggregate_max_samples: int = 1 << 20
+    """...and on at most this many samples (whole iterations, at least the newest). The memory lives on the
+    device and every update passes over all of it, so at 4096 worlds an iteration count alone lets both grow
+    without bound (1,000 iterations × 65,536 samples of ~8.7 kB each). 2²⁰ keeps 16 iterations at 4096 worlds ×
+    16 steps, and all 1,000 at 8 worlds × 16 steps."""
     minibatch_size: int = 16384
     """Samples per minibatch (whole world rollouts are kept together)."""
     kl_coef_min: float = 1.0e-3
@@ -156,6 +161,12 @@ def pulsex_policy(model: PulseX):
     return policy
 
 
+def dagger_memory_iterations(cfg: DistillCfg, num_envs: int) -> int:
+    """How many iterations of rollouts the DAgger memory keeps: ``cfg.aggregate_iterations``, fewer where
+    they would hold more than ``cfg.aggregate_max_samples`` samples, never fewer than one."""
+    per_iteration = cfg.num_steps_per_env * num_envs
+    return max(1, min(cfg.aggregate_iterations, cfg.aggregate_max_samples // per_iteration))
+
 def train_distillation(
     cfg: DistillCfg,
     *,
@@ -200,7 +211,7 @@ def train_distillation(
     t_start = time.perf_counter()
     horizon, n = cfg.num_steps_per_env, env.num_envs
     worlds_per_mb = max(1, min(n, cfg.minibatch_size // horizon))
-    memory: collections.deque = collections.deque(maxlen=max(1, cfg.aggregate_iterations))
+    memory: collections.deque = collections.deque(maxlen=dagger_memory_iterations(cfg, n))
     log_file = (run_dir / "distill.jsonl").open("a")
     it = start - 1
     for it in range(start, start + cfg.max_iterations):

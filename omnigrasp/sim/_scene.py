@@ -79,9 +79,9 @@ class SceneCfg:
     at 120 Hz reset 3 non-finite worlds (|q̇| up to 2·10⁷ rad/s); at 240 Hz peak |q̇| 69–73 rad/s over 3 seeds,
     implicit at 120 Hz 57–93 over 2, neither with a reset or an overflow. The default is the pair that should be
     cheaper on the GPU: MuJoCo-Warp's implicit integrator zeroes dense [N, nbody, nv] derivative buffers and
-    factorises one world per thread, and was 6.3× slower than implicitfast at 120 Hz on the H100
-    (benchmarks/RESULTS.md; implicitfast at 240 Hz is not yet timed there); on CPU implicitfast at 240 Hz costs
-    ~1.3× implicit at 120 Hz."""
+    factorises one world per thread. At 4096 worlds on an H200 (benchmarks/RESULTS.md) implicitfast at 240 Hz
+    gives 38,078 policy-steps/s, implicit at 120 Hz 11,325, implicitfast at 120 Hz 74,827; on CPU implicitfast
+    at 240 Hz costs ~1.3× implicit at 120 Hz."""
     impratio: float = 1.0
     """Frictional-to-normal impedance ratio."""
     multiccd: bool = True
@@ -116,10 +116,10 @@ class SceneCfg:
     dense_mass_matrix: bool = False
     """Factorise the humanoid's mass matrix as one dense block (tile Cholesky) instead of MuJoCo-Warp's
     sparse LDL, which it uses for trees of more than 64 DoF. The sparse path launches one kernel per level
-    of the DoF tree (35 levels here) and was 56 % of the GPU step at 4096 worlds; both give the same
-    result to float precision (tested on CPU). Experimental: its one GPU try (H100, 4096 worlds, the first run
-    on a fresh machine, so every kernel was compiled first) printed no result within 6 minutes; whether the
-    159×159 tile kernel or the cold compilation took that time is not known yet."""
+    of the DoF tree (35 levels here, twice per implicitfast step) and was 58 % of the GPU step at 4096 worlds;
+    both give the same result to float precision (tested on CPU). Experimental: neither GPU try (4096 worlds;
+    an H100 with a cold kernel cache, then an H200 whose cache held every sparse-path kernel) printed a result
+    within 6 and 4 minutes, so the dense path's own compilation or run takes longer than that."""
 
     @property
     def steps_per_policy_step(self) -> int:

@@ -5,8 +5,9 @@ Python imports this file at start-up when its folder is on ``PYTHONPATH`` (see `
 also compiled by NVRTC for that CUDA architecture, into the same kernel cache: the ``.sm90.cubin`` file that
 the GPU machine would otherwise spend minutes building on its first launch. Copy the cache there (same Warp,
 Newton and MuJoCo-Warp versions) and those modules should load as ``(cached)``: the cubins' names match
-what a CUDA launch looks up (tests/test_gpu_prebuild.py), but a GPU run with them has not been measured yet
-(stage C of s3_all.sh counts what still compiles there).
+what a CUDA launch looks up (tests/test_gpu_prebuild.py). On an H200 on 2026-12-20 the archive's 89 modules
+loaded and 22 more compiled there (stage C of s3_all.sh counts them); the first 4096-world physics build took
+22 s against 184 s with a cold cache (benchmarks/RESULTS.md).
 
 Two things differ between a CPU and a CUDA launch, and this hook undoes both:
 - block size: a CPU launch resolves its block size to 1 while CUDA uses the requested one (256 when none

@@ -79,6 +79,12 @@ def test_pregrasp_used_mask():
     assert pregrasp_used_mask(pre, obj).tolist() == [[True, False, False]]
     # per hand: bodies 0, 1 are the left hand (one of them close → both used), body 2 the right hand
     assert pregrasp_used_mask(pre, obj, hand_of_body=[0, 0, 1]).tolist() == [[True, True, False]]
+    index = torch.tensor([0, 0, 1])  # the device-side form a step loop passes
+    assert pregrasp_used_mask(pre, obj, hand_of_body=index).tolist() == [[True, True, False]]
+    with pytest.raises(ValueError, match="expected one per hand body"):
+        pregrasp_used_mask(pre, obj, hand_of_body=torch.tensor([0, 1]))
+    with pytest.raises(ValueError, match="outside"):
+        pregrasp_used_mask(pre, obj, hand_of_body=[0, 0, 3])
     assert pregrasp_used_mask(pre, obj, radius=0.6).tolist() == [[True, True, True]]
 
 

@@ -167,6 +167,7 @@ def dagger_memory_iterations(cfg: DistillCfg, num_envs: int) -> int:
     per_iteration = cfg.num_steps_per_env * num_envs
     return max(1, min(cfg.aggregate_iterations, cfg.aggregate_max_samples // per_iteration))
 
+
 def train_distillation(
     cfg: DistillCfg,
     *,

@@ -1,6 +1,11 @@
 """Full grasp-env throughput (physics + contact sensing + obs/reward/metric kernels + resets), as a ratio to
 the physics-only step of the same scene, and end-to-end PPO training samples/s.
 
+The physics-only figure is taken twice: ``physics_steps_per_s`` from a loop of ``scene.simulate()`` after the
+env loop (on the state that loop left: fallen humanoids cost the solver more than standing ones), and
+``physics_in_env_steps_per_s`` from the env loop's own ``simulate()`` calls, timed on the device; its ratio
+``ratio_env_to_physics_same_states`` compares the same physics, so the rest of the env step is all it measures.
+
     python -m benchmarks.env --envs 1024 4096 8192 --steps 100 --device cuda:0 [--train-envs 4096] [--out FILE]
 
 Every figure is checked before it is reported: observations finite, the worlds moved, and on CUDA the env
@@ -39,6 +44,41 @@ def _host_syncs(step) -> str | None:
     return f"host sync in env.step at {', '.join(where)}" if where else None
 
 
+class _PhysicsTimer:
+    """Times every ``scene.simulate()`` made inside the ``with`` block, on the states the env step itself
+    reaches. On CUDA with Warp events on the scene's stream around each call (no host sync; read after the
+    loop), on CPU with the wall clock (Warp's CPU launches are synchronous)."""
+
+    def __init__(self, scene):
+        self.scene, self._events, self._cpu_s = scene, [], 0.0
+        self._cuda = wp.get_device(scene.device).is_cuda
+
+    def __enter__(self):
+        simulate = self._simulate = self.scene.simulate
+
+        def timed() -> None:
+            if self._cuda:
+                stream = wp.get_stream(self.scene.device)
+                start, end = (wp.Event(self.scene.device, enable_timing=True) for _ in range(2))
+                stream.record_event(start)
+                simulate()
+                stream.record_event(end)
+                self._events.append((start, end))
+            else:
+                t = time.perf_counter()
+                simulate()
+                self._cpu_s += time.perf_counter() - t
+
+        self.scene.simulate = timed
+        return self
+
+    def __exit__(self, *exc) -> None:
+        del self.scene.simulate  # the instance attribute shadowed the method
+
+    def seconds(self) -> float:
+        return self._cpu_s + sum(wp.get_event_elapsed_time(a, b) for a, b in self._events) / 1000.0
+
+
 def _objects(max_objects: int, device: str = "cpu"):
     from omnigrasp.objects import load_objects
 
@@ -62,9 +102,10 @@ def bench_env(num_envs: int, steps: int, device: str, objects, scene: SceneCfg |
     _sync(env)
     start_root = env.scene.body_pos[:, 0].clone()
     t1 = time.perf_counter()
-    for _ in range(steps):
-        obs, _, _, _ = env.step(actions.normal_(0.0, 0.36, generator=gen))
-    _sync(env)
+    with _PhysicsTimer(env.scene) as physics_in_env:
+        for _ in range(steps):
+            obs, _, _, _ = env.step(actions.normal_(0.0, 0.36, generator=gen))
+        _sync(env)
     env_s = time.perf_counter() - t1
     t2 = time.perf_counter()
     for _ in range(steps):
@@ -77,6 +118,7 @@ def bench_env(num_envs: int, steps: int, device: str, objects, scene: SceneCfg |
         raise RuntimeError(f"invalid workload: finite obs {finite}, root motion {moved}")
     env_sps = num_envs * steps / env_s
     phys_sps = num_envs * steps / physics_s
+    phys_in_env_sps = num_envs * steps / physics_in_env.seconds()
     health = env.scene.check_health()
     return {
         "num_envs": num_envs,
@@ -87,6 +129,8 @@ def bench_env(num_envs: int, steps: int, device: str, objects, scene: SceneCfg |
         "env_steps_per_s": env_sps,
         "physics_steps_per_s": phys_sps,
         "ratio_env_to_physics": env_sps / phys_sps,
+        "physics_in_env_steps_per_s": phys_in_env_sps,
+        "ratio_env_to_physics_same_states": env_sps / phys_in_env_sps,
         "no_host_sync_in_step": no_sync,
         "episodes_finished": int(env.episodes_finished),
         "nonfinite_resets": health["nonfinite_resets"],

@@ -5,7 +5,7 @@
 # metadata go into one archive that the device call unpacks into its Warp kernel cache (WARP_CACHE_PATH of
 # env.sh). Modules that only a CUDA run builds (other block sizes, GPU-only code paths, world-count
 # specialisations) still compile there. Same Warp/Newton/MuJoCo-Warp versions on both sides, or nothing matches.
-#   bash benchmarks/gpu/prebuild_kernels.sh            # writes .wkc/kernels.tar.xz (git-ignored), 22 min on 2 cores from an empty kernel cache
+#   bash benchmarks/gpu/prebuild_kernels.sh            # writes .wkc/kernels.tar.xz (git-ignored), ~35 min on 2 cores from an empty kernel cache
 set -euo pipefail
 ARCH=${ARCH:-90}
 OUT_TAR=${OUT_TAR:-.wkc/kernels.tar.xz}
@@ -17,6 +17,10 @@ run() {
 run python -m benchmarks.physics --envs 4 --steps 2 --device cpu
 run python -m benchmarks.physics --envs 4 --steps 2 --device cpu --integrator implicit --substeps 2
 run python -m benchmarks.physics --envs 4 --steps 2 --device cpu --integrator implicitfast --substeps 2
+# stage 6: the dense mass-matrix path's three 165-wide tile-Cholesky modules take 577 s to build for sm_90 here
+# (factorise 4.5 min, factorise-and-solve 4.8 min, solve 7 s; cubins of 5.9, 6.8 and 1.5 MB), longer than stage
+# 6's 240 s on the GPU machine
+run python -m benchmarks.physics --envs 4 --steps 2 --device cpu --dense-mass-matrix
 run python -m benchmarks.env --envs 16 --steps 2 --objects 16 --train-envs 16 --train-iterations 1 --device cpu
 run python benchmarks/objects_rest.py --device cpu --duration 0.02 --settle 0.01
 run python benchmarks/pregrasp_holds.py --device cpu --limit 12 --workers 2

@@ -18,6 +18,9 @@
 # lift test waits for FILE (run stage 4 beside the timed stages; stage T touches /tmp/timed.done).
 # e.g. STAGES=1253 MIN=3 bash benchmarks/gpu/s3_all.sh | tee $OUT/log.txt
 # The prior, then the ablation on it: STAGES=95 PMIN=4 MIN=4 PRIOR=$OUT/pulsex_gpu.pt bash benchmarks/gpu/s3_all.sh
+# One arm per call (each trains MIN/2 minutes, plus ~1 min of build and overshoot; a call may run 10):
+#   STAGES=5 MIN=14 MODES=latent PRIOR=benchmarks/results/h200_2026-12-20/prior/pulsex_gpu.pt bash benchmarks/gpu/s3_all.sh
+#   STAGES=5 MIN=14 MODES=joint bash benchmarks/gpu/s3_all.sh
 # One call of ~8 minutes for stages 1, 2, 3 and 4 (4's CPU synthesis beside the timed stages, its lift after them):
 #   rm -f /tmp/timed.done; { STAGES=4 WORKERS=12 LIFT_AFTER=/tmp/timed.done bash benchmarks/gpu/s3_all.sh > $OUT/log4.txt 2>&1 & }
 #   STAGES=12T3 bash benchmarks/gpu/s3_all.sh 2>&1 | tee $OUT/log.txt; wait
@@ -43,7 +46,7 @@ stage4() {
 }
 stage5() {
   python -m benchmarks.ablation_latent_vs_joint --device cuda:0 --envs 4096 --objects 8 --minutes "${MIN:-6}" \
-    ${PRIOR:+--prior $PRIOR} --out "$OUT/ablation" 2>&1 | grep -E '^\{|Error|error' | tail -8
+    --modes "${MODES:-latent,joint}" ${PRIOR:+--prior $PRIOR} --out "$OUT/ablation" 2>&1 | grep -E '^\{|Error|error' | tail -8
   rm -rf "$OUT/ablation/latent" "$OUT/ablation/joint"  # TensorBoard files: too many to bring back
 }
 stage6() { timeout 240 $P --envs 4096 --dense-mass-matrix 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics.jsonl"; }

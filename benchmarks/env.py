@@ -54,7 +54,7 @@ class _PhysicsTimer:
         self._cuda = wp.get_device(scene.device).is_cuda
 
     def __enter__(self):
-        simulate = self._simulate = self.scene.simulate
+        simulate = self.scene.simulate
 
         def timed() -> None:
             if self._cuda:

@@ -118,6 +118,14 @@ def test_env_contract(env):
     assert (env.scene.body_q[:, env.scene.table_body, 2] < -1.0).all()  # parked below the ground
 
 
+def test_reset_sets_the_pregrasp_slots_in_use(env):
+    """The reward reads the hand slots of each world's pre-grasp from a buffer that reset_worlds sets."""
+    env.pregrasp_used.zero_()
+    env.reset_worlds(torch.tensor([True, False, False, False]))
+    assert env.pregrasp_used.any(dim=1).all()  # every pre-grasp uses some hand slots
+    assert torch.equal(env.pregrasp_used, env._pregrasp_used())
+
+
 def test_host_sync_detector_catches_syncs_and_passes_device_work():
     x = torch.arange(6.0).reshape(2, 3)
     with HostSyncDetector(package="tests") as sync:

@@ -185,6 +185,8 @@ class GraspEnv(VecEnvBase):
         self.pregrasp_pos = torch.zeros(n, 32, 3, device=dev)
         self.pregrasp_rot = torch.zeros(n, 32, 4, device=dev)
         self.pregrasp_hands = torch.zeros(n, 2, dtype=torch.bool, device=dev)
+        self.pregrasp_used = torch.zeros(n, 32, dtype=torch.bool, device=dev)
+        """Hand slots the current pre-grasps use [N, 32] (set at reset: its inputs change only there)."""
         self._hand_pos_prev = torch.zeros(n, 32, 3, device=dev)
         self.table_present = torch.ones(n, dtype=torch.bool, device=dev)
         self._table_pose = torch.zeros(n, 7, device=dev)
@@ -218,7 +220,6 @@ class GraspEnv(VecEnvBase):
         ref = self.trajectories.current(self._frame)
         hand_pos = scene.body_pos[:, self._slot_bodies]
         hand_rot = scene.body_rot[:, self._slot_bodies]
-        used = self._pregrasp_used()
         obj_pos, obj_rot = scene.object_pose[:, :3], scene.object_pose[:, 3:]
         torques = joint_vel = None
         if self.cfg.reward.power_coef != 0.0:
@@ -232,7 +233,7 @@ class GraspEnv(VecEnvBase):
             hand_rot=hand_rot,
             pregrasp_pos=self.pregrasp_pos,
             pregrasp_rot=self.pregrasp_rot,
-            pregrasp_used=used,
+            pregrasp_used=self.pregrasp_used,
             obj_pos=obj_pos,
             obj_rot=obj_rot,
             obj_lin_vel=scene.object_vel[:, :3],
@@ -328,6 +329,7 @@ class GraspEnv(VecEnvBase):
         self.pregrasp_pos.copy_(torch.where(m[..., None], pos, self.pregrasp_pos))
         self.pregrasp_rot.copy_(torch.where(m[..., None], rot, self.pregrasp_rot))
         self.pregrasp_hands.copy_(torch.where(m, hands, self.pregrasp_hands))
+        self.pregrasp_used.copy_(self._pregrasp_used())  # unchanged in the worlds that keep their episode
         hand_pos = scene.body_pos[:, self._slot_bodies]
         self._hand_pos_prev.copy_(torch.where(m[..., None], hand_pos, self._hand_pos_prev))
         self._episode_length.masked_fill_(mask, 0)

@@ -87,11 +87,12 @@ def plot(results: list[dict], path: Path, title: str) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 3, figsize=(14, 3.8))
+    fig, axes = plt.subplots(1, 4, figsize=(18, 3.8))
     for ax, key, label in (
         (axes[0], "reward", "mean step reward"),
-        (axes[1], "succ_grasp", "Succ_grasp (finished episodes)"),
-        (axes[2], "succ_traj", "Succ_traj (finished episodes)"),
+        (axes[1], "contact_rate", "hand-object contact (fraction of steps)"),
+        (axes[2], "succ_grasp", "Succ_grasp (finished episodes)"),
+        (axes[3], "succ_traj", "Succ_traj (finished episodes)"),
     ):
         for res in results:
             pts = [(r["wall_s"] / 60, r[key]) for r in res["records"] if r.get(key) is not None]

@@ -60,6 +60,8 @@ def train_mode(mode: str, args, objects, curve_path: Path) -> dict:
             "iteration": kw["it"],
             "wall_s": time.perf_counter() - t0,
             "samples": (kw["it"] + 1) * args.envs * args.horizon,
+            "rollout_s": kw["collect_time"],  # rsl-rl's host-timed rollout and update of the iteration
+            "update_s": kw["learn_time"],
             **{name: extras_mean(ex, key) for name, key in KEYS.items()},
         })
 

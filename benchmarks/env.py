@@ -23,6 +23,7 @@ import warnings
 import torch
 import warp as wp
 
+from benchmarks.curve_log import on_ppo_iteration
 from omnigrasp.sim import SceneCfg
 
 
@@ -146,6 +147,8 @@ def bench_training(num_envs: int, iterations: int, device: str, objects, scene: 
     ppo = PPOCfg()
     runner = Runner(env, ppo.runner_dict(num_envs), log_dir=None, device=device)
     runner.learn(1)  # warm-up: allocations, cuBLAS/cuDNN handles
+    split = []  # rsl-rl's own host-timed rollout and update times of each iteration
+    on_ppo_iteration(runner, lambda kw: split.append((kw["collect_time"], kw["learn_time"])))
     torch.cuda.synchronize() if device.startswith("cuda") else None
     t = time.perf_counter()
     runner.learn(iterations)
@@ -159,6 +162,9 @@ def bench_training(num_envs: int, iterations: int, device: str, objects, scene: 
         "network": f"GRU {ppo.rnn_hidden_dim} + MLP {list(ppo.mlp_hidden_dims)}",
         "samples_per_s": samples / elapsed,
         "seconds_per_iteration": elapsed / iterations,
+        # host clocks without a device sync between the two: GPU work of the rollout may spill into the update
+        "rollout_s_per_iteration": sum(c for c, _ in split) / len(split),
+        "update_s_per_iteration": sum(u for _, u in split) / len(split),
     }
 
 

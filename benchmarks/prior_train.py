@@ -1,8 +1,12 @@
 """The whole motion-prior pipeline in one time budget: PHC-X imitation, its evaluation, PULSE-X distillation,
 and the export of a small self-contained prior with a record of how it was made.
 
-    python -m benchmarks.prior_train --device cpu --minutes 9 --out assets/priors/pulsex_small.pt
-    python -m benchmarks.prior_train --device cuda:0 --envs 4096 --minutes 25 --out assets/priors/pulsex_gpu.pt \
+    python -m benchmarks.prior_train --device cpu --minutes 9 --out /tmp/prior/pulsex_cpu.pt
+    # the shipped assets/priors/pulsex_small.pt (4 minutes on an H200; its record is pulsex_small.md):
+    python -m benchmarks.prior_train --device cuda:0 --envs 4096 --clips 200 --minutes 4 --bc-iterations 10 \
+        --out assets/priors/pulsex_small.pt --label "GPU prior: 4 minutes on one NVIDIA H200"
+    # paper-size networks:
+    python -m benchmarks.prior_train --device cuda:0 --envs 4096 --minutes 20 --out /tmp/prior/pulsex_big.pt \
         --clips 400 --imitation-hidden 2048,1536,1024,1024,512,512 --pulse-hidden 3096,2048,1024
 
 Writes OUT (the prior: decoder + prior + proprioception normaliser, ``omnigrasp.pulsex_prior`` format),

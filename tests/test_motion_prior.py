@@ -230,8 +230,9 @@ def test_shipped_prior():
     dec = latent_action_decoder()  # None: the shipped prior
     assert (dec.latent_dim, dec.proprio_dim, dec.action_dim) == (48, 778, 153)
     rec = dec.training_record
-    assert rec["label"].startswith("CPU-budget prior") and rec["distillation"]["iterations"] > 0
-    assert path.with_suffix(".md").is_file() and path.with_suffix(".json").is_file()
+    assert rec["label"].startswith("GPU prior") and rec["distillation"]["iterations"] > 0
+    assert path.with_suffix(".md").is_file()
+    assert json.loads(path.with_suffix(".json").read_text())["created"] == rec["created"]  # the record of this file
     out = dec(torch.zeros(2, 778), torch.zeros(2, 48))
     assert out.shape == (2, 153) and torch.isfinite(out).all()
 

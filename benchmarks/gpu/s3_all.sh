@@ -19,7 +19,7 @@
 # e.g. STAGES=1253 MIN=3 bash benchmarks/gpu/s3_all.sh | tee $OUT/log.txt
 # The prior, then the ablation on it: STAGES=95 PMIN=4 MIN=4 PRIOR=$OUT/pulsex_gpu.pt bash benchmarks/gpu/s3_all.sh
 # One arm per call (each trains MIN/2 minutes, plus ~1 min of build and overshoot; a call may run 10):
-#   STAGES=5 MIN=14 MODES=latent PRIOR=benchmarks/results/h200_2026-12-20/prior/pulsex_gpu.pt bash benchmarks/gpu/s3_all.sh
+#   STAGES=5 MIN=14 MODES=latent bash benchmarks/gpu/s3_all.sh
 #   STAGES=5 MIN=14 MODES=joint bash benchmarks/gpu/s3_all.sh
 # One call of ~8 minutes for stages 1, 2, 3 and 4 (4's CPU synthesis beside the timed stages, its lift after them):
 #   rm -f /tmp/timed.done; { STAGES=4 WORKERS=12 LIFT_AFTER=/tmp/timed.done bash benchmarks/gpu/s3_all.sh > $OUT/log4.txt 2>&1 & }

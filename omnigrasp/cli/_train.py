@@ -75,7 +75,7 @@ def register(sub) -> None:
                    help="latent (default): the motion prior's 48-d space, the paper's method; joint: PPO on the 153 PD "
                         "targets (the paper's PPO baseline)")
     g.add_argument("--prior", metavar="FILE", default=None,
-                   help="motion prior file for --action latent (default: the shipped assets/priors/pulsex_small.pt, a CPU-budget prior)")
+                   help="motion prior file for --action latent (default: the shipped assets/priors/pulsex_small.pt, a 4-minute GPU prior)")
     g.add_argument("--envs", type=int, default=4096, help="parallel worlds")
     g.add_argument("--device", default="cuda:0", help='"cuda:0" or "cpu"')
     g.add_argument("--objects", default="procedural", help="object set (omnigrasp objects list)")

@@ -56,7 +56,7 @@ class MLP(nn.Module):
 
 
 def default_prior_path() -> Path:
-    """The prior shipped with the package: ``assets/priors/pulsex_small.pt`` (a CPU-budget prior; see its
+    """The prior shipped with the package: ``assets/priors/pulsex_small.pt`` (a 4-minute GPU prior; see its
     ``pulsex_small.md`` record)."""
     return assets_dir() / "priors" / "pulsex_small.pt"
 

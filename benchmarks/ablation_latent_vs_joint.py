@@ -7,7 +7,12 @@ frozen decoder + prior) against PPO straight on the 153 PD targets, same objects
 
 Each mode gets ``--minutes / 2`` of training time (env construction not counted). Writes, flushed as it goes,
 DIR/curves.jsonl (one record per iteration: mode, wall time, samples, mean step reward, Succ_grasp, Succ_traj,
-contact rate), DIR/curves.png and DIR/summary.json (last values per mode).
+contact rate, rsl-rl's rollout and update times), DIR/curves.png (every mode in the file), DIR/summary.json (last
+values of the modes of this run) and DIR/<mode>/model_last.pt.
+
+A mode run again starts afresh and replaces its records; the other modes' records stay, so the arms can run in
+separate processes (one per device call). ``--resume`` continues each mode from its ``model_last.pt`` instead,
+for another ``--minutes / 2``, its wall clock and iterations carried on: a longer arm over several calls.
 """
 
 from __future__ import annotations
@@ -48,17 +53,26 @@ def train_mode(mode: str, args, objects, curve_path: Path) -> dict:
         ppo = PPOCfg(num_steps_per_env=args.horizon, save_interval=10**9, logger="jsonl", mlp_hidden_dims=(256, 128, 64),
                      rnn_hidden_dim=128)
     torch.manual_seed(args.seed)
+    checkpoint = Path(args.out) / mode / "model_last.pt"
+    earlier = [r for r in read_records(curve_path) if r["mode"] == mode]
+    if not args.resume:  # a fresh arm replaces this mode's earlier records
+        write_records(curve_path, [r for r in read_records(curve_path) if r["mode"] != mode])
+        earlier = []
     runner = Runner(env, ppo.runner_dict(args.envs), log_dir=str(Path(args.out) / mode), device=args.device)
+    if args.resume:
+        runner.load(str(checkpoint), map_location=args.device)
+        runner.current_learning_iteration += 1  # the checkpoint's iteration is done
     build_s = time.perf_counter() - t_build
     curve = Curve(curve_path, mode=mode)
     records = curve.records
+    wall0 = earlier[-1]["wall_s"] if earlier else 0.0
     t0 = time.perf_counter()
 
     def record(kw: dict) -> None:
         ex = runner.logger.ep_extras
         curve.add({
             "iteration": kw["it"],
-            "wall_s": time.perf_counter() - t0,
+            "wall_s": wall0 + time.perf_counter() - t0,
             "samples": (kw["it"] + 1) * args.envs * args.horizon,
             "rollout_s": kw["collect_time"],  # rsl-rl's host-timed rollout and update of the iteration
             "update_s": kw["learn_time"],
@@ -70,17 +84,44 @@ def train_mode(mode: str, args, objects, curve_path: Path) -> dict:
     while not records or time.perf_counter() - t0 < budget:
         runner.learn(args.chunk)
         runner.current_learning_iteration += 1  # learn() leaves it at its last, finished iteration
+        for end_of_chunk in checkpoint.parent.glob("model_[0-9]*.pt"):  # learn() saves one per call: keep none
+            end_of_chunk.unlink()
+    runner.current_learning_iteration -= 1  # saved as its last finished iteration, as rsl-rl's own checkpoints
+    runner.save(str(checkpoint))
+    every = earlier + records
     return {
         "mode": mode,
         "num_actions": env.num_actions,
         "build_s": build_s,
         "train_s": time.perf_counter() - t0,
-        "iterations": len(records),
-        "samples": len(records) * args.envs * args.horizon,
+        "resumed_from_iteration": earlier[-1]["iteration"] if earlier else None,
+        "iterations": len(every),
+        "samples": len(every) * args.envs * args.horizon,
+        "wall_s": every[-1]["wall_s"] if every else 0.0,
         "prior": str(args.prior or "shipped default") if mode == "latent" else None,
-        "last": records[-1] if records else None,
-        "records": records,
+        "last": every[-1] if every else None,
+        "records": every,
     }
+
+
+def all_modes(curve_path: Path, results: list[dict]) -> list[dict]:
+    """Every mode of the curves file as plot input (this run's results, then modes of earlier runs)."""
+    ran = {r["mode"] for r in results}
+    rest: dict[str, list[dict]] = {}
+    for r in read_records(curve_path):
+        if r["mode"] not in ran:
+            rest.setdefault(r["mode"], []).append(r)
+    actions = {"latent": 48, "joint": 153}
+    return results + [{"mode": m, "num_actions": actions.get(m, "?"), "records": recs} for m, recs in rest.items()]
+
+
+def read_records(path: Path) -> list[dict]:
+    """The records of a curves file (none if it does not exist)."""
+    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()] if path.is_file() else []
+
+
+def write_records(path: Path, records: list[dict]) -> None:
+    path.write_text("".join(json.dumps(r) + "\n" for r in records))
 
 
 def plot(results: list[dict], path: Path, title: str) -> None:
@@ -124,6 +165,8 @@ def main() -> None:
     p.add_argument("--strict-overflow", action="store_true",
                    help="stop on a solver buffer overflow (default: warn; flailing early policies overflow njmax in a few worlds)")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--resume", action="store_true",
+                   help="continue each mode from DIR/<mode>/model_last.pt for another --minutes / 2")
     p.add_argument("--out", default="runs/ablation_latent_vs_joint")
     args = p.parse_args()
     wp.config.quiet = True
@@ -132,14 +175,16 @@ def main() -> None:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     curve_path = out / "curves.jsonl"
-    curve_path.unlink(missing_ok=True)
+    for mode in args.modes.split(","):
+        if args.resume and not (out / mode / "model_last.pt").is_file():
+            raise SystemExit(f"--resume: {out / mode / 'model_last.pt'} does not exist; run mode {mode!r} once without --resume")
     objects = load_objects("procedural", "train", limit=args.objects, device=args.device)
     device = torch.cuda.get_device_name() if args.device.startswith("cuda") else "cpu"
     title = f"latent vs joint actions, {args.envs} envs, {len(objects)} objects ({args.protocol}), {device}"
     results = []
     for mode in args.modes.split(","):
         results.append(train_mode(mode, args, objects, curve_path))
-        plot(results, out / "curves.png", title)
+        plot(all_modes(curve_path, results), out / "curves.png", title)
     summary = {
         "device": device,
         "envs": args.envs,

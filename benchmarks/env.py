@@ -6,7 +6,8 @@ env loop (on the state that loop left: fallen humanoids cost the solver more tha
 ``physics_in_env_steps_per_s`` from the env loop's own ``simulate()`` calls, timed on the device; its ratio
 ``ratio_env_to_physics_same_states`` compares the same physics, so the rest of the env step is all it measures.
 
-    python -m benchmarks.env --envs 1024 4096 8192 --steps 100 --device cuda:0 [--train-envs 4096] [--out FILE]
+    python -m benchmarks.env --envs 1024 4096 8192 --steps 100 --device cuda:0 [--train-envs 4096 [--train-tf32 both]]
+        [--out FILE]
 
 Every figure is checked before it is reported: observations finite, the worlds moved, and on CUDA the env
 step is run once under ``torch.cuda.set_sync_debug_mode("warn")`` to prove it has no host sync (or to name the
@@ -178,6 +179,8 @@ def main() -> None:
     p.add_argument("--train-iterations", type=int, default=3)
     p.add_argument("--out", default=None, help="append JSON lines here as results come")
     p.add_argument("--dense-mass-matrix", action="store_true", help="factorise the mass matrix densely (tile Cholesky)")
+    p.add_argument("--train-tf32", choices=["off", "on", "both"], default="off",
+                   help="time training with full-fp32 matmuls (torch's default), with TF32 tensor-core matmuls, or both")
     args = p.parse_args()
     scene = SceneCfg(dense_mass_matrix=args.dense_mass_matrix)
     from omnigrasp._warp import quiet_warp
@@ -194,8 +197,9 @@ def main() -> None:
 
     for n in args.envs:
         emit({"bench": "env", **bench_env(n, args.steps, args.device, objects, scene)})
-    if args.train_envs:
-        emit({"bench": "train", "dense_mass_matrix": args.dense_mass_matrix,
+    for tf32 in {"off": [False], "on": [True], "both": [False, True]}[args.train_tf32] if args.train_envs else []:
+        torch.backends.cuda.matmul.allow_tf32 = tf32  # process-wide: the networks and the latent decoder
+        emit({"bench": "train", "dense_mass_matrix": args.dense_mass_matrix, "tf32_matmul": tf32,
               **bench_training(args.train_envs, args.train_iterations, args.device, objects, scene)})
 
 

@@ -21,6 +21,8 @@
 # One arm per call (each trains MIN/2 minutes, plus ~1 min of build and overshoot; a call may run 10):
 #   STAGES=5 MIN=14 MODES=latent bash benchmarks/gpu/s3_all.sh
 #   STAGES=5 MIN=14 MODES=joint bash benchmarks/gpu/s3_all.sh
+# A longer arm over calls on the same warm machine: STAGES=5 MIN=15 MODES=latent, then the same with RESUME=1
+# (7.5 + 7.5 minutes of training; the curves come back after each call)
 # One call of ~8 minutes for stages 1, 2, 3 and 4 (4's CPU synthesis beside the timed stages, its lift after them):
 #   rm -f /tmp/timed.done; { STAGES=4 WORKERS=12 LIFT_AFTER=/tmp/timed.done bash benchmarks/gpu/s3_all.sh > $OUT/log4.txt 2>&1 & }
 #   STAGES=12T3 bash benchmarks/gpu/s3_all.sh 2>&1 | tee $OUT/log.txt; wait
@@ -38,16 +40,20 @@ stage8() {
 }
 stage2() {
   python -m benchmarks.env --envs 4096 1024 8192 --steps 60 --objects 16 --train-envs 4096 --train-iterations 3 \
-    --device cuda:0 --out "$OUT/env.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-300
+    --train-tf32 both --device cuda:0 --out "$OUT/env.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-300
 }
 stage3() { python benchmarks/objects_rest.py --device cuda:0 --json "$OUT/objects_rest.json" 2>&1 | tail -6; }
 stage4() {
   python benchmarks/pregrasp_holds.py --device cuda:0 ${WORKERS:+--workers $WORKERS} ${LIFT_AFTER:+--lift-after $LIFT_AFTER} --out "$OUT/pregrasp_holds.json" 2>&1 | grep -v '^Module' | tail -25
 }
 stage5() {
+  # the work folder stays on a warm machine: arms run in separate calls share its curves file, and RESUME=1
+  # continues each arm from its checkpoint there; the curves, plot and summary come back (not the checkpoints)
+  local work=/tmp/ablation
   python -m benchmarks.ablation_latent_vs_joint --device cuda:0 --envs 4096 --objects 8 --minutes "${MIN:-6}" \
-    --modes "${MODES:-latent,joint}" ${PRIOR:+--prior $PRIOR} --out "$OUT/ablation" 2>&1 | grep -E '^\{|Error|error' | tail -8
-  rm -rf "$OUT/ablation/latent" "$OUT/ablation/joint"  # TensorBoard files: too many to bring back
+    --modes "${MODES:-latent,joint}" ${PRIOR:+--prior $PRIOR} ${RESUME:+--resume} --out "$work" 2>&1 \
+    | grep -E '^\{|Error|error' | tail -8
+  mkdir -p "$OUT/ablation" && cp "$work/curves.jsonl" "$work/curves.png" "$work/summary.json" "$OUT/ablation/"
 }
 stage6() { timeout 240 $P --envs 4096 --dense-mass-matrix 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics.jsonl"; }
 stage7() { python -m benchmarks.mining_rebuild --envs 4096 --objects 64 --device cuda:0 2>&1 | grep "^{" | tee "$OUT/mining.jsonl"; }

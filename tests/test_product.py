@@ -1,5 +1,6 @@
 """What users touch: evaluation outputs, interrupted checkpoints, play with video and policy export."""
 
+import dataclasses
 import json
 
 import imageio.v3 as iio
@@ -84,13 +85,20 @@ def test_play_writes_video_usd_and_exports_the_policy(trained, tmp_path):
 
 
 def test_latent_action_checkpoint_loads_with_its_decoder(tmp_path):
+    import shutil
+
+    from omnigrasp.motion_prior import default_prior_path
     from omnigrasp.rl.grasp_env import GraspEnv, GraspEnvCfg
     from omnigrasp.rl.train import checkpoint_action_decoder
 
+    prior = tmp_path / "prior.pt"
+    shutil.copy(default_prior_path(), prior)
     env_cfg = GraspEnvCfg(num_envs=2, max_objects=1)
     ppo = PPOCfg(num_steps_per_env=2, mlp_hidden_dims=(16, 16, 16), rnn_hidden_dim=8, save_interval=1)
-    train_grasp(TrainCfg(env=env_cfg, ppo=ppo, max_iterations=1, run_dir=str(tmp_path), action="latent"))
-    ckpt = latest_checkpoint(tmp_path)
+    cfg = TrainCfg(env=env_cfg, ppo=ppo, max_iterations=1, run_dir=str(tmp_path / "run"), action="latent",
+                   prior=str(prior))
+    train_grasp(cfg)
+    ckpt = latest_checkpoint(tmp_path / "run")
     decoder = checkpoint_action_decoder(ckpt, "cpu")
     assert decoder is not None and decoder.latent_dim == 48  # the checkpoint remembers its action space
     env = GraspEnv(env_cfg, action_decoder=decoder)
@@ -100,3 +108,11 @@ def test_latent_action_checkpoint_loads_with_its_decoder(tmp_path):
         assert z.shape == (2, 48)
         obs, *_ = env.step(z)  # the decoder turns the latent action into 153 PD targets inside the step
     assert torch.isfinite(obs["policy"]).all()
+    # another prior under the same file name (a retrained or newly shipped one) is refused, for use and resume
+    data = torch.load(prior, weights_only=True)
+    data["decoder"] = {k: v + 0.01 for k, v in data["decoder"].items()}
+    torch.save(data, prior)
+    with pytest.raises(ValueError, match=r"trained through the motion prior .*prior\.pt"):
+        checkpoint_action_decoder(ckpt, "cpu")
+    with pytest.raises(ValueError, match="pass the prior file it was trained with"):
+        train_grasp(dataclasses.replace(cfg, resume=str(ckpt), max_iterations=1))

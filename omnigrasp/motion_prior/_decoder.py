@@ -20,6 +20,7 @@ The action a is in the normalised space that :class:`~omnigrasp.rl.grasp_env.PDA
 
 from __future__ import annotations
 
+import hashlib
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -107,6 +108,9 @@ class LatentActionDecoder(nn.Module):
         self.training_record = data.get("training", {})
         self.source: str | None = None
         """The prior file this decoder was read from (None when built from data in memory)."""
+        self.fingerprint: str | None = None
+        """SHA-256 of that file's bytes (None when built from data in memory): grasp checkpoints record it, so a
+        policy is never run through another prior than the one it was trained with."""
         self.requires_grad_(False)
         self.eval()
         self.to(device)
@@ -116,6 +120,7 @@ class LatentActionDecoder(nn.Module):
         """Read a prior file (see the module doc) onto ``device``; ``source`` remembers the file."""
         decoder = cls(read_prior_file(path), device=device)
         decoder.source = str(path)
+        decoder.fingerprint = hashlib.sha256(Path(path).read_bytes()).hexdigest()
         return decoder
 
     def normalize(self, proprio: torch.Tensor) -> torch.Tensor:

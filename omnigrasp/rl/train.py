@@ -137,10 +137,34 @@ def action_decoder_for(action: str, prior: str | None, device):
 
 
 def checkpoint_action_decoder(checkpoint: str | Path, device):
-    """The action decoder a grasp checkpoint was trained with (None for joint actions)."""
+    """The action decoder a grasp checkpoint was trained with (None for joint actions); raises if the prior file
+    it names is no longer the one it was trained with."""
+    cfg = _checkpoint_cfg(checkpoint)
+    decoder = action_decoder_for(cfg.get("action", "joint"), cfg.get("prior"), device)
+    check_prior_of_checkpoint(checkpoint, decoder, cfg)
+    return decoder
+
+
+def _checkpoint_cfg(checkpoint: str | Path) -> dict:
     data = torch.load(Path(checkpoint), map_location="cpu", weights_only=False)
-    cfg = (data.get("infos") or {}).get("omnigrasp") or {}
-    return action_decoder_for(cfg.get("action", "joint"), cfg.get("prior"), device)
+    return (data.get("infos") or {}).get("omnigrasp") or {}
+
+
+def check_prior_of_checkpoint(checkpoint: str | Path, decoder, cfg: dict | None = None) -> None:
+    """Raise if ``decoder`` is not the motion prior the latent-action ``checkpoint`` was trained with: its latent
+    outputs would decode into other motions. Checkpoints record the prior file's SHA-256 (``prior_fingerprint``);
+    older ones, without it, are not checked."""
+    cfg = _checkpoint_cfg(checkpoint) if cfg is None else cfg
+    expected = cfg.get("prior_fingerprint")
+    actual = getattr(decoder, "fingerprint", None)
+    if decoder is None or expected is None or actual is None or expected == actual:
+        return
+    named = cfg.get("prior") or "the shipped prior (assets/priors/pulsex_small.pt)"
+    raise ValueError(
+        f"{checkpoint} was trained through the motion prior {named} with SHA-256 {expected[:12]}…, but "
+        f"{decoder.source} is now {actual[:12]}…: pass the prior file it was trained with (--prior FILE; the "
+        "priors shipped earlier are in the git history of assets/priors/pulsex_small.pt)"
+    )
 
 
 class Runner(OnPolicyRunner):
@@ -303,7 +327,10 @@ def train_grasp(cfg: TrainCfg, *, env: GraspEnv | None = None) -> tuple[Runner, 
     env = env or GraspEnv(cfg.env, action_decoder=action_decoder_for(cfg.action, cfg.prior, cfg.env.device))
     runner = Runner(env, cfg.ppo.runner_dict(env.num_envs), log_dir=str(run_dir), device=str(env.device))
     runner.omnigrasp_cfg = to_yaml_dict(cfg)
+    if env.action_decoder is not None:
+        runner.omnigrasp_cfg["prior_fingerprint"] = env.action_decoder.fingerprint
     if resume is not None:
+        check_prior_of_checkpoint(resume, env.action_decoder)
         runner.load(str(resume))
         runner.current_learning_iteration += 1  # the checkpoint's iteration is done
         print(f"resumed from {resume} at iteration {runner.current_learning_iteration}")

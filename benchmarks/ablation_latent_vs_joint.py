@@ -54,10 +54,10 @@ def train_mode(mode: str, args, objects, curve_path: Path) -> dict:
                      rnn_hidden_dim=128)
     torch.manual_seed(args.seed)
     checkpoint = Path(args.out) / mode / "model_last.pt"
-    earlier = [r for r in read_records(curve_path) if r["mode"] == mode]
+    kept = read_records(curve_path)
+    earlier = [r for r in kept if r["mode"] == mode] if args.resume else []
     if not args.resume:  # a fresh arm replaces this mode's earlier records
-        write_records(curve_path, [r for r in read_records(curve_path) if r["mode"] != mode])
-        earlier = []
+        write_records(curve_path, [r for r in kept if r["mode"] != mode])
     runner = Runner(env, ppo.runner_dict(args.envs), log_dir=str(Path(args.out) / mode), device=args.device)
     if args.resume:
         runner.load(str(checkpoint), map_location=args.device)

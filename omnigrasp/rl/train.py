@@ -146,6 +146,7 @@ def checkpoint_action_decoder(checkpoint: str | Path, device):
 
 
 def _checkpoint_cfg(checkpoint: str | Path) -> dict:
+    """The run configuration a checkpoint carries under ``infos["omnigrasp"]`` ({} if none)."""
     data = torch.load(Path(checkpoint), map_location="cpu", weights_only=False)
     return (data.get("infos") or {}).get("omnigrasp") or {}
 
@@ -203,8 +204,7 @@ def load_runner(checkpoint: str | Path, env: GraspEnv) -> Runner:
     path = Path(checkpoint)
     if not path.is_file():
         raise FileNotFoundError(f"checkpoint {path} does not exist")
-    data = torch.load(path, map_location="cpu", weights_only=False)
-    cfg = (data.get("infos") or {}).get("omnigrasp")
+    cfg = _checkpoint_cfg(path)
     if not cfg:
         raise ValueError(f"{path} holds no omnigrasp config (infos['omnigrasp']); was it written by omnigrasp train?")
     ppo = PPOCfg(**{k: tuple(v) if isinstance(v, list) else v for k, v in cfg["ppo"].items()})

@@ -117,9 +117,10 @@ class SceneCfg:
     """Factorise the humanoid's mass matrix as one dense block (tile Cholesky) instead of MuJoCo-Warp's
     sparse LDL, which it uses for trees of more than 64 DoF. The sparse path launches one kernel per level
     of the DoF tree (35 levels here, twice per implicitfast step) and was 58 % of the GPU step at 4096 worlds;
-    both give the same result to float precision (tested on CPU). Experimental: neither GPU try (4096 worlds;
-    an H100 with a cold kernel cache, then an H200 whose cache held every sparse-path kernel) printed a result
-    within 6 and 4 minutes, so the dense path's own compilation or run takes longer than that."""
+    both give the same result to float precision (tested on CPU). Experimental: none of its three GPU tries
+    (4096 worlds; an H100 with a cold kernel cache, then an H200 whose cache held every sparse-path kernel, then
+    with the dense kernels prebuilt as well) printed a result within 6, 4 and 4 minutes, so the dense path's own
+    compilation or run takes longer than that."""
 
     @property
     def steps_per_policy_step(self) -> int:

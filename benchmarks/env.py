@@ -7,7 +7,7 @@ env loop (on the state that loop left: fallen humanoids cost the solver more tha
 ``ratio_env_to_physics_same_states`` compares the same physics, so the rest of the env step is all it measures.
 
     python -m benchmarks.env --envs 1024 4096 8192 --steps 100 --device cuda:0 [--train-envs 4096 [--train-tf32 both]]
-        [--out FILE]
+        [--iterations N --ls-iterations N] [--profile STEPS] [--out FILE]
 
 Every figure is checked before it is reported: observations finite, the worlds moved, and on CUDA the env
 step is run once under ``torch.cuda.set_sync_debug_mode("warn")`` to prove it has no host sync (or to name the
@@ -87,7 +87,20 @@ def _objects(max_objects: int, device: str = "cpu"):
     return load_objects("procedural", "train", limit=max_objects, device=device)
 
 
-def bench_env(num_envs: int, steps: int, device: str, objects, scene: SceneCfg | None = None) -> dict:
+def _solver_iterations(scene) -> dict:
+    """Constraint-solver iterations of the last integrator step, mean and max over the worlds (the CUDA graph's
+    solver loop runs until the slowest world converges or the limit is reached)."""
+    niter = scene.solver.mjw_data.solver_niter.numpy()
+    return {"solver_iterations_mean": float(niter.mean()), "solver_iterations_max": int(niter.max()),
+            "solver_iteration_limit": scene.cfg.iterations}
+
+
+def bench_env(
+    num_envs: int, steps: int, device: str, objects, scene: SceneCfg | None = None, profile_steps: int = 0
+) -> dict:
+    """Time ``steps`` env steps under Gaussian joint actions (σ 0.36) against the physics of the same states;
+    with ``profile_steps`` > 0 (CUDA), also the per-kernel time of that many physics steps on the state the env
+    loop left (fallen, tangled humanoids: the states PPO trains on, not the standing ones of benchmarks.physics)."""
     from omnigrasp.rl.grasp_env import GraspEnv, GraspEnvCfg
 
     t0 = time.perf_counter()
@@ -122,10 +135,20 @@ def bench_env(num_envs: int, steps: int, device: str, objects, scene: SceneCfg |
     phys_sps = num_envs * steps / physics_s
     phys_in_env_sps = num_envs * steps / physics_in_env.seconds()
     health = env.scene.check_health()
+    extra = {}
+    if profile_steps and env.device.type == "cuda":
+        from benchmarks.physics import kernel_profile
+
+        extra["profile_training_states"] = kernel_profile(lambda: env.scene.simulate(use_graph=False), profile_steps)
     return {
         "num_envs": num_envs,
         "steps": steps,
         "objects": len(objects),
+        "integrator": env.scene.cfg.integrator,
+        "substeps": env.scene.cfg.substeps,
+        "iterations": env.scene.cfg.iterations,
+        "ls_iterations": env.scene.cfg.ls_iterations,
+        **_solver_iterations(env.scene),
         "dense_mass_matrix": env.scene.cfg.dense_mass_matrix,
         "build_s": build_s,
         "env_steps_per_s": env_sps,
@@ -137,6 +160,7 @@ def bench_env(num_envs: int, steps: int, device: str, objects, scene: SceneCfg |
         "episodes_finished": int(env.episodes_finished),
         "nonfinite_resets": health["nonfinite_resets"],
         "overflow_worlds": health["overflow_worlds"],
+        **extra,
     }
 
 
@@ -181,8 +205,13 @@ def main() -> None:
     p.add_argument("--dense-mass-matrix", action="store_true", help="factorise the mass matrix densely (tile Cholesky)")
     p.add_argument("--train-tf32", choices=["off", "on", "both"], default="off",
                    help="time training with full-fp32 matmuls (torch's default), with TF32 tensor-core matmuls, or both")
+    p.add_argument("--iterations", type=int, default=SceneCfg.iterations, help="constraint-solver iterations")
+    p.add_argument("--ls-iterations", type=int, default=SceneCfg.ls_iterations, help="line-search iterations")
+    p.add_argument("--profile", type=int, default=0, metavar="STEPS",
+                   help="also time every kernel of STEPS physics steps on the env loop's final states (CUDA)")
     args = p.parse_args()
-    scene = SceneCfg(dense_mass_matrix=args.dense_mass_matrix)
+    scene = SceneCfg(dense_mass_matrix=args.dense_mass_matrix, iterations=args.iterations,
+                     ls_iterations=args.ls_iterations)
     from omnigrasp._warp import quiet_warp
 
     quiet_warp()
@@ -196,10 +225,11 @@ def main() -> None:
                 f.write(line + "\n")
 
     for n in args.envs:
-        emit({"bench": "env", **bench_env(n, args.steps, args.device, objects, scene)})
+        emit({"bench": "env", **bench_env(n, args.steps, args.device, objects, scene, args.profile if n == args.envs[0] else 0)})
     for tf32 in {"off": [False], "on": [True], "both": [False, True]}[args.train_tf32] if args.train_envs else []:
         torch.backends.cuda.matmul.allow_tf32 = tf32  # process-wide: the networks and the latent decoder
         emit({"bench": "train", "dense_mass_matrix": args.dense_mass_matrix, "tf32_matmul": tf32,
+              "solver_iteration_limit": args.iterations, "ls_iterations": args.ls_iterations,
               **bench_training(args.train_envs, args.train_iterations, args.device, objects, scene)})
 
 

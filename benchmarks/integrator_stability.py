@@ -23,6 +23,7 @@ def main(argv=None) -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--integrator", default=SceneCfg.integrator, choices=("implicit", "implicitfast"))
     p.add_argument("--substeps", type=int, default=SceneCfg.substeps, help="integrator substeps per 1/60 s")
+    p.add_argument("--cone", default=SceneCfg.cone, choices=("pyramidal", "elliptic"), help="friction cone")
     p.add_argument("--envs", type=int, default=8)
     p.add_argument("--steps", type=int, default=300, help="policy steps")
     p.add_argument("--sigma", type=float, default=0.36, help="σ of the Gaussian joint actions")
@@ -30,7 +31,7 @@ def main(argv=None) -> None:
     p.add_argument("--device", default="cpu")
     args = p.parse_args(argv)
     quiet_warp()
-    scene = SceneCfg(on_overflow="warn", integrator=args.integrator, substeps=args.substeps)
+    scene = SceneCfg(on_overflow="warn", integrator=args.integrator, substeps=args.substeps, cone=args.cone)
     env = GraspEnv(
         GraspEnvCfg(
             num_envs=args.envs, device=args.device, seed=args.seed, protocol="lift", max_objects=args.envs, scene=scene
@@ -44,7 +45,7 @@ def main(argv=None) -> None:
         peaks.append(env.scene.joint_qd_all.abs().max().item())
     p99 = sorted(peaks)[int(0.99 * len(peaks))]
     print(
-        f"{args.integrator} substeps={args.substeps} seed={args.seed}: peak |qd| {max(peaks):.1f} rad/s, "
+        f"{args.integrator} substeps={args.substeps} cone={args.cone} seed={args.seed}: peak |qd| {max(peaks):.1f} rad/s, "
         f"p99 {p99:.1f}, {time.perf_counter() - t0:.0f} s"
     )
 

@@ -81,19 +81,12 @@ def run_physics_bench(
     }
 
 
-def profile_physics(num_worlds: int, steps: int, device: str, top: int = 15, **scene_overrides) -> dict:
-    """Per-kernel GPU time of the physics step (run without the CUDA graph, so kernels are timed one by one)."""
-    from omnigrasp._warp import quiet_warp
-    from omnigrasp.sim import Scene, SceneCfg
-
-    quiet_warp()
-    scene = Scene(SceneCfg(num_worlds=num_worlds, device=device, cuda_graph=False, health_check_interval=0, **scene_overrides))
-    targets = torch.zeros(num_worlds, 153, device=scene.torch_device)
-    for _ in range(3):
-        scene.step(targets)
+def kernel_profile(step, steps: int, top: int = 15) -> dict:
+    """Per-kernel GPU time of ``steps`` calls of ``step`` (which must launch its kernels one by one, not as a
+    CUDA graph), summed per kernel name: the ``top`` kernels with their share, ms and launches per call."""
     wp.timing_begin(cuda_filter=wp.TIMING_KERNEL)
     for _ in range(steps):
-        scene.step(targets)
+        step()
     results = wp.timing_end()
     totals: dict[str, list[float]] = {}
     for r in results:
@@ -104,7 +97,6 @@ def profile_physics(num_worlds: int, steps: int, device: str, top: int = 15, **s
     total = sum(v[0] for v in totals.values())
     rows = sorted(totals.items(), key=lambda kv: -kv[1][0])[:top]
     return {
-        "num_worlds": num_worlds,
         "steps": steps,
         "kernel_ms_per_policy_step": total / steps,
         "top_kernels": [
@@ -112,6 +104,19 @@ def profile_physics(num_worlds: int, steps: int, device: str, top: int = 15, **s
             for k, v in rows
         ],
     }
+
+
+def profile_physics(num_worlds: int, steps: int, device: str, top: int = 15, **scene_overrides) -> dict:
+    """Per-kernel GPU time of the physics step (run without the CUDA graph, so kernels are timed one by one)."""
+    from omnigrasp._warp import quiet_warp
+    from omnigrasp.sim import Scene, SceneCfg
+
+    quiet_warp()
+    scene = Scene(SceneCfg(num_worlds=num_worlds, device=device, cuda_graph=False, health_check_interval=0, **scene_overrides))
+    targets = torch.zeros(num_worlds, 153, device=scene.torch_device)
+    for _ in range(3):
+        scene.step(targets)
+    return {"num_worlds": num_worlds, **kernel_profile(lambda: scene.step(targets), steps, top)}
 
 
 def format_result(r: dict) -> str:

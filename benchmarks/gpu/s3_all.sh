@@ -12,6 +12,8 @@
 #     6 minutes)
 #   7 hard-negative mining: env rebuild with a new assignment at 4096 worlds (issue 7)
 #   8 the integrator baselines at 4096 worlds: implicit and implicitfast at 2 substeps (the paper's 120 Hz)
+#   E training states at 4096 worlds: the env's kernel profile, training with fp32 and TF32 matmuls, the env with
+#     5 solver iterations (issue 4)
 #   9 the motion prior on the GPU: PHC-X imitation + PULSE-X distillation in PMIN minutes (default 4), the prior
 #     written to $OUT/pulsex_gpu.pt with its record and curves (issue 6); PRIOR=FILE makes stage 5 use a prior file
 # Stage 4's synthesis runs WORKERS CPU processes (default one per core, at most 16); with LIFT_AFTER=FILE its
@@ -41,6 +43,15 @@ stage8() {
 stage2() {
   python -m benchmarks.env --envs 4096 1024 8192 --steps 60 --objects 16 --train-envs 4096 --train-iterations 3 \
     --train-tf32 both --device cuda:0 --out "$OUT/env.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-300
+}
+stageE() {
+  # training states: the env loop's kernel profile (fallen humanoids, not the standing ones of stage 1), PPO
+  # samples/s with fp32 and TF32 matmuls and rsl-rl's rollout/update split, then the env with half the solver
+  # iterations (what the constraint solver costs in these states)
+  python -m benchmarks.env --envs 4096 --steps 60 --objects 16 --profile 5 --train-envs 4096 --train-iterations 3 \
+    --train-tf32 both --device cuda:0 --out "$OUT/env_E.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-400
+  python -m benchmarks.env --envs 4096 --steps 60 --objects 16 --iterations 5 --ls-iterations 5 --device cuda:0 \
+    --out "$OUT/env_E.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-400
 }
 stage3() { python benchmarks/objects_rest.py --device cuda:0 --json "$OUT/objects_rest.json" 2>&1 | tail -6; }
 stage4() {

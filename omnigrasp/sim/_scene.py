@@ -461,9 +461,12 @@ class Scene:
         self.pd_targets.copy_(pd_targets)
         self.simulate()
 
-    def simulate(self) -> None:
-        """Advance one policy step with the PD targets already in :attr:`pd_targets`."""
-        if self._graph is not None:
+    def simulate(self, *, use_graph: bool = True) -> None:
+        """Advance one policy step with the PD targets already in :attr:`pd_targets`.
+
+        ``use_graph=False`` launches the kernels one by one even where the step was captured in a CUDA graph
+        (for per-kernel profiling); the result is the same."""
+        if self._graph is not None and use_graph:
             wp.capture_launch(self._graph)
         else:
             with wp.ScopedDevice(self.device):

@@ -150,6 +150,7 @@ def bench_env(
         "ls_iterations": env.scene.cfg.ls_iterations,
         **_solver_iterations(env.scene),
         "dense_mass_matrix": env.scene.cfg.dense_mass_matrix,
+        "gather_factorisation": env.scene.cfg.gather_factorisation,
         "build_s": build_s,
         "env_steps_per_s": env_sps,
         "physics_steps_per_s": phys_sps,
@@ -205,12 +206,15 @@ def main() -> None:
     p.add_argument("--dense-mass-matrix", action="store_true", help="factorise the mass matrix densely (tile Cholesky)")
     p.add_argument("--train-tf32", choices=["off", "on", "both"], default="off",
                    help="time training with full-fp32 matmuls (torch's default), with TF32 tensor-core matmuls, or both")
+    p.add_argument("--gather-factorisation", action="store_true",
+                   help="factorise the mass matrix with omnigrasp's gather-form LDL kernels (SceneCfg.gather_factorisation)")
     p.add_argument("--iterations", type=int, default=SceneCfg.iterations, help="constraint-solver iterations")
     p.add_argument("--ls-iterations", type=int, default=SceneCfg.ls_iterations, help="line-search iterations")
     p.add_argument("--profile", type=int, default=0, metavar="STEPS",
                    help="also time every kernel of STEPS physics steps on the env loop's final states (CUDA)")
     args = p.parse_args()
-    scene = SceneCfg(dense_mass_matrix=args.dense_mass_matrix, iterations=args.iterations,
+    scene = SceneCfg(dense_mass_matrix=args.dense_mass_matrix, gather_factorisation=args.gather_factorisation,
+                     iterations=args.iterations,
                      ls_iterations=args.ls_iterations)
     from omnigrasp._warp import quiet_warp
 
@@ -229,6 +233,7 @@ def main() -> None:
     for tf32 in {"off": [False], "on": [True], "both": [False, True]}[args.train_tf32] if args.train_envs else []:
         torch.backends.cuda.matmul.allow_tf32 = tf32  # process-wide: the networks and the latent decoder
         emit({"bench": "train", "dense_mass_matrix": args.dense_mass_matrix, "tf32_matmul": tf32,
+              "gather_factorisation": args.gather_factorisation,
               "solver_iteration_limit": args.iterations, "ls_iterations": args.ls_iterations,
               **bench_training(args.train_envs, args.train_iterations, args.device, objects, scene)})
 

@@ -69,6 +69,7 @@ def run_physics_bench(
         "ls_iterations": cfg.ls_iterations,
         "self_collision": cfg.self_collision,
         "dense_mass_matrix": cfg.dense_mass_matrix,
+        "gather_factorisation": cfg.gather_factorisation,
         "cuda_graph": scene.summary()["cuda_graph"],
         "nconmax_per_world": scene.nconmax,
         "njmax_per_world": scene.njmax,
@@ -140,6 +141,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-self-collision", action="store_true", help="disable humanoid self-collision")
     p.add_argument("--nconmax", type=int, default=None, help="contacts per world (default: derived from the model)")
     p.add_argument("--dense-mass-matrix", action="store_true", help="factorise the mass matrix densely (tile Cholesky)")
+    p.add_argument("--gather-factorisation", action="store_true",
+                   help="factorise the mass matrix with omnigrasp's gather-form LDL kernels (SceneCfg.gather_factorisation)")
     p.add_argument("--njmax", type=int, default=None, help="constraint rows per world (default: derived)")
     p.add_argument("--json", action="store_true", help="print JSON lines instead of text")
     p.add_argument("--profile", action="store_true", help="also time every kernel (CUDA only, first --envs size)")
@@ -163,6 +166,8 @@ def run_from_args(args) -> list[dict]:
         overrides["njmax"] = args.njmax
     if args.dense_mass_matrix:
         overrides["dense_mass_matrix"] = True
+    if args.gather_factorisation:
+        overrides["gather_factorisation"] = True
     results = []
     for n in args.envs:
         r = run_physics_bench(n, args.steps, args.device, **overrides)

@@ -2,6 +2,7 @@
 
 import math
 
+import numpy as np
 import pytest
 import torch
 
@@ -130,6 +131,68 @@ def test_dense_mass_matrix_matches_sparse():
     assert mjw_types.M_BLOCK_DENSE_MAX == default_max  # the library's setting is restored after the build
     assert runs[False][0, elbow].abs() > 0.05  # the elbow moved: the comparison is not of two rest poses
     torch.testing.assert_close(runs[True], runs[False], atol=1e-5, rtol=0)
+
+
+def test_gather_factorisation_gives_mujoco_warps_factor():
+    """The gather-form LDLᵀ (omnigrasp.sim._ldl) against MuJoCo-Warp's atomic kernel on the same mass matrices
+    (two worlds after random joint actions), then the motion of 15 policy steps with each."""
+    import mujoco_warp._src.smooth as smooth
+    import warp as wp
+
+    from omnigrasp.sim import _ldl
+
+    runs = {}
+    for gather in (False, True):
+        s = Scene(SceneCfg(num_worlds=2, gather_factorisation=gather, health_check_interval=0))
+        g = torch.Generator().manual_seed(0)
+        q0 = s.joint_q_all.clone()
+        for _ in range(15):
+            s.step(torch.randn(2, 153, generator=g) * 0.36)
+        runs[gather] = s.joint_q_all.clone()
+    m, d = s.solver.mjw_model, s.solver.mjw_data
+    assert id(m) in _ldl._PLANS and smooth._factor_i_sparse is not _ldl._ORIGINAL  # the gather path is live
+    b = m.qLD_block_total
+    factors = {}
+    for name, fn in (("mujoco_warp", _ldl._ORIGINAL), ("gather", smooth._factor_i_sparse)):
+        L, D = wp.zeros_like(d.qLD), wp.zeros_like(d.qLDiagInv)
+        fn(m, d, d.M, L[:, b:], D)
+        factors[name] = (L.numpy()[:, b:], D.numpy())
+    (L0, D0), (L1, D1) = factors["mujoco_warp"], factors["gather"]
+    assert np.abs(L0).max() > 1.0  # a real factor, not zeros
+    # float32 sums of up to 158 terms in another order: agreement to ~1e-5 relative
+    np.testing.assert_allclose(L1, L0, rtol=1e-4, atol=2e-6 * np.abs(L0).max())
+    np.testing.assert_allclose(D1, D0, rtol=1e-4)
+    assert (runs[False] - q0).abs().max() > 0.1  # the worlds moved: not a comparison of two rest poses
+    assert (runs[True] - runs[False]).abs().max() < 1e-4
+
+
+def test_gather_factorisation_only_for_registered_models():
+    """A model built without the switch keeps MuJoCo-Warp's kernel even after another model registered."""
+    from omnigrasp.sim import _ldl
+
+    on = Scene(SceneCfg(num_worlds=1, gather_factorisation=True, health_check_interval=0))
+    off = Scene(SceneCfg(num_worlds=1, health_check_interval=0))
+    assert id(on.solver.mjw_model) in _ldl._PLANS and id(off.solver.mjw_model) not in _ldl._PLANS
+    model_id = id(on.solver.mjw_model)
+    del on
+    import gc
+
+    gc.collect()
+    assert model_id not in _ldl._PLANS  # the plan goes with its model
+
+
+def test_gather_plan_refuses_a_layout_it_cannot_defer():
+    """If a later level reads an entry that an earlier one scaled, deferring the scaling would change the factor:
+    build_plan returns None and the model keeps MuJoCo-Warp's factorisation."""
+    from omnigrasp.sim._ldl import build_plan
+
+    # a 3-DoF chain 0 <- 1 <- 2 in MuJoCo's layout: row r holds columns 0..r
+    rowadr, rownnz = np.array([0, 1, 3]), np.array([1, 2, 3])
+    good = [np.array([[0, 1, 1], [0, 2, 3]]), np.array([[1, 2, 4]])]  # levels by depth of i, as MuJoCo-Warp
+    assert build_plan(good, rowadr, rownnz, "cpu") is not None
+    # factorised deepest level first: (1, 2, 4) scales position 1 of row 2, then (1, 2, 3) reads positions 0-1
+    bad = [np.array([[1, 2, 3]]), np.array([[1, 2, 4]])]
+    assert build_plan(bad, rowadr, rownnz, "cpu") is None
 
 
 @pytest.mark.parametrize(

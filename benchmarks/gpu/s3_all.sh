@@ -14,6 +14,8 @@
 #   8 the integrator baselines at 4096 worlds: implicit and implicitfast at 2 substeps (the paper's 120 Hz)
 #   E training states at 4096 worlds: the env's kernel profile, training with fp32 and TF32 matmuls, the env with
 #     5 solver iterations (issue 4)
+#   G the gather-form LDL factorisation (SceneCfg.gather_factorisation) against MuJoCo-Warp's: physics, profile,
+#     env and training at 4096 worlds (issues 2, 4)
 #   9 the motion prior on the GPU: PHC-X imitation + PULSE-X distillation in PMIN minutes (default 4), the prior
 #     written to $OUT/pulsex_gpu.pt with its record and curves (issue 6); PRIOR=FILE makes stage 5 use a prior file
 # Stage 4's synthesis runs WORKERS CPU processes (default one per core, at most 16); with LIFT_AFTER=FILE its
@@ -43,6 +45,14 @@ stage8() {
 stage2() {
   python -m benchmarks.env --envs 4096 1024 8192 --steps 60 --objects 16 --train-envs 4096 --train-iterations 3 \
     --train-tf32 both --device cuda:0 --out "$OUT/env.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-300
+}
+stageG() {
+  # the gather-form LDL factorisation against MuJoCo-Warp's atomic one, same call: physics at 4096 (both, the
+  # gather one with its kernel profile), 1024 and 8192 (gather), then the env and training with it (stage E's)
+  $P --envs 4096 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics_G.jsonl"
+  $P --envs 4096 1024 8192 --gather-factorisation --profile 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics_G.jsonl"
+  python -m benchmarks.env --envs 4096 --steps 60 --objects 16 --profile 5 --train-envs 4096 --train-iterations 3 \
+    --train-tf32 both --gather-factorisation --device cuda:0 --out "$OUT/env_G.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-400
 }
 stageE() {
   # training states: the env loop's kernel profile (fallen humanoids, not the standing ones of stage 1), PPO

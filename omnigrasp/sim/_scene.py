@@ -28,6 +28,7 @@ from ..kernels.sim import (
     set_fixed_root_pose_kernel,
 )
 from ..objects._asset import ObjectAsset, box_asset
+from . import _ldl
 from ._humanoid_builder import add_humanoid
 from ._humanoid_spec import HumanoidSpec, load_humanoid_spec
 
@@ -113,6 +114,11 @@ class SceneCfg:
     ~70 inactive contacts per standing humanoid; contacts inside the gap carry no force."""
     contact_sensing: bool = False
     """Export solver contacts with forces after each policy step (for hand–object contact sensing)."""
+    gather_factorisation: bool = False
+    """Factorise the humanoid's mass matrix with omnigrasp's gather-form sparse LDLᵀ kernels
+    (:mod:`omnigrasp.sim._ldl`) instead of MuJoCo-Warp's atomic level updates: the same factor (to float
+    rounding) with one thread per matrix entry and no atomics. MuJoCo-Warp's own kernels stay in use for every
+    model not built with this switch."""
     dense_mass_matrix: bool = False
     """Factorise the humanoid's mass matrix as one dense block (tile Cholesky) instead of MuJoCo-Warp's
     sparse LDL, which it uses for trees of more than 64 DoF. The sparse path launches one kernel per level
@@ -318,6 +324,8 @@ class Scene:
                 use_mujoco_contacts=True,
                 kinematic_switchable_roots=False,
             )
+        if cfg.gather_factorisation and not _ldl.register(self.solver.mjw_model):
+            raise ValueError("gather_factorisation: this model has no sparse mass-matrix block to factorise")
         self.nconmax = int(self.solver.mjw_data.naconmax // self.cfg.num_worlds)
         self.njmax = int(self.solver.mjw_data.njmax)
         quiet_iteration_limits(self.solver)  # check_health counts those worlds

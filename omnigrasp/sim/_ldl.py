@@ -1,0 +1,180 @@
+"""A gather-form sparse LDLᵀ factorisation of the mass matrix, for MuJoCo-Warp models with deep DoF trees.
+
+MuJoCo-Warp factorises every tree of more than 64 DoF with a level-scheduled sparse LDLᵀ
+(``mujoco_warp._src.smooth._factor_i_sparse``): one launch per depth of the DoF tree, in which each thread takes
+one (row i, descendant row k) update and subtracts k's row segment from i's with global atomics, one 4-byte
+value at a time at a stride of a whole world's matrix. The humanoid's tree is 35 levels deep and implicitfast
+factorises twice per integrator step; at 4096 worlds that was 58 % of the GPU step (benchmarks/RESULTS.md).
+
+Here each thread owns one entry (i, j) of a row at the level and gathers what all of i's descendant rows k
+contribute, in a fixed order:
+
+    L[i, j] -= Σ_k L[k, i] · L[k, j] / L[k, k]
+
+No atomics; adjacent threads read adjacent entries; the same result in every run. The scaling
+L[k, i] /= L[k, k] that the atomic kernel does in place is deferred to one launch after the last level, which
+gives the same factor because no later level reads an entry an earlier level would have scaled (checked when a
+model is registered; a model that fails the check keeps MuJoCo-Warp's own factorisation). Launches per level
+are the same; the work per launch is what shrinks.
+
+Only models passed to :func:`register` use it (``SceneCfg.gather_factorisation``); every other model in the
+process keeps MuJoCo-Warp's own code path.
+"""
+
+from __future__ import annotations
+
+import weakref
+from dataclasses import dataclass
+
+import numpy as np
+import warp as wp
+
+
+@dataclass(frozen=True)
+class _Plan:
+    levels: tuple[tuple[int, int], ...]
+    """(first element, element count) of each level, in the order the levels are factorised (deepest first)."""
+    elem_dst: wp.array
+    """Per element: the address of L[i, j] in a world's matrix."""
+    elem_col: wp.array
+    """Per element: j, the position of the entry in row i (and in each descendant row k)."""
+    elem_upd: wp.array
+    """Per element: [first, end) of row i's updates in the update arrays."""
+    upd_ki: wp.array
+    """Per (i, k) update: the address of L[k, i]."""
+    upd_rowk: wp.array
+    """Per update: the first address of row k."""
+    upd_diagk: wp.array
+    """Per update: the address of L[k, k]."""
+    diag: wp.array
+    """Per DoF: the address of its diagonal entry."""
+
+
+_PLANS: dict[int, tuple[weakref.ref, _Plan]] = {}
+"""id of a registered MuJoCo-Warp model -> (a weak reference to it, its plan); an entry goes with its model."""
+_ORIGINAL = None
+
+
+@wp.kernel(enable_backward=False)
+def _gather_level_kernel(
+    first: int,
+    elem_dst: wp.array(dtype=wp.int32),
+    elem_col: wp.array(dtype=wp.int32),
+    elem_upd: wp.array(dtype=wp.vec2i),
+    upd_ki: wp.array(dtype=wp.int32),
+    upd_rowk: wp.array(dtype=wp.int32),
+    upd_diagk: wp.array(dtype=wp.int32),
+    L: wp.array2d(dtype=wp.float32),
+):
+    world, e = wp.tid()
+    e += first
+    j = elem_col[e]
+    span = elem_upd[e]
+    acc = wp.float32(0.0)
+    for u in range(span[0], span[1]):
+        acc += L[world, upd_ki[u]] * L[world, upd_rowk[u] + j] / L[world, upd_diagk[u]]
+    dst = elem_dst[e]
+    L[world, dst] = L[world, dst] - acc
+
+
+@wp.kernel(enable_backward=False)
+def _scale_kernel(
+    upd_ki: wp.array(dtype=wp.int32),
+    upd_diagk: wp.array(dtype=wp.int32),
+    L: wp.array2d(dtype=wp.float32),
+):
+    world, u = wp.tid()
+    L[world, upd_ki[u]] = L[world, upd_ki[u]] / L[world, upd_diagk[u]]
+
+
+@wp.kernel(enable_backward=False)
+def _diag_inverse_kernel(diag: wp.array(dtype=wp.int32), L: wp.array2d(dtype=wp.float32), D: wp.array2d(dtype=wp.float32)):
+    world, dof = wp.tid()
+    D[world, dof] = 1.0 / L[world, diag[dof]]
+
+
+def build_plan(updates_per_level: list[np.ndarray], rowadr: np.ndarray, rownnz: np.ndarray, device) -> _Plan | None:
+    """The gather schedule of MuJoCo-Warp's update lists (``m.qLD_updates``: per level, rows of (i, k, adr of
+    L[k, i]), factorised last level first); None where deferring the scaling would change the factor."""
+    order = [np.asarray(u, dtype=np.int64).reshape(-1, 3) for u in reversed(updates_per_level)]
+    # deferred scaling is exact only if no later level reads an entry L[k, i] scaled at an earlier one: a later
+    # update (i2, k) reads row k at positions below rownnz[i2]
+    scaled_at: dict[int, list[int]] = {}  # k -> positions in row k scaled so far
+    for level in order:
+        for i, k, _adr in level:
+            if any(p < rownnz[i] for p in scaled_at.get(int(k), ())):
+                return None
+        for _i, k, adr in level:
+            scaled_at.setdefault(int(k), []).append(int(adr - rowadr[k]))
+    elem_dst, elem_col, elem_upd, upd_ki, upd_rowk, upd_diagk, levels = [], [], [], [], [], [], []
+    for level in order:
+        first = len(elem_dst)
+        for i in sorted({int(i) for i in level[:, 0]}):
+            rows = level[level[:, 0] == i]
+            span = (len(upd_ki), len(upd_ki) + len(rows))
+            for _, k, adr in rows:
+                upd_ki.append(adr)
+                upd_rowk.append(rowadr[k])
+                upd_diagk.append(rowadr[k] + rownnz[k] - 1)
+            for j in range(int(rownnz[i])):
+                elem_dst.append(rowadr[i] + j)
+                elem_col.append(j)
+                elem_upd.append(span)
+        levels.append((first, len(elem_dst) - first))
+
+    def arr(values, dtype=wp.int32):
+        return wp.array(np.asarray(values, dtype=np.int32), dtype=dtype, device=device)
+
+    return _Plan(
+        levels=tuple(levels),
+        elem_dst=arr(elem_dst),
+        elem_col=arr(elem_col),
+        elem_upd=arr(elem_upd, wp.vec2i),
+        upd_ki=arr(upd_ki),
+        upd_rowk=arr(upd_rowk),
+        upd_diagk=arr(upd_diagk),
+        diag=arr(rowadr + rownnz - 1),
+    )
+
+
+def gather_factor(plan: _Plan, M: wp.array2d, L: wp.array2d, D: wp.array2d) -> None:
+    """L ← the LDLᵀ factor of M in MuJoCo's sparse layout (unit-lower entries scaled, diagonal D⁻¹ in D)."""
+    wp.copy(L, M)
+    n = L.shape[0]
+    inputs = [plan.elem_dst, plan.elem_col, plan.elem_upd, plan.upd_ki, plan.upd_rowk, plan.upd_diagk, L]
+    for first, count in plan.levels:
+        wp.launch(_gather_level_kernel, dim=(n, count), inputs=[first, *inputs], device=L.device)
+    wp.launch(_scale_kernel, dim=(n, plan.upd_ki.shape[0]), inputs=[plan.upd_ki, plan.upd_diagk, L], device=L.device)
+    wp.launch(_diag_inverse_kernel, dim=(n, plan.diag.shape[0]), inputs=[plan.diag, L], outputs=[D], device=L.device)
+
+
+def _factor_i_sparse(m, d, M, L, D):
+    entry = _PLANS.get(id(m))
+    if entry is None or entry[0]() is not m:
+        return _ORIGINAL(m, d, M, L, D)
+    gather_factor(entry[1], M, L, D)
+
+
+def register(mjw_model) -> bool:
+    """Factorise this MuJoCo-Warp model's sparse mass-matrix blocks with the gather kernels from now on.
+    False (and nothing changed) if the model has no sparse block or its layout fails the check."""
+    global _ORIGINAL
+    import mujoco_warp._src.smooth as smooth
+
+    updates = [u.numpy() for u in mjw_model.qLD_updates]
+    if not updates:
+        return False
+    plan = build_plan(updates, mjw_model.M_rowadr.numpy(), mjw_model.M_rownnz.numpy(), mjw_model.M_rowadr.device)
+    if plan is None:
+        return False
+    if _ORIGINAL is None:
+        _ORIGINAL = smooth._factor_i_sparse
+        smooth._factor_i_sparse = _factor_i_sparse
+    _PLANS[id(mjw_model)] = (weakref.ref(mjw_model), plan)
+    weakref.finalize(mjw_model, _PLANS.pop, id(mjw_model), None)
+    return True
+
+
+def unregister(mjw_model) -> None:
+    """Return this model to MuJoCo-Warp's own factorisation."""
+    _PLANS.pop(id(mjw_model), None)

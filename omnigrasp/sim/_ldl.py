@@ -6,12 +6,14 @@ one (row i, descendant row k) update and subtracts k's row segment from i's with
 value at a time at a stride of a whole world's matrix. The humanoid's tree is 35 levels deep and implicitfast
 factorises twice per integrator step; at 4096 worlds that was 58 % of the GPU step (benchmarks/RESULTS.md).
 
-Here each thread owns one entry (i, j) of a row at the level and gathers what all of i's descendant rows k
-contribute, in a fixed order:
+Here each thread owns one entry (i, j) of a row at the level and gathers what i's descendant rows k
+contribute:
 
     L[i, j] -= Σ_k L[k, i] · L[k, j] / L[k, k]
 
-No atomics; adjacent threads read adjacent entries; the same result in every run. The scaling
+in chunks of at most ``CHUNK`` descendants per thread (rows near the root have up to 158), so no thread runs a
+long serial loop; the chunks of one entry meet in one atomic subtraction each, and adjacent threads read
+adjacent entries. The scaling
 L[k, i] /= L[k, k] that the atomic kernel does in place is deferred to one launch after the last level, which
 gives the same factor because no later level reads an entry an earlier level would have scaled (checked when a
 model is registered; a model that fails the check keeps MuJoCo-Warp's own factorisation). Launches per level
@@ -33,13 +35,13 @@ import warp as wp
 @dataclass(frozen=True)
 class _Plan:
     levels: tuple[tuple[int, int], ...]
-    """(first element, element count) of each level, in the order the levels are factorised (deepest first)."""
+    """(first work item, item count) of each level, in the order the levels are factorised (deepest first)."""
     elem_dst: wp.array
-    """Per element: the address of L[i, j] in a world's matrix."""
+    """Per work item (one entry L[i, j] and a chunk of its updates): the address of L[i, j] in a world's matrix."""
     elem_col: wp.array
-    """Per element: j, the position of the entry in row i (and in each descendant row k)."""
+    """Per work item: j, the position of the entry in row i (and in each descendant row k)."""
     elem_upd: wp.array
-    """Per element: [first, end) of row i's updates in the update arrays."""
+    """Per work item: [first, end) of its chunk of row i's updates in the update arrays."""
     upd_ki: wp.array
     """Per (i, k) update: the address of L[k, i]."""
     upd_rowk: wp.array
@@ -49,6 +51,9 @@ class _Plan:
     diag: wp.array
     """Per DoF: the address of its diagonal entry."""
 
+
+CHUNK = 16
+"""Descendant rows one thread sums (the critical path of a level, in loop iterations)."""
 
 _PLANS: dict[int, tuple[weakref.ref, _Plan]] = {}
 """id of a registered MuJoCo-Warp model -> (a weak reference to it, its plan); an entry goes with its model."""
@@ -73,8 +78,7 @@ def _gather_level_kernel(
     acc = wp.float32(0.0)
     for u in range(span[0], span[1]):
         acc += L[world, upd_ki[u]] * L[world, upd_rowk[u] + j] / L[world, upd_diagk[u]]
-    dst = elem_dst[e]
-    L[world, dst] = L[world, dst] - acc
+    wp.atomic_sub(L, world, elem_dst[e], acc)
 
 
 @wp.kernel(enable_backward=False)
@@ -117,9 +121,10 @@ def build_plan(updates_per_level: list[np.ndarray], rowadr: np.ndarray, rownnz: 
                 upd_rowk.append(rowadr[k])
                 upd_diagk.append(rowadr[k] + rownnz[k] - 1)
             for j in range(int(rownnz[i])):
-                elem_dst.append(rowadr[i] + j)
-                elem_col.append(j)
-                elem_upd.append(span)
+                for start in range(span[0], span[1], CHUNK):
+                    elem_dst.append(rowadr[i] + j)
+                    elem_col.append(j)
+                    elem_upd.append((start, min(start + CHUNK, span[1])))
         levels.append((first, len(elem_dst) - first))
 
     def arr(values, dtype=wp.int32):

@@ -117,8 +117,8 @@ class SceneCfg:
     gather_factorisation: bool = False
     """Factorise the humanoid's mass matrix with omnigrasp's gather-form sparse LDLᵀ kernels
     (:mod:`omnigrasp.sim._ldl`) instead of MuJoCo-Warp's atomic level updates: the same factor (to float
-    rounding), each thread summing up to 16 descendant rows into one matrix entry. MuJoCo-Warp's own kernels stay in use for every
-    model not built with this switch."""
+    rounding), each thread summing up to 16 descendant rows into one matrix entry. MuJoCo-Warp's own kernels
+    stay in use for every model not built with this switch."""
     dense_mass_matrix: bool = False
     """Factorise the humanoid's mass matrix as one dense block (tile Cholesky) instead of MuJoCo-Warp's
     sparse LDL, which it uses for trees of more than 64 DoF. The sparse path launches one kernel per level

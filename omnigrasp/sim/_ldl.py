@@ -25,6 +25,7 @@ process keeps MuJoCo-Warp's own code path.
 
 from __future__ import annotations
 
+import os
 import weakref
 from dataclasses import dataclass
 
@@ -34,6 +35,8 @@ import warp as wp
 
 @dataclass(frozen=True)
 class _Plan:
+    level_first: wp.array
+    """First work item of each level, then the item count (the fused launch's level bounds)."""
     levels: tuple[tuple[int, int], ...]
     """(first work item, item count) of each level, in the order the levels are factorised (deepest first)."""
     elem_dst: wp.array
@@ -52,6 +55,10 @@ class _Plan:
     """Per DoF: the address of its diagonal entry."""
 
 
+LAUNCH = os.environ.get("OMNIGRASP_LDL_LAUNCH", "fused")
+""""fused": one launch, a thread block per world and a barrier between levels; "levels": one launch per level."""
+BLOCK_DIM = 128
+"""Threads per world of the fused launch."""
 CHUNK = 16
 """Descendant rows one thread sums (the critical path of a level, in loop iterations)."""
 
@@ -79,6 +86,43 @@ def _gather_level_kernel(
     for u in range(span[0], span[1]):
         acc += L[world, upd_ki[u]] * L[world, upd_rowk[u] + j] / L[world, upd_diagk[u]]
     wp.atomic_sub(L, world, elem_dst[e], acc)
+
+
+@wp.func_native(snippet="WP_TILE_SYNC();")
+def _sync_block():
+    """Barrier of a thread block (Warp's tile barrier, as MuJoCo-Warp's fused sparse solve uses it)."""
+
+
+@wp.kernel(enable_backward=False)
+def _gather_fused_kernel(
+    level_first: wp.array(dtype=wp.int32),
+    elem_dst: wp.array(dtype=wp.int32),
+    elem_col: wp.array(dtype=wp.int32),
+    elem_upd: wp.array(dtype=wp.vec2i),
+    upd_ki: wp.array(dtype=wp.int32),
+    upd_rowk: wp.array(dtype=wp.int32),
+    upd_diagk: wp.array(dtype=wp.int32),
+    diag: wp.array(dtype=wp.int32),
+    L: wp.array2d(dtype=wp.float32),
+    D: wp.array2d(dtype=wp.float32),
+):
+    # one thread block per world walks every level, a barrier between levels
+    world, tid = wp.tid()
+    nthreads = wp.block_dim()
+    for level in range(level_first.shape[0] - 1):
+        for e in range(level_first[level] + tid, level_first[level + 1], nthreads):
+            j = elem_col[e]
+            span = elem_upd[e]
+            acc = wp.float32(0.0)
+            for u in range(span[0], span[1]):
+                acc += L[world, upd_ki[u]] * L[world, upd_rowk[u] + j] / L[world, upd_diagk[u]]
+            wp.atomic_sub(L, world, elem_dst[e], acc)
+        _sync_block()
+    # the deferred scaling reads diagonals, which it does not write: no barrier before the inverse diagonal
+    for u in range(tid, upd_ki.shape[0], nthreads):
+        L[world, upd_ki[u]] = L[world, upd_ki[u]] / L[world, upd_diagk[u]]
+    for dof in range(tid, diag.shape[0], nthreads):
+        D[world, dof] = 1.0 / L[world, diag[dof]]
 
 
 @wp.kernel(enable_backward=False)
@@ -131,6 +175,7 @@ def build_plan(updates_per_level: list[np.ndarray], rowadr: np.ndarray, rownnz: 
         return wp.array(np.asarray(values, dtype=np.int32), dtype=dtype, device=device)
 
     return _Plan(
+        level_first=arr([first for first, _ in levels] + [len(elem_dst)]),
         levels=tuple(levels),
         elem_dst=arr(elem_dst),
         elem_col=arr(elem_col),
@@ -146,6 +191,18 @@ def gather_factor(plan: _Plan, M: wp.array2d, L: wp.array2d, D: wp.array2d) -> N
     """L ← the LDLᵀ factor of M in MuJoCo's sparse layout (unit-lower entries scaled, diagonal D⁻¹ in D)."""
     wp.copy(L, M)
     n = L.shape[0]
+    if LAUNCH == "fused":
+        block = BLOCK_DIM if L.device.is_cuda else 1
+        wp.launch(
+            _gather_fused_kernel,
+            dim=(n, block),
+            inputs=[plan.level_first, plan.elem_dst, plan.elem_col, plan.elem_upd, plan.upd_ki, plan.upd_rowk,
+                    plan.upd_diagk, plan.diag, L],
+            outputs=[D],
+            block_dim=block,
+            device=L.device,
+        )
+        return
     inputs = [plan.elem_dst, plan.elem_col, plan.elem_upd, plan.upd_ki, plan.upd_rowk, plan.upd_diagk, L]
     for first, count in plan.levels:
         wp.launch(_gather_level_kernel, dim=(n, count), inputs=[first, *inputs], device=L.device)

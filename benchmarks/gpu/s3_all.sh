@@ -48,11 +48,11 @@ stage2() {
 }
 stageG() {
   # the gather-form LDL factorisation against MuJoCo-Warp's atomic one, same call: physics at 4096 (atomic, gather
-  # with a launch per level, gather fused with its kernel profile), 1024 and 8192 (fused), then the env and
+  # with a launch per level, gather fused with its kernel profile), then the env and
   # training with it (stage E's)
   $P --envs 4096 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics_G.jsonl"
   OMNIGRASP_LDL_LAUNCH=levels $P --envs 4096 --gather-factorisation 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics_G.jsonl"
-  $P --envs 4096 1024 8192 --gather-factorisation --profile 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics_G.jsonl"
+  $P --envs 4096 --gather-factorisation --profile 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics_G.jsonl"
   python -m benchmarks.env --envs 4096 --steps 60 --objects 16 --profile 5 --train-envs 4096 --train-iterations 3 \
     --train-tf32 both --gather-factorisation --device cuda:0 --out "$OUT/env_G.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-400
 }

@@ -47,14 +47,14 @@ stage2() {
     --train-tf32 both --device cuda:0 --out "$OUT/env.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-300
 }
 stageG() {
-  # the gather-form LDL factorisation against MuJoCo-Warp's atomic one, same call: physics at 4096 (atomic, gather
-  # with a launch per level, gather fused with its kernel profile), then the env and
-  # training with it (stage E's)
+  # the gather-form LDL factorisation against MuJoCo-Warp's atomic one, same call, at 4096 worlds: physics
+  # (atomic, then gather fused with its kernel profile), the env and training with it (stage E's), then the
+  # gather with one launch per level
   $P --envs 4096 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics_G.jsonl"
-  OMNIGRASP_LDL_LAUNCH=levels $P --envs 4096 --gather-factorisation 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics_G.jsonl"
   $P --envs 4096 --gather-factorisation --profile 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics_G.jsonl"
   python -m benchmarks.env --envs 4096 --steps 60 --objects 16 --profile 5 --train-envs 4096 --train-iterations 3 \
     --train-tf32 both --gather-factorisation --device cuda:0 --out "$OUT/env_G.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-400
+  OMNIGRASP_LDL_LAUNCH=levels $P --envs 4096 --gather-factorisation 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics_G.jsonl"
 }
 stageE() {
   # training states: the env loop's kernel profile (fallen humanoids, not the standing ones of stage 1), PPO

@@ -12,6 +12,7 @@
 #     6 minutes)
 #   7 hard-negative mining: env rebuild with a new assignment at 4096 worlds (issue 7)
 #   8 the integrator baselines at 4096 worlds: implicit and implicitfast at 2 substeps (the paper's 120 Hz)
+#   M stage G's core (physics atomic and gather, training with gather and TF32) in ~2.5 minutes
 #   E training states at 4096 worlds: the env's kernel profile, training with fp32 and TF32 matmuls, the env with
 #     5 solver iterations (issue 4)
 #   G the gather-form LDL factorisation (SceneCfg.gather_factorisation) against MuJoCo-Warp's: physics, profile,
@@ -55,6 +56,14 @@ stageG() {
   python -m benchmarks.env --envs 4096 --steps 60 --objects 16 --profile 5 --train-envs 4096 --train-iterations 3 \
     --train-tf32 both --gather-factorisation --device cuda:0 --out "$OUT/env_G.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-400
   OMNIGRASP_LDL_LAUNCH=levels $P --envs 4096 --gather-factorisation 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics_G.jsonl"
+}
+stageM() {
+  # stage G's core in ~2.5 minutes, for a call with little device time left
+  P30="python -m benchmarks.physics --steps 30 --device cuda:0 --json --envs 4096"
+  $P30 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics_G.jsonl"
+  $P30 --gather-factorisation 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics_G.jsonl"
+  python -m benchmarks.env --envs 4096 --steps 30 --objects 16 --train-envs 4096 --train-iterations 2 \
+    --train-tf32 on --gather-factorisation --device cuda:0 --out "$OUT/env_G.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-400
 }
 stageE() {
   # training states: the env loop's kernel profile (fallen humanoids, not the standing ones of stage 1), PPO

@@ -24,6 +24,7 @@ def main(argv=None) -> None:
     p.add_argument("--integrator", default=SceneCfg.integrator, choices=("implicit", "implicitfast"))
     p.add_argument("--substeps", type=int, default=SceneCfg.substeps, help="integrator substeps per 1/60 s")
     p.add_argument("--cone", default=SceneCfg.cone, choices=("pyramidal", "elliptic"), help="friction cone")
+    p.add_argument("--gather-factorisation", action="store_true", help="SceneCfg.gather_factorisation")
     p.add_argument("--envs", type=int, default=8)
     p.add_argument("--steps", type=int, default=300, help="policy steps")
     p.add_argument("--sigma", type=float, default=0.36, help="σ of the Gaussian joint actions")
@@ -31,7 +32,10 @@ def main(argv=None) -> None:
     p.add_argument("--device", default="cpu")
     args = p.parse_args(argv)
     quiet_warp()
-    scene = SceneCfg(on_overflow="warn", integrator=args.integrator, substeps=args.substeps, cone=args.cone)
+    scene = SceneCfg(
+        on_overflow="warn", integrator=args.integrator, substeps=args.substeps, cone=args.cone,
+        gather_factorisation=args.gather_factorisation,
+    )
     env = GraspEnv(
         GraspEnvCfg(
             num_envs=args.envs, device=args.device, seed=args.seed, protocol="lift", max_objects=args.envs, scene=scene
@@ -45,7 +49,8 @@ def main(argv=None) -> None:
         peaks.append(env.scene.joint_qd_all.abs().max().item())
     p99 = sorted(peaks)[int(0.99 * len(peaks))]
     print(
-        f"{args.integrator} substeps={args.substeps} cone={args.cone} seed={args.seed}: peak |qd| {max(peaks):.1f} rad/s, "
+        f"{args.integrator} substeps={args.substeps} cone={args.cone} "
+        f"{'gather LDL ' if args.gather_factorisation else ''}seed={args.seed}: peak |qd| {max(peaks):.1f} rad/s, "
         f"p99 {p99:.1f}, {time.perf_counter() - t0:.0f} s"
     )
 

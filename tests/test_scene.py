@@ -133,13 +133,17 @@ def test_dense_mass_matrix_matches_sparse():
     torch.testing.assert_close(runs[True], runs[False], atol=1e-5, rtol=0)
 
 
-def test_gather_factorisation_gives_mujoco_warps_factor():
-    """The gather-form LDLᵀ (omnigrasp.sim._ldl) against MuJoCo-Warp's atomic kernel on the same mass matrices
-    (two worlds after random joint actions), then the motion of 15 policy steps with each."""
+@pytest.mark.parametrize("launch", ["fused", "levels"])
+def test_gather_factorisation_gives_mujoco_warps_factor(launch, monkeypatch):
+    """The gather-form LDLᵀ (omnigrasp.sim._ldl; one fused launch, or one launch per level) against MuJoCo-Warp's
+    atomic kernel on the same mass matrices (two worlds after random joint actions), then the motion of 15
+    policy steps with each."""
     import mujoco_warp._src.smooth as smooth
     import warp as wp
 
     from omnigrasp.sim import _ldl
+
+    monkeypatch.setattr(_ldl, "LAUNCH", launch)
 
     runs = {}
     for gather in (False, True):

@@ -13,11 +13,11 @@ contribute:
 
 in chunks of at most ``CHUNK`` descendants per thread (rows near the root have up to 158), so no thread runs a
 long serial loop; the chunks of one entry meet in one atomic subtraction each, and adjacent threads read
-adjacent entries. The scaling
-L[k, i] /= L[k, k] that the atomic kernel does in place is deferred to one launch after the last level, which
-gives the same factor because no later level reads an entry an earlier level would have scaled (checked when a
-model is registered; a model that fails the check keeps MuJoCo-Warp's own factorisation). Launches per level
-are the same; the work per launch is what shrinks.
+adjacent entries. The scaling L[k, i] /= L[k, k] that the atomic kernel does in place is deferred until after
+the last level, which gives the same factor because no later level reads an entry an earlier level would have
+scaled (checked when a model is registered; :func:`register` refuses a model that fails the check). The levels
+run either in one launch, a thread block per world with a barrier between levels, or in one launch each
+(``LAUNCH``).
 
 Only models passed to :func:`register` use it (``SceneCfg.gather_factorisation``); every other model in the
 process keeps MuJoCo-Warp's own code path.
@@ -56,7 +56,11 @@ class _Plan:
 
 
 LAUNCH = os.environ.get("OMNIGRASP_LDL_LAUNCH", "fused")
-""""fused": one launch, a thread block per world and a barrier between levels; "levels": one launch per level."""
+""""fused": one launch, a thread block per world and a barrier between levels; "levels": one launch per level
+(environment variable ``OMNIGRASP_LDL_LAUNCH``; both give the same factor, which is faster on the GPU is still to
+be measured: benchmarks/gpu/s3_all.sh stage G)."""
+if LAUNCH not in ("fused", "levels"):
+    raise ValueError(f"OMNIGRASP_LDL_LAUNCH={LAUNCH!r}: expected 'fused' or 'levels' (or leave it unset)")
 BLOCK_DIM = 128
 """Threads per world of the fused launch."""
 CHUNK = 16

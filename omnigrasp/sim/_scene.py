@@ -325,7 +325,10 @@ class Scene:
                 kinematic_switchable_roots=False,
             )
         if cfg.gather_factorisation and not _ldl.register(self.solver.mjw_model):
-            raise ValueError("gather_factorisation: this model has no sparse mass-matrix block to factorise")
+            raise ValueError(
+                "gather_factorisation: this model has no sparse mass-matrix block, or its layout does not allow "
+                "the deferred scaling (omnigrasp.sim._ldl.build_plan); build it with gather_factorisation=False"
+            )
         self.nconmax = int(self.solver.mjw_data.naconmax // self.cfg.num_worlds)
         self.njmax = int(self.solver.mjw_data.njmax)
         quiet_iteration_limits(self.solver)  # check_health counts those worlds

@@ -71,6 +71,34 @@ _PLANS: dict[int, tuple[weakref.ref, _Plan]] = {}
 _ORIGINAL = None
 
 
+@wp.func
+def _gather_entry(
+    world: int,
+    e: int,
+    elem_dst: wp.array(dtype=wp.int32),
+    elem_col: wp.array(dtype=wp.int32),
+    elem_upd: wp.array(dtype=wp.vec2i),
+    upd_ki: wp.array(dtype=wp.int32),
+    upd_rowk: wp.array(dtype=wp.int32),
+    upd_diagk: wp.array(dtype=wp.int32),
+    L: wp.array2d(dtype=wp.float32),
+):
+    """Work item e: L[i, j] -= Σ L[k, i] · L[k, j] / L[k, k] over its chunk of row i's descendants k."""
+    j = elem_col[e]
+    span = elem_upd[e]
+    acc = wp.float32(0.0)
+    for u in range(span[0], span[1]):
+        acc += L[world, upd_ki[u]] * L[world, upd_rowk[u] + j] / L[world, upd_diagk[u]]
+    wp.atomic_sub(L, world, elem_dst[e], acc)
+
+
+@wp.func
+def _scale_entry(world: int, u: int, upd_ki: wp.array(dtype=wp.int32), upd_diagk: wp.array(dtype=wp.int32),
+                 L: wp.array2d(dtype=wp.float32)):
+    """The deferred scaling of update u: L[k, i] /= L[k, k]."""
+    L[world, upd_ki[u]] = L[world, upd_ki[u]] / L[world, upd_diagk[u]]
+
+
 @wp.kernel(enable_backward=False)
 def _gather_level_kernel(
     first: int,
@@ -83,13 +111,7 @@ def _gather_level_kernel(
     L: wp.array2d(dtype=wp.float32),
 ):
     world, e = wp.tid()
-    e += first
-    j = elem_col[e]
-    span = elem_upd[e]
-    acc = wp.float32(0.0)
-    for u in range(span[0], span[1]):
-        acc += L[world, upd_ki[u]] * L[world, upd_rowk[u] + j] / L[world, upd_diagk[u]]
-    wp.atomic_sub(L, world, elem_dst[e], acc)
+    _gather_entry(world, first + e, elem_dst, elem_col, elem_upd, upd_ki, upd_rowk, upd_diagk, L)
 
 
 @wp.func_native(snippet="WP_TILE_SYNC();")
@@ -115,16 +137,11 @@ def _gather_fused_kernel(
     nthreads = wp.block_dim()
     for level in range(level_first.shape[0] - 1):
         for e in range(level_first[level] + tid, level_first[level + 1], nthreads):
-            j = elem_col[e]
-            span = elem_upd[e]
-            acc = wp.float32(0.0)
-            for u in range(span[0], span[1]):
-                acc += L[world, upd_ki[u]] * L[world, upd_rowk[u] + j] / L[world, upd_diagk[u]]
-            wp.atomic_sub(L, world, elem_dst[e], acc)
+            _gather_entry(world, e, elem_dst, elem_col, elem_upd, upd_ki, upd_rowk, upd_diagk, L)
         _sync_block()
     # the deferred scaling reads diagonals, which it does not write: no barrier before the inverse diagonal
     for u in range(tid, upd_ki.shape[0], nthreads):
-        L[world, upd_ki[u]] = L[world, upd_ki[u]] / L[world, upd_diagk[u]]
+        _scale_entry(world, u, upd_ki, upd_diagk, L)
     for dof in range(tid, diag.shape[0], nthreads):
         D[world, dof] = 1.0 / L[world, diag[dof]]
 
@@ -136,7 +153,7 @@ def _scale_kernel(
     L: wp.array2d(dtype=wp.float32),
 ):
     world, u = wp.tid()
-    L[world, upd_ki[u]] = L[world, upd_ki[u]] / L[world, upd_diagk[u]]
+    _scale_entry(world, u, upd_ki, upd_diagk, L)
 
 
 @wp.kernel(enable_backward=False)

@@ -58,10 +58,11 @@ stageG() {
   OMNIGRASP_LDL_LAUNCH=levels $P --envs 4096 --gather-factorisation 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics_G.jsonl"
 }
 stageM() {
-  # stage G's core in ~2.5 minutes, for a call with little device time left
+  # stage G's core in ~2.5 minutes, for a call with little device time left: the gather physics first, then the
+  # atomic pair, then training with the gather and TF32
   P30="python -m benchmarks.physics --steps 30 --device cuda:0 --json --envs 4096"
-  $P30 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics_G.jsonl"
   $P30 --gather-factorisation 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics_G.jsonl"
+  $P30 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics_G.jsonl"
   python -m benchmarks.env --envs 4096 --steps 30 --objects 16 --train-envs 4096 --train-iterations 2 \
     --train-tf32 on --gather-factorisation --device cuda:0 --out "$OUT/env_G.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-400
 }

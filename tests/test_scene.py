@@ -185,6 +185,13 @@ def test_gather_factorisation_only_for_registered_models():
     assert model_id not in _ldl._PLANS  # the plan goes with its model
 
 
+def test_gather_factorisation_needs_a_sparse_block():
+    """With the dense option the humanoid's tree is one tile block: nothing for the gather kernels, and the build
+    says so instead of silently running MuJoCo-Warp's factorisation."""
+    with pytest.raises(ValueError, match="gather_factorisation=False"):
+        Scene(SceneCfg(num_worlds=1, dense_mass_matrix=True, gather_factorisation=True, health_check_interval=0))
+
+
 def test_gather_plan_refuses_a_layout_it_cannot_defer():
     """If a later level reads an entry that an earlier one scaled, deferring the scaling would change the factor:
     build_plan returns None and the model keeps MuJoCo-Warp's factorisation."""

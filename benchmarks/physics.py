@@ -27,7 +27,7 @@ def run_physics_bench(
 ) -> dict:
     """Build the scene, step it ``steps`` policy steps with PD targets at the rest pose, and time it."""
     from omnigrasp._warp import quiet_warp
-    from omnigrasp.sim import Scene, SceneCfg
+    from omnigrasp.sim import Scene, SceneCfg, _ldl
 
     quiet_warp()
     t0 = time.perf_counter()
@@ -69,7 +69,7 @@ def run_physics_bench(
         "ls_iterations": cfg.ls_iterations,
         "self_collision": cfg.self_collision,
         "dense_mass_matrix": cfg.dense_mass_matrix,
-        "gather_factorisation": cfg.gather_factorisation and _ldl_launch(),
+        "gather_factorisation": cfg.gather_factorisation and _ldl.LAUNCH,
         "cuda_graph": scene.summary()["cuda_graph"],
         "nconmax_per_world": scene.nconmax,
         "njmax_per_world": scene.njmax,
@@ -80,12 +80,6 @@ def run_physics_bench(
         "overflow_worlds": health["overflow_worlds"],
         "nonfinite_resets": health["nonfinite_resets"],
     }
-
-
-def _ldl_launch() -> str:
-    from omnigrasp.sim import _ldl
-
-    return _ldl.LAUNCH
 
 
 def kernel_profile(step, steps: int, top: int = 15) -> dict:

@@ -33,26 +33,36 @@ import numpy as np
 import warp as wp
 
 
+@wp.struct
+class _PlanArrays:
+    """The gather schedule on the device, one struct for every kernel."""
+
+    level_first: wp.array(dtype=wp.int32)
+    """First work item of each level, then the item count (the fused launch's level bounds)."""
+    elem_dst: wp.array(dtype=wp.int32)
+    """Per work item (one entry L[i, j] and a chunk of its updates): the address of L[i, j] in a world's matrix."""
+    elem_col: wp.array(dtype=wp.int32)
+    """Per work item: j, the position of the entry in row i (and in each descendant row k)."""
+    elem_upd: wp.array(dtype=wp.vec2i)
+    """Per work item: [first, end) of its chunk of row i's updates in the update arrays."""
+    upd_ki: wp.array(dtype=wp.int32)
+    """Per (i, k) update: the address of L[k, i]."""
+    upd_rowk: wp.array(dtype=wp.int32)
+    """Per update: the first address of row k."""
+    upd_diagk: wp.array(dtype=wp.int32)
+    """Per update: the address of L[k, k]."""
+    diag: wp.array(dtype=wp.int32)
+    """Per DoF: the address of its diagonal entry."""
+
+
 @dataclass(frozen=True)
 class _Plan:
-    level_first: wp.array
-    """First work item of each level, then the item count (the fused launch's level bounds)."""
+    arrays: _PlanArrays
     levels: tuple[tuple[int, int], ...]
     """(first work item, item count) of each level, in the order the levels are factorised (deepest first)."""
-    elem_dst: wp.array
-    """Per work item (one entry L[i, j] and a chunk of its updates): the address of L[i, j] in a world's matrix."""
-    elem_col: wp.array
-    """Per work item: j, the position of the entry in row i (and in each descendant row k)."""
-    elem_upd: wp.array
-    """Per work item: [first, end) of its chunk of row i's updates in the update arrays."""
-    upd_ki: wp.array
-    """Per (i, k) update: the address of L[k, i]."""
-    upd_rowk: wp.array
-    """Per update: the first address of row k."""
-    upd_diagk: wp.array
-    """Per update: the address of L[k, k]."""
-    diag: wp.array
-    """Per DoF: the address of its diagonal entry."""
+    updates: int
+    """Number of (i, k) updates (the deferred scalings)."""
+    dofs: int
 
 
 LAUNCH = os.environ.get("OMNIGRASP_LDL_LAUNCH", "fused")
@@ -72,46 +82,26 @@ _ORIGINAL = None
 
 
 @wp.func
-def _gather_entry(
-    world: int,
-    e: int,
-    elem_dst: wp.array(dtype=wp.int32),
-    elem_col: wp.array(dtype=wp.int32),
-    elem_upd: wp.array(dtype=wp.vec2i),
-    upd_ki: wp.array(dtype=wp.int32),
-    upd_rowk: wp.array(dtype=wp.int32),
-    upd_diagk: wp.array(dtype=wp.int32),
-    L: wp.array2d(dtype=wp.float32),
-):
+def _gather_entry(world: int, e: int, p: _PlanArrays, L: wp.array2d(dtype=wp.float32)):
     """Work item e: L[i, j] -= Σ L[k, i] · L[k, j] / L[k, k] over its chunk of row i's descendants k."""
-    j = elem_col[e]
-    span = elem_upd[e]
+    j = p.elem_col[e]
+    span = p.elem_upd[e]
     acc = wp.float32(0.0)
     for u in range(span[0], span[1]):
-        acc += L[world, upd_ki[u]] * L[world, upd_rowk[u] + j] / L[world, upd_diagk[u]]
-    wp.atomic_sub(L, world, elem_dst[e], acc)
+        acc += L[world, p.upd_ki[u]] * L[world, p.upd_rowk[u] + j] / L[world, p.upd_diagk[u]]
+    wp.atomic_sub(L, world, p.elem_dst[e], acc)
 
 
 @wp.func
-def _scale_entry(world: int, u: int, upd_ki: wp.array(dtype=wp.int32), upd_diagk: wp.array(dtype=wp.int32),
-                 L: wp.array2d(dtype=wp.float32)):
+def _scale_entry(world: int, u: int, p: _PlanArrays, L: wp.array2d(dtype=wp.float32)):
     """The deferred scaling of update u: L[k, i] /= L[k, k]."""
-    L[world, upd_ki[u]] = L[world, upd_ki[u]] / L[world, upd_diagk[u]]
+    L[world, p.upd_ki[u]] = L[world, p.upd_ki[u]] / L[world, p.upd_diagk[u]]
 
 
 @wp.kernel(enable_backward=False)
-def _gather_level_kernel(
-    first: int,
-    elem_dst: wp.array(dtype=wp.int32),
-    elem_col: wp.array(dtype=wp.int32),
-    elem_upd: wp.array(dtype=wp.vec2i),
-    upd_ki: wp.array(dtype=wp.int32),
-    upd_rowk: wp.array(dtype=wp.int32),
-    upd_diagk: wp.array(dtype=wp.int32),
-    L: wp.array2d(dtype=wp.float32),
-):
+def _gather_level_kernel(first: int, p: _PlanArrays, L: wp.array2d(dtype=wp.float32)):
     world, e = wp.tid()
-    _gather_entry(world, first + e, elem_dst, elem_col, elem_upd, upd_ki, upd_rowk, upd_diagk, L)
+    _gather_entry(world, first + e, p, L)
 
 
 @wp.func_native(snippet="WP_TILE_SYNC();")
@@ -120,46 +110,31 @@ def _sync_block():
 
 
 @wp.kernel(enable_backward=False)
-def _gather_fused_kernel(
-    level_first: wp.array(dtype=wp.int32),
-    elem_dst: wp.array(dtype=wp.int32),
-    elem_col: wp.array(dtype=wp.int32),
-    elem_upd: wp.array(dtype=wp.vec2i),
-    upd_ki: wp.array(dtype=wp.int32),
-    upd_rowk: wp.array(dtype=wp.int32),
-    upd_diagk: wp.array(dtype=wp.int32),
-    diag: wp.array(dtype=wp.int32),
-    L: wp.array2d(dtype=wp.float32),
-    D: wp.array2d(dtype=wp.float32),
-):
+def _gather_fused_kernel(p: _PlanArrays, L: wp.array2d(dtype=wp.float32), D: wp.array2d(dtype=wp.float32)):
     # one thread block per world walks every level, a barrier between levels
     world, tid = wp.tid()
     nthreads = wp.block_dim()
-    for level in range(level_first.shape[0] - 1):
-        for e in range(level_first[level] + tid, level_first[level + 1], nthreads):
-            _gather_entry(world, e, elem_dst, elem_col, elem_upd, upd_ki, upd_rowk, upd_diagk, L)
+    for level in range(p.level_first.shape[0] - 1):
+        for e in range(p.level_first[level] + tid, p.level_first[level + 1], nthreads):
+            _gather_entry(world, e, p, L)
         _sync_block()
     # the deferred scaling reads diagonals, which it does not write: no barrier before the inverse diagonal
-    for u in range(tid, upd_ki.shape[0], nthreads):
-        _scale_entry(world, u, upd_ki, upd_diagk, L)
-    for dof in range(tid, diag.shape[0], nthreads):
-        D[world, dof] = 1.0 / L[world, diag[dof]]
+    for u in range(tid, p.upd_ki.shape[0], nthreads):
+        _scale_entry(world, u, p, L)
+    for dof in range(tid, p.diag.shape[0], nthreads):
+        D[world, dof] = 1.0 / L[world, p.diag[dof]]
 
 
 @wp.kernel(enable_backward=False)
-def _scale_kernel(
-    upd_ki: wp.array(dtype=wp.int32),
-    upd_diagk: wp.array(dtype=wp.int32),
-    L: wp.array2d(dtype=wp.float32),
-):
+def _scale_kernel(p: _PlanArrays, L: wp.array2d(dtype=wp.float32)):
     world, u = wp.tid()
-    _scale_entry(world, u, upd_ki, upd_diagk, L)
+    _scale_entry(world, u, p, L)
 
 
 @wp.kernel(enable_backward=False)
-def _diag_inverse_kernel(diag: wp.array(dtype=wp.int32), L: wp.array2d(dtype=wp.float32), D: wp.array2d(dtype=wp.float32)):
+def _diag_inverse_kernel(p: _PlanArrays, L: wp.array2d(dtype=wp.float32), D: wp.array2d(dtype=wp.float32)):
     world, dof = wp.tid()
-    D[world, dof] = 1.0 / L[world, diag[dof]]
+    D[world, dof] = 1.0 / L[world, p.diag[dof]]
 
 
 def build_plan(updates_per_level: list[np.ndarray], rowadr: np.ndarray, rownnz: np.ndarray, device) -> _Plan | None:
@@ -195,40 +170,30 @@ def build_plan(updates_per_level: list[np.ndarray], rowadr: np.ndarray, rownnz: 
     def arr(values, dtype=wp.int32):
         return wp.array(np.asarray(values, dtype=np.int32), dtype=dtype, device=device)
 
-    return _Plan(
-        level_first=arr([first for first, _ in levels] + [len(elem_dst)]),
-        levels=tuple(levels),
-        elem_dst=arr(elem_dst),
-        elem_col=arr(elem_col),
-        elem_upd=arr(elem_upd, wp.vec2i),
-        upd_ki=arr(upd_ki),
-        upd_rowk=arr(upd_rowk),
-        upd_diagk=arr(upd_diagk),
-        diag=arr(rowadr + rownnz - 1),
-    )
+    arrays = _PlanArrays()
+    arrays.level_first = arr([first for first, _ in levels] + [len(elem_dst)])
+    arrays.elem_dst = arr(elem_dst)
+    arrays.elem_col = arr(elem_col)
+    arrays.elem_upd = arr(elem_upd, wp.vec2i)
+    arrays.upd_ki = arr(upd_ki)
+    arrays.upd_rowk = arr(upd_rowk)
+    arrays.upd_diagk = arr(upd_diagk)
+    arrays.diag = arr(rowadr + rownnz - 1)
+    return _Plan(arrays=arrays, levels=tuple(levels), updates=len(upd_ki), dofs=len(rowadr))
 
 
 def gather_factor(plan: _Plan, M: wp.array2d, L: wp.array2d, D: wp.array2d) -> None:
     """L ← the LDLᵀ factor of M in MuJoCo's sparse layout (unit-lower entries scaled, diagonal D⁻¹ in D)."""
     wp.copy(L, M)
-    n = L.shape[0]
+    n, p, dev = L.shape[0], plan.arrays, L.device
     if LAUNCH == "fused":
-        block = BLOCK_DIM if L.device.is_cuda else 1
-        wp.launch(
-            _gather_fused_kernel,
-            dim=(n, block),
-            inputs=[plan.level_first, plan.elem_dst, plan.elem_col, plan.elem_upd, plan.upd_ki, plan.upd_rowk,
-                    plan.upd_diagk, plan.diag, L],
-            outputs=[D],
-            block_dim=block,
-            device=L.device,
-        )
+        block = BLOCK_DIM if dev.is_cuda else 1
+        wp.launch(_gather_fused_kernel, dim=(n, block), inputs=[p, L], outputs=[D], block_dim=block, device=dev)
         return
-    inputs = [plan.elem_dst, plan.elem_col, plan.elem_upd, plan.upd_ki, plan.upd_rowk, plan.upd_diagk, L]
     for first, count in plan.levels:
-        wp.launch(_gather_level_kernel, dim=(n, count), inputs=[first, *inputs], device=L.device)
-    wp.launch(_scale_kernel, dim=(n, plan.upd_ki.shape[0]), inputs=[plan.upd_ki, plan.upd_diagk, L], device=L.device)
-    wp.launch(_diag_inverse_kernel, dim=(n, plan.diag.shape[0]), inputs=[plan.diag, L], outputs=[D], device=L.device)
+        wp.launch(_gather_level_kernel, dim=(n, count), inputs=[first, p, L], device=dev)
+    wp.launch(_scale_kernel, dim=(n, plan.updates), inputs=[p, L], device=dev)
+    wp.launch(_diag_inverse_kernel, dim=(n, plan.dofs), inputs=[p, L], outputs=[D], device=dev)
 
 
 def _factor_i_sparse(m, d, M, L, D):
@@ -256,8 +221,3 @@ def register(mjw_model) -> bool:
     _PLANS[id(mjw_model)] = (weakref.ref(mjw_model), plan)
     weakref.finalize(mjw_model, _PLANS.pop, id(mjw_model), None)
     return True
-
-
-def unregister(mjw_model) -> None:
-    """Return this model to MuJoCo-Warp's own factorisation."""
-    _PLANS.pop(id(mjw_model), None)

@@ -51,6 +51,8 @@ def run_physics_bench(
     if not finite or moved == 0.0:
         raise RuntimeError(f"benchmark workload invalid: finite={finite}, mean pelvis motion {moved} m")
     d = scene.solver.mjw_data
+    # the gather kernels against MuJoCo-Warp's on this device and these states (a wrong factor is not fast)
+    discrepancy = _ldl.factor_discrepancy(scene.solver.mjw_model, d) if cfg.gather_factorisation else None
     nacon = int(d.nacon.numpy()[0]) if hasattr(d, "nacon") else -1
     nefc = d.nefc.numpy() if hasattr(d, "nefc") else np.array([-1])
     policy_sps = num_worlds * steps / elapsed
@@ -70,6 +72,7 @@ def run_physics_bench(
         "self_collision": cfg.self_collision,
         "dense_mass_matrix": cfg.dense_mass_matrix,
         "gather_factorisation": cfg.gather_factorisation and _ldl.LAUNCH,
+        "gather_factor_discrepancy": discrepancy,
         "cuda_graph": scene.summary()["cuda_graph"],
         "nconmax_per_world": scene.nconmax,
         "njmax_per_world": scene.njmax,

@@ -139,7 +139,6 @@ def test_gather_factorisation_gives_mujoco_warps_factor(launch, monkeypatch):
     atomic kernel on the same mass matrices (two worlds after random joint actions), then the motion of 15
     policy steps with each."""
     import mujoco_warp._src.smooth as smooth
-    import warp as wp
 
     from omnigrasp.sim import _ldl
 
@@ -155,17 +154,10 @@ def test_gather_factorisation_gives_mujoco_warps_factor(launch, monkeypatch):
         runs[gather] = s.joint_q_all.clone()
     m, d = s.solver.mjw_model, s.solver.mjw_data
     assert id(m) in _ldl._PLANS and smooth._factor_i_sparse is not _ldl._ORIGINAL  # the gather path is live
-    b = m.qLD_block_total
-    factors = {}
-    for name, fn in (("mujoco_warp", _ldl._ORIGINAL), ("gather", smooth._factor_i_sparse)):
-        L, D = wp.zeros_like(d.qLD), wp.zeros_like(d.qLDiagInv)
-        fn(m, d, d.M, L[:, b:], D)
-        factors[name] = (L.numpy()[:, b:], D.numpy())
-    (L0, D0), (L1, D1) = factors["mujoco_warp"], factors["gather"]
-    assert np.abs(L0).max() > 1.0  # a real factor, not zeros
+    err = _ldl.factor_discrepancy(m, d)
+    assert err["L_max_abs"] > 1.0  # a real factor, not zeros
     # float32 sums of up to 158 terms in another order: agreement to ~1e-5 relative
-    np.testing.assert_allclose(L1, L0, rtol=1e-4, atol=2e-6 * np.abs(L0).max())
-    np.testing.assert_allclose(D1, D0, rtol=1e-4)
+    assert err["L_max_rel"] < 2e-5 and err["D_max_rel"] < 1e-4, err
     assert (runs[False] - q0).abs().max() > 0.1  # the worlds moved: not a comparison of two rest poses
     assert (runs[True] - runs[False]).abs().max() < 1e-4
 

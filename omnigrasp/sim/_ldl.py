@@ -203,6 +203,26 @@ def _factor_i_sparse(m, d, M, L, D):
     gather_factor(entry[1], M, L, D)
 
 
+def factor_discrepancy(mjw_model, mjw_data) -> dict[str, float]:
+    """Both factorisations of the data's current mass matrices, side by side: the factor's largest entry and the
+    largest difference of the gather factor from MuJoCo-Warp's, relative to that entry (L) and to each entry (D⁻¹). A check
+    of a registered model on a new device (benchmarks/physics.py reports it), not part of the step."""
+    if _ORIGINAL is None:
+        raise RuntimeError("no model registered: factor_discrepancy compares the gather kernels with MuJoCo-Warp's")
+    b = mjw_model.qLD_block_total
+    factors = []
+    for fn in (_ORIGINAL, _factor_i_sparse):
+        L, D = wp.zeros_like(mjw_data.qLD), wp.zeros_like(mjw_data.qLDiagInv)
+        fn(mjw_model, mjw_data, mjw_data.M, L[:, b:], D)
+        factors.append((L.numpy()[:, b:], D.numpy()))
+    (L0, D0), (L1, D1) = factors
+    return {
+        "L_max_abs": float(np.abs(L0).max()),
+        "L_max_rel": float(np.abs(L1 - L0).max() / np.abs(L0).max()),
+        "D_max_rel": float((np.abs(D1 - D0) / np.abs(D0)).max()),
+    }
+
+
 def register(mjw_model) -> bool:
     """Factorise this MuJoCo-Warp model's sparse mass-matrix blocks with the gather kernels from now on.
     False (and nothing changed) if the model has no sparse block or its layout fails the check."""

@@ -118,6 +118,29 @@ def test_env_contract(env):
     assert (env.scene.body_q[:, env.scene.table_body, 2] < -1.0).all()  # parked below the ground
 
 
+def test_stagger_episodes_delays_each_world_by_its_own_steps(env):
+    """A staggered world keeps its table (and its reference at frame 0) for its own delay longer: after a reset
+    of all worlds, the tables leave at step 45 + delay, world by world, not in lockstep."""
+    env.reset_worlds(torch.ones(4, dtype=torch.bool))
+    env.episode_length_buf = torch.full((4,), 43)
+    env.stagger_episodes(max_delay_steps=4)
+    delay = 43 - env.episode_length_buf
+    assert delay.min() >= 0 and delay.max() <= 3 and len(set(delay.tolist())) > 1
+    present = []
+    for _ in range(5):
+        env.step(torch.zeros(4, 153))
+        present.append(env.table_present.clone())
+    leave_step = torch.stack(present).int().sum(dim=0) + 44  # the first step without the table, 1-based
+    assert leave_step.tolist() == (45 + delay).tolist()
+    # from a fresh reset the delay counts up from below 0: the reference stays at its first frame
+    env.reset_worlds(torch.ones(4, dtype=torch.bool))
+    env.stagger_episodes(max_delay_steps=4)
+    obs, _, _, _ = env.step(torch.zeros(4, 153))
+    assert (env._frame == torch.clamp(env.episode_length_buf, min=0)).all() and torch.isfinite(obs["critic"]).all()
+    with pytest.raises(ValueError, match="max_delay_steps"):
+        env.stagger_episodes(max_delay_steps=0)
+
+
 def test_reset_sets_the_pregrasp_slots_in_use(env):
     """The reward reads the hand slots of each world's pre-grasp from a buffer that reset_worlds sets."""
     env.pregrasp_used.zero_()

@@ -61,6 +61,7 @@ def _grasp(args) -> int:
         mining=MiningCfg(interval=args.mining_interval, seed=args.seed),
         action=args.action,
         prior=args.prior,
+        stagger_episodes=not args.no_stagger,
     )
     _, run_dir = train_grasp(cfg)
     print(f"run directory: {run_dir}")
@@ -92,6 +93,9 @@ def register(sub) -> None:
                    help="hard-negative mining: reassign objects to worlds every N iterations (0: off)")
     g.add_argument("--gpus", type=int, default=1,
                    help="GPUs (ranks) to train on through torch.distributed; same as torchrun --nproc_per_node N -m omnigrasp.cli train grasp ...")
+    g.add_argument("--no-stagger", action="store_true",
+                   help="start every world's first episode together (default: each delayed by a random part of the "
+                        "grasp phase, so episodes do not end in lockstep)")
     g.add_argument("--seed", type=int, default=0)
     g.add_argument("--run-dir", default=None, help="run folder (default runs/grasp/<date_time>)")
     g.add_argument("--resume", default=None, help='checkpoint to resume from, or "auto" (latest in --run-dir)')

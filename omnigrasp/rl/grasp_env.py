@@ -210,7 +210,8 @@ class GraspEnv(VecEnvBase):
         self.sensor.update()
         self._episode_length += 1
         step = self._episode_length
-        self._frame.copy_(torch.clamp(step, max=self.trajectories.num_frames - 1).to(torch.int32))
+        # a staggered episode counts up from below 0 (stagger_episodes): frame 0 until it reaches 0
+        self._frame.copy_(torch.clamp(step, 0, self.trajectories.num_frames - 1).to(torch.int32))
         if self._table_remove_step is not None:
             leave = (step == self._table_remove_step) & self.table_present
             self.table_present &= ~leave
@@ -337,6 +338,24 @@ class GraspEnv(VecEnvBase):
         self.sensor.hand_force.masked_fill_(m[..., None], 0.0)
         self.sensor.hand_object_force.masked_fill_(m[..., None], 0.0)
 
+    def stagger_episodes(self, max_delay_steps: int | None = None) -> None:
+        """Delay every world's running episode by a random 0 … ``max_delay_steps`` − 1 policy steps (None: the
+        steps before the table leaves, or the episode length without a table): the reference holds its start
+        pose, and the table stays, that much longer in this episode only. Device work only.
+
+        Worlds built (or reset) together run their episodes in lockstep, and a policy that cannot grasp yet
+        ends every one at the same step, when the reference rises without the object: every rollout then sees
+        the same part of the episode, and the reward cycles with the restarts. rsl-rl's random episode lengths
+        (``init_at_random_ep_len``) would start worlds past the table's removal, where they fail at once and
+        restart together again; a delay keeps every episode whole. ``train_grasp`` calls this on every env it
+        trains (``TrainCfg.stagger_episodes``).
+        """
+        k = max_delay_steps if max_delay_steps is not None else (self._table_remove_step or self.max_episode_length)
+        if k < 1:
+            raise ValueError(f"max_delay_steps must be ≥ 1, got {k}")
+        delay = torch.randint(0, k, (self.num_envs,), generator=self._rng, device=self.device)
+        self._episode_length.sub_(delay)
+
     def _reset_given(self, start: torch.Tensor, mask: torch.Tensor) -> None:
         """The given trajectory, moved so it starts at each world's object start position."""
         g = self._given
@@ -391,7 +410,7 @@ class GraspEnv(VecEnvBase):
         root_rot = scene.body_rot[:, 0]
         tips = scene.body_pos[:, self._priv_bodies]
         to_pre = heading_frame_vectors(root_rot, self.pregrasp_pos[:, self._priv_slots] - tips).reshape(n, -1)
-        phase = (self._episode_length.float() / max(self.cfg.reward.grasp_frame, 1)).clamp(max=2.0)[:, None]
+        phase = (self._episode_length.float() / max(self.cfg.reward.grasp_frame, 1)).clamp(0.0, 2.0)[:, None]
         critic = torch.cat(
             [policy, phase, self.table_present.float()[:, None], self.sensor.in_contact().float()[:, None], to_pre],
             dim=-1,

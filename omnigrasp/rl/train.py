@@ -123,6 +123,10 @@ class TrainCfg:
     153 PD targets (the paper's PPO baseline)."""
     prior: str | None = None
     """Motion prior file for ``action="latent"`` (None: the shipped one)."""
+    stagger_episodes: bool = True
+    """Delay each world's first episode by a random part of the time before the table leaves
+    (``GraspEnv.stagger_episodes``), so the worlds' episodes do not start and end in lockstep; again after
+    every mining rebuild."""
 
 
 def action_decoder_for(action: str, prior: str | None, device):
@@ -325,6 +329,8 @@ def train_grasp(cfg: TrainCfg, *, env: GraspEnv | None = None) -> tuple[Runner, 
     if env is not None:
         _check_action_space(cfg, env)
     env = env or GraspEnv(cfg.env, action_decoder=action_decoder_for(cfg.action, cfg.prior, cfg.env.device))
+    if cfg.stagger_episodes:
+        env.stagger_episodes()
     runner = Runner(env, cfg.ppo.runner_dict(env.num_envs), log_dir=str(run_dir), device=str(env.device))
     runner.omnigrasp_cfg = to_yaml_dict(cfg)
     if env.action_decoder is not None:
@@ -348,6 +354,8 @@ def train_grasp(cfg: TrainCfg, *, env: GraspEnv | None = None) -> tuple[Runner, 
             if done >= cfg.max_iterations:
                 break
             runner.env, record = remine(runner.env, miner, cfg.mining.failure_metric)
+            if cfg.stagger_episodes:
+                runner.env.stagger_episodes()
             with torch.inference_mode():  # the hidden states were made in the rollout's inference mode
                 every = torch.ones(runner.env.num_envs, dtype=torch.bool, device=runner.env.device)
                 runner.alg.actor.reset(every)

@@ -187,8 +187,10 @@ def gather_factor(plan: _Plan, M: wp.array2d, L: wp.array2d, D: wp.array2d) -> N
     wp.copy(L, M)
     n, p, dev = L.shape[0], plan.arrays, L.device
     if LAUNCH == "fused":
-        block = BLOCK_DIM if dev.is_cuda else 1
-        wp.launch(_gather_fused_kernel, dim=(n, block), inputs=[p, L], outputs=[D], block_dim=block, device=dev)
+        # a CPU launch runs one thread per world (its block size resolves to 1) but asks for the CUDA size, so
+        # that benchmarks/gpu/prebuild_kernels.sh builds the module the GPU loads
+        threads = BLOCK_DIM if dev.is_cuda else 1
+        wp.launch(_gather_fused_kernel, dim=(n, threads), inputs=[p, L], outputs=[D], block_dim=BLOCK_DIM, device=dev)
         return
     for first, count in plan.levels:
         wp.launch(_gather_level_kernel, dim=(n, count), inputs=[first, p, L], device=dev)

@@ -8,6 +8,11 @@ description: SMPL-X mean-shape humanoid (52 bodies, free root + 51 x 3 hinge DoF
 root_height: 0.95
 armature: 0.02
 friction: 1.0
+# Torque limit of every hinge's PD actuator [N*m]: the motor strength of the public SMPL humanoid MJCF that the
+# reference controllers build on (motors of gear 500, control range +-1). With it the humanoid survives random PD
+# targets at the paper's 120 Hz; unlimited torques throw it into spins that need 240 Hz (benchmarks/RESULTS.md).
+# null: unlimited.
+effort_limit: 500.0
 # Body pairs of the reference table that must not collide (parent-child pairs aside).
 self_collision_exclude:
 - [Torso, Chest]

@@ -181,6 +181,7 @@ def bench_training(num_envs: int, iterations: int, device: str, objects, scene: 
     torch.cuda.synchronize() if device.startswith("cuda") else None
     elapsed = time.perf_counter() - t
     samples = num_envs * ppo.num_steps_per_env * iterations
+    health = env.scene.check_health()  # flushes the count since the scene's last periodic check into the total
     return {
         "num_envs": num_envs,
         "iterations": iterations,
@@ -191,6 +192,10 @@ def bench_training(num_envs: int, iterations: int, device: str, objects, scene: 
         # host clocks without a device sync between the two: GPU work of the rollout may spill into the update
         "rollout_s_per_iteration": sum(c for c, _ in split) / len(split),
         "update_s_per_iteration": sum(u for _, u in split) / len(split),
+        "world_steps": num_envs * ppo.num_steps_per_env * (iterations + 1),
+        # worlds that turned non-finite under PPO's first, near-random joint actions, warm-up iteration included
+        "nonfinite_resets": env.scene.nonfinite_resets_total,
+        "overflow_worlds": health["overflow_worlds"],
     }
 
 
@@ -208,14 +213,14 @@ def main() -> None:
                    help="time training with full-fp32 matmuls (torch's default), with TF32 tensor-core matmuls, or both")
     p.add_argument("--gather-factorisation", action="store_true",
                    help="factorise the mass matrix with omnigrasp's gather-form LDL kernels (SceneCfg.gather_factorisation)")
+    p.add_argument("--substeps", type=int, default=SceneCfg.substeps, help="integrator substeps per 1/60 s sim step")
     p.add_argument("--iterations", type=int, default=SceneCfg.iterations, help="constraint-solver iterations")
     p.add_argument("--ls-iterations", type=int, default=SceneCfg.ls_iterations, help="line-search iterations")
     p.add_argument("--profile", type=int, default=0, metavar="STEPS",
                    help="also time every kernel of STEPS physics steps on the env loop's final states (CUDA)")
     args = p.parse_args()
     scene = SceneCfg(dense_mass_matrix=args.dense_mass_matrix, gather_factorisation=args.gather_factorisation,
-                     iterations=args.iterations,
-                     ls_iterations=args.ls_iterations)
+                     iterations=args.iterations, ls_iterations=args.ls_iterations, substeps=args.substeps)
     from omnigrasp._warp import quiet_warp
 
     quiet_warp()

@@ -25,6 +25,7 @@ def main(argv=None) -> None:
     p.add_argument("--substeps", type=int, default=SceneCfg.substeps, help="integrator substeps per 1/60 s")
     p.add_argument("--cone", default=SceneCfg.cone, choices=("pyramidal", "elliptic"), help="friction cone")
     p.add_argument("--gather-factorisation", action="store_true", help="SceneCfg.gather_factorisation")
+    p.add_argument("--humanoid", default=None, metavar="YAML", help="humanoid table (default: the shipped one)")
     p.add_argument("--envs", type=int, default=8)
     p.add_argument("--steps", type=int, default=300, help="policy steps")
     p.add_argument("--sigma", type=float, default=0.36, help="σ of the Gaussian joint actions")
@@ -34,7 +35,7 @@ def main(argv=None) -> None:
     quiet_warp()
     scene = SceneCfg(
         on_overflow="warn", integrator=args.integrator, substeps=args.substeps, cone=args.cone,
-        gather_factorisation=args.gather_factorisation,
+        gather_factorisation=args.gather_factorisation, humanoid_path=args.humanoid,
     )
     env = GraspEnv(
         GraspEnvCfg(
@@ -42,17 +43,35 @@ def main(argv=None) -> None:
         )
     )
     gen = torch.Generator(device=env.device).manual_seed(args.seed)
-    peaks = []
+    peaks = []  # per step: (|q̇| of the humanoid's fastest DoF, that DoF, the step)
+    object_peak = 0.0  # the object's fastest velocity component (knocked objects spin: a light one fast)
+    humanoid = slice(0, env.scene.dof_qd_slice.stop)
+    root_top = 0.0  # the highest the pelvis got [m] (0.95 standing; random joint torques can throw it up)
     t0 = time.perf_counter()
-    for _ in range(args.steps):
+    for step in range(args.steps):
         env.step(torch.randn(args.envs, env.num_actions, generator=gen, device=env.device) * args.sigma)
-        peaks.append(env.scene.joint_qd_all.abs().max().item())
-    p99 = sorted(peaks)[int(0.99 * len(peaks))]
+        speed = env.scene.joint_qd_all.abs().amax(dim=0)
+        peaks.append((speed[humanoid].max().item(), int(speed[humanoid].argmax()), step))
+        object_peak = max(object_peak, speed[humanoid.stop :].max().item())
+        root_top = max(root_top, env.scene.body_pos[:, 0, 2].max().item())
+    p99 = sorted(v for v, _, _ in peaks)[int(0.99 * len(peaks))]
+    top, dof, at = max(peaks)
     print(
         f"{args.integrator} substeps={args.substeps} cone={args.cone} "
-        f"{'gather LDL ' if args.gather_factorisation else ''}seed={args.seed}: peak |qd| {max(peaks):.1f} rad/s, "
-        f"p99 {p99:.1f}, {time.perf_counter() - t0:.0f} s"
+        f"{'gather LDL ' if args.gather_factorisation else ''}seed={args.seed}: humanoid peak |qd| {top:.1f} rad/s "
+        f"({dof_name(env.scene, dof)}, step {at}), p99 {p99:.1f}; object peak {object_peak:.1f}; "
+        f"pelvis up to {root_top:.2f} m; "
+        f"{time.perf_counter() - t0:.0f} s"
     )
+
+
+def dof_name(scene, dof: int) -> str:
+    """What humanoid DoF ``dof`` of a world's velocity vector is: the root's linear or angular part, or a hinge."""
+    hinges = scene.dof_qd_slice
+    if dof < hinges.start:
+        return "root linear" if dof < 3 else "root angular"
+    body = scene.spec.bodies[1 + (dof - hinges.start) // 3]
+    return f"{body.name}_{'xyz'[(dof - hinges.start) % 3]}"
 
 
 if __name__ == "__main__":

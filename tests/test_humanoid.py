@@ -66,6 +66,35 @@ def test_mjcf_export_matches(spec, tmp_path):
     assert d.ncon == 0  # rest pose: no self-contact, feet just above the floor
 
 
+def test_effort_limit_clamps_the_pd_torque(spec, tmp_path):
+    """The table's effort limit bounds each hinge's P + D torque, in the simulation's MuJoCo model and in the MJCF
+    export (where a 1 rad PD error at kp 800 would ask for 800 N·m); null means unlimited, and a bad value is
+    named."""
+    assert spec.effort_limit is not None and spec.effort_limit < 800.0  # binds for the legs' gains
+    m = mujoco.MjModel.from_xml_path(str(write_humanoid_mjcf(spec, tmp_path / "humanoid.xml")))
+    hinges = slice(1, m.njnt)
+    assert m.jnt_actfrclimited[hinges].all() and np.allclose(m.jnt_actfrcrange[hinges], [-spec.effort_limit, spec.effort_limit])
+    d = mujoco.MjData(m)
+    d.ctrl[:] = 1.0  # 1 rad targets on every hinge
+    mujoco.mj_forward(m, d)
+    hip = m.joint("L_Hip_x").dofadr[0]
+    assert d.qfrc_actuator[hip] == pytest.approx(spec.effort_limit)
+
+    from omnigrasp.sim import Scene, SceneCfg
+
+    sim = Scene(SceneCfg(num_worlds=1, health_check_interval=0)).solver.mj_model
+    assert np.allclose(sim.jnt_actfrcrange[1:154], [-spec.effort_limit, spec.effort_limit])
+
+    text = spec.source.read_text()
+    unlimited = tmp_path / "unlimited.yaml"
+    unlimited.write_text(text.replace(f"effort_limit: {spec.effort_limit}", "effort_limit: null"))
+    assert load_humanoid_spec(unlimited).effort_limit is None
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(text.replace(f"effort_limit: {spec.effort_limit}", "effort_limit: -5"))
+    with pytest.raises(HumanoidSpecError, match="effort_limit"):
+        load_humanoid_spec(bad)
+
+
 def test_malformed_table(tmp_path, spec):
     bad = tmp_path / "bad.yaml"
     text = spec.source.read_text().replace("parent: Pelvis", "parent: Nobody", 1)

@@ -198,16 +198,41 @@ def test_gather_plan_refuses_a_layout_it_cannot_defer():
     assert build_plan(bad, rowadr, rownnz, "cpu") is None
 
 
+def test_effort_limit_keeps_random_actions_from_throwing_the_humanoid(tmp_path):
+    """Random joint actions (σ 0.36 through the PD action map; world 5 of the 8-world stability sweep, seed 1) at
+    the default 120 Hz: with the table's 500 N·m torque limit the pelvis stays near its standing height; with
+    unlimited torques the same targets throw it 2.5 m up (into the spin of the recorded state below)."""
+
+    from omnigrasp.rl.grasp_env import PDActionMap
+    from omnigrasp.sim import load_humanoid_spec
+
+    table = load_humanoid_spec()
+    unlimited = tmp_path / "unlimited.yaml"
+    unlimited.write_text(table.source.read_text().replace(f"effort_limit: {table.effort_limit}", "effort_limit: null"))
+    top = {}
+    for name, path in (("limited", None), ("unlimited", str(unlimited))):
+        s = Scene(SceneCfg(num_worlds=1, humanoid_path=path, health_check_interval=0))
+        assert (s.spec.effort_limit is None) == (name == "unlimited")
+        action_map = PDActionMap(s.spec.dof_limits(), "cpu")
+        g = torch.Generator().manual_seed(1)
+        top[name] = 0.0
+        for _ in range(25):
+            s.step(action_map(torch.randn(8, 153, generator=g)[5:6] * 0.36))
+            top[name] = max(top[name], s.body_pos[0, 0, 2].item())
+    assert top["limited"] < 1.2 and top["unlimited"] > 2.0, top
+
+
 @pytest.mark.parametrize(
     ("integrator", "substeps", "stable"),
-    [(None, None, True), ("implicit", 2, True), ("implicitfast", 2, False)],
-    ids=["default", "implicit-120Hz", "implicitfast-120Hz"],
+    [(None, None, False), ("implicit", 2, True), ("implicitfast", 4, True)],
+    ids=["default-120Hz", "implicit-120Hz", "implicitfast-240Hz"],
 )
-def test_spinning_airborne_humanoid_stays_stable_with_the_default_integrator(integrator, substeps, stable):
-    """A recorded state of random joint actions (σ 0.36): the humanoid airborne, its root spinning at ~40 rad/s,
-    then 14 policy steps of the same PD targets. The default (implicitfast at 240 Hz) and implicit at 120 Hz
-    keep every velocity physical; implicitfast at 120 Hz, the paper's step, blows up here (the cause of the
-    exploding worlds it had)."""
+def test_spun_up_humanoid_needs_240Hz_or_the_implicit_integrator(integrator, substeps, stable):
+    """A recorded state of random joint actions with unlimited PD torques (σ 0.36): the humanoid 2.5 m up, its
+    root spinning at ~40 rad/s, then 14 policy steps of the same PD targets. implicit at 120 Hz and implicitfast
+    at 240 Hz keep every velocity physical; the default, implicitfast at 120 Hz, blows up from this state even
+    with the table's torque limit. The limit keeps the humanoid out of it
+    (test_effort_limit_keeps_random_actions_from_throwing_the_humanoid)."""
     from pathlib import Path
 
     import numpy as np

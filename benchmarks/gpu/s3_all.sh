@@ -2,7 +2,7 @@
 # Every open GPU figure in one call, stages run in the order STAGES lists them, each stage's results written
 # to $OUT as it ends (a call cut off at its time limit still brings back what finished). After the bundle call
 # of ../shared/hooks/device-bundle:
-#   1 physics-only throughput at 4096/1024/8192 worlds (default: implicitfast, 4 substeps), kernel profile at 4096
+#   1 physics-only throughput at 4096/1024/8192 worlds (default: implicitfast, 2 substeps), kernel profile at 4096
 #     (issue 2)
 #   2 full env throughput vs physics, PPO samples/s at 4096 worlds             (issue 4)
 #   3 the procedural set resting on the table, one batch                       (issue 3)
@@ -11,7 +11,8 @@
 #   6 the dense mass-matrix factorisation, time-boxed to 240 s (its one earlier try, cold, printed nothing in
 #     6 minutes)
 #   7 hard-negative mining: env rebuild with a new assignment at 4096 worlds (issue 7)
-#   8 the integrator baselines at 4096 worlds: implicit and implicitfast at 2 substeps (the paper's 120 Hz)
+#   8 the integrator baselines at 4096 worlds: implicit at 2 substeps (the paper's 120 Hz), implicitfast at 4 (240 Hz)
+#   R the paper's 120 Hz (with the table's 500 N·m effort limit): physics gather vs atomic, env, training fp32/TF32
 #   M stage G's core (physics atomic and gather, training with gather and TF32) in ~2.5 minutes
 #   E training states at 4096 worlds: the env's kernel profile, training with fp32 and TF32 matmuls, the env with
 #     5 solver iterations (issue 4)
@@ -41,7 +42,7 @@ P="python -m benchmarks.physics --steps 60 --device cuda:0 --json"
 stage1() { $P --envs 4096 1024 8192 --profile 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics.jsonl"; }
 stage8() {
   $P --envs 4096 --integrator implicit --substeps 2 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics.jsonl"
-  $P --envs 4096 --integrator implicitfast --substeps 2 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics.jsonl"
+  $P --envs 4096 --integrator implicitfast --substeps 4 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics.jsonl"
 }
 stage2() {
   python -m benchmarks.env --envs 4096 1024 8192 --steps 60 --objects 16 --train-envs 4096 --train-iterations 3 \
@@ -65,6 +66,17 @@ stageM() {
   $P30 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics_G.jsonl"
   python -m benchmarks.env --envs 4096 --steps 30 --objects 16 --train-envs 4096 --train-iterations 2 \
     --train-tf32 on --gather-factorisation --device cuda:0 --out "$OUT/env_G.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-400
+}
+stageR() {
+  # the default since 2026-12-20, the paper's 120 Hz (2 substeps; the humanoid table's 500 N·m PD effort limit
+  # keeps it stable under random joint actions on CPU), in ~4 minutes at 4096 worlds: physics with the gather
+  # factorisation (its factor checked against MuJoCo-Warp's on the GPU), then with MuJoCo-Warp's, then the env
+  # and training with the gather, fp32 and then TF32 matmuls (training records count non-finite worlds)
+  P30="python -m benchmarks.physics --steps 30 --device cuda:0 --json --envs 4096 --substeps 2"
+  $P30 --gather-factorisation 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics_R.jsonl"
+  $P30 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics_R.jsonl"
+  python -m benchmarks.env --envs 4096 --steps 30 --objects 16 --substeps 2 --train-envs 4096 --train-iterations 2 \
+    --train-tf32 both --gather-factorisation --device cuda:0 --out "$OUT/env_R.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-400
 }
 stageE() {
   # training states: the env loop's kernel profile (fallen humanoids, not the standing ones of stage 1), PPO

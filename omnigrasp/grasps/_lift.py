@@ -41,8 +41,8 @@ class LiftTestCfg:
     """Settings of :func:`lift_test`."""
 
     dt: float = 1.0 / 120.0
-    """Integrator step [s]: the paper's 1/60 s with 2 substeps (the humanoid scene's default is now 1/240 s; the
-    floating hands' drives below are tuned for this step)."""
+    """Integrator step [s]: the paper's 1/60 s with 2 substeps, as the humanoid scene (the floating hands' drives
+    below are tuned for this step)."""
     settle_s: float = 0.05
     """Time at the pre-grasp before closing [s]."""
     close_s: float = 0.35

@@ -56,7 +56,7 @@ def add_humanoid(
 ) -> HumanoidHandles:
     """Add one humanoid to ``builder``: a free root (or a fixed one) and 51 D6 joints of 3 limited hinges.
 
-    Every hinge is PD-driven (position target) with the table's gains and the spec's armature; geom masses
+    Every hinge is PD-driven (position target) with the table's gains, torque limit and armature; geom masses
     come from densities. Collisions between a body and its parent are filtered by MuJoCo, those inside a
     ``self_collision_groups`` entry by negative Newton collision groups (which SolverMuJoCo compiles into
     contype/conaffinity masks); ``self_collision=False`` puts every humanoid shape in one negative group.
@@ -118,6 +118,7 @@ def add_humanoid(
                     target_ke=body.kp,
                     target_kd=body.kd,
                     armature=spec.armature,
+                    **({} if spec.effort_limit is None else {"effort_limit": spec.effort_limit}),
                     actuator_mode=newton.JointTargetMode.POSITION,
                 )
                 for k in range(3)

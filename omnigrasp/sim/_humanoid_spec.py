@@ -83,6 +83,9 @@ class HumanoidSpec:
     """Armature of every hinge [kg·m²]."""
     friction: float
     """Sliding friction coefficient of every humanoid geom."""
+    effort_limit: float | None = None
+    """Torque limit of every hinge's PD actuator [N·m]: MuJoCo clamps the actuator's P + D torque on the joint
+    to ±effort_limit (``actuatorfrcrange``). None: unlimited."""
     self_collision_exclude: tuple[tuple[str, str], ...]
     """The reference table's body pairs that never collide, besides each body with its parent."""
     self_collision_groups: tuple[tuple[str, ...], ...] = ()
@@ -186,6 +189,18 @@ def _vec(values, n: int, where: str) -> tuple[float, ...]:
     return arr
 
 
+def _effort_limit(value, path: Path) -> float | None:
+    if value is None:
+        return None
+    try:
+        limit = float(value)
+    except (TypeError, ValueError):
+        limit = math.nan
+    if not math.isfinite(limit) or limit <= 0:
+        raise HumanoidSpecError(f"{path}: effort_limit must be a positive torque [N*m] or null (unlimited), got {value!r}")
+    return limit
+
+
 def load_humanoid_spec(path: str | Path | None = None) -> HumanoidSpec:
     """Read and validate a humanoid table (YAML). Defaults to the shipped SMPL-X mean-shape humanoid."""
     path = Path(path) if path is not None else assets_dir() / "smplx_humanoid.yaml"
@@ -263,6 +278,7 @@ def load_humanoid_spec(path: str | Path | None = None) -> HumanoidSpec:
         root_height=float(doc["root_height"]),
         armature=float(doc["armature"]),
         friction=float(doc.get("friction", 1.0)),
+        effort_limit=_effort_limit(doc.get("effort_limit"), path),
         self_collision_exclude=exclude,
         self_collision_groups=groups,
         source=path,

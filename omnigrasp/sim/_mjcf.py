@@ -18,7 +18,7 @@ def humanoid_mjcf(spec: HumanoidSpec, *, floor: bool = True) -> str:
     """The humanoid as an MJCF document: the same bodies, hinges, limits, armature, masses and PD gains.
 
     Each 3-DoF joint becomes three hinges (x, y, z of the parent-aligned frame), each driven by a
-    position actuator with the table's kp / kd. Densities give the masses; self-collision excludes
+    position actuator with the table's kp / kd, its P + D torque limited to the table's effort limit. Densities give the masses; self-collision excludes
     every pair inside a ``self_collision_groups`` entry, as the simulation does (MuJoCo already
     filters parent–child pairs).
     """
@@ -29,7 +29,8 @@ def humanoid_mjcf(spec: HumanoidSpec, *, floor: bool = True) -> str:
     ET.SubElement(root, "compiler", angle="radian", autolimits="true")
     ET.SubElement(root, "option", timestep=f"{sim.integrator_dt:.6g}", integrator=sim.integrator)
     default = ET.SubElement(root, "default")
-    ET.SubElement(default, "joint", armature=f"{spec.armature:g}")
+    limit = {} if spec.effort_limit is None else {"actuatorfrcrange": f"{-spec.effort_limit:g} {spec.effort_limit:g}"}
+    ET.SubElement(default, "joint", armature=f"{spec.armature:g}", **limit)
     ET.SubElement(default, "geom", friction=f"{spec.friction:g} 0.005 0.0001")
     world = ET.SubElement(root, "worldbody")
     if floor:

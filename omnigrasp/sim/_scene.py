@@ -60,10 +60,11 @@ class SceneCfg:
     """Policy step [s] (30 Hz)."""
     sim_dt: float = 1.0 / 60.0
     """Simulation step [s] (paper: 1/60)."""
-    substeps: int = 4
-    """Integrator substeps per simulation step (integrator at 240 Hz). The paper's Isaac Gym setting is dt 1/60
-    with 2 substeps (120 Hz); with MuJoCo's ``implicitfast`` integrator 120 Hz is not enough for a humanoid that
-    random joint actions throw into a spin (see ``integrator``), 240 Hz is. With 1 substep (60 Hz) contacts turn
+    substeps: int = 2
+    """Integrator substeps per simulation step: the paper's Isaac Gym setting, dt 1/60 s with 2 substeps (the
+    integrator at 120 Hz). That rate holds under random joint actions because the humanoid table limits every
+    PD torque to 500 N·m (``effort_limit``; with unlimited torques random targets throw the humanoid into spins
+    that implicitfast at 120 Hz cannot take, and 4 substeps were needed). With 1 substep (60 Hz) contacts turn
     soft and a PD-standing humanoid tips over within 3 s."""
     iterations: int = 10
     """Constraint-solver (Newton) iterations per integrator step."""
@@ -73,16 +74,16 @@ class SceneCfg:
     """Friction cone: "pyramidal" or "elliptic"."""
     integrator: str = "implicitfast"
     """MuJoCo integrator: "implicitfast" (velocity-implicit in damping and actuation, explicit in the
-    Coriolis/centrifugal forces) or "implicit" (also their velocity derivatives). Under random joint actions
-    (σ 0.36, the start of joint-space PPO) the humanoid is thrown into the air with its root spinning at 40–100
-    rad/s; there implicitfast at 120 Hz blows up, while implicitfast at 240 Hz and implicit at 120 Hz both stay
-    physical. 8 CPU worlds × 300 random policy steps (benchmarks/integrator_stability.py): implicitfast
-    at 120 Hz reset 3 non-finite worlds (|q̇| up to 2·10⁷ rad/s); at 240 Hz peak |q̇| 69–73 rad/s over 3 seeds,
-    implicit at 120 Hz 57–93 over 2, neither with a reset or an overflow. The default is the pair that should be
-    cheaper on the GPU: MuJoCo-Warp's implicit integrator zeroes dense [N, nbody, nv] derivative buffers and
-    factorises one world per thread. At 4096 worlds on an H200 (benchmarks/RESULTS.md) implicitfast at 240 Hz
-    gives 38,078 policy-steps/s, implicit at 120 Hz 11,325, implicitfast at 120 Hz 74,827; on CPU implicitfast
-    at 240 Hz costs ~1.3× implicit at 120 Hz."""
+    Coriolis/centrifugal forces) or "implicit" (also their velocity derivatives). 8 CPU worlds × 300 policy
+    steps of random joint actions (σ 0.36, the start of joint-space PPO; benchmarks/integrator_stability.py,
+    benchmarks/RESULTS.md): with the table's 500 N·m effort limit, implicitfast at 120 Hz keeps the humanoid's
+    fastest DoF at 36–41 rad/s over 20 seeds, with no non-finite world; with unlimited torques the humanoid is
+    thrown up to 2.5 m, spinning at 40–100 rad/s, and implicitfast at 120 Hz blows up (|q̇| up to 2·10⁷ rad/s)
+    where 240 Hz or implicit at 120 Hz survive. From such a spin (``tests/data/spin_up_replay.npz``)
+    implicitfast at 120 Hz blows up even with the limit. implicitfast is the cheaper one on the GPU:
+    MuJoCo-Warp's implicit integrator zeroes dense [N, nbody, nv] derivative buffers and factorises one world per
+    thread. At 4096 worlds on an H200, unlimited torques: implicitfast at 120 Hz gives 74,827 policy-steps/s, at
+    240 Hz 38,078, implicit at 120 Hz 11,325."""
     impratio: float = 1.0
     """Frictional-to-normal impedance ratio."""
     multiccd: bool = True

@@ -140,6 +140,10 @@ def bench_env(
         from benchmarks.physics import kernel_profile
 
         extra["profile_training_states"] = kernel_profile(lambda: env.scene.simulate(use_graph=False), profile_steps)
+    if env.scene.cfg.gather_factorisation:  # the gather factor against MuJoCo-Warp's, on these states and device
+        from omnigrasp.sim import _ldl
+
+        extra["gather_factor_discrepancy"] = _ldl.factor_discrepancy(env.scene.solver.mjw_model, env.scene.solver.mjw_data)
     return {
         "num_envs": num_envs,
         "steps": steps,

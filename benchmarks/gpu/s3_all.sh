@@ -13,7 +13,7 @@
 #   7 hard-negative mining: env rebuild with a new assignment at 4096 worlds (issue 7)
 #   8 the integrator baselines at 4096 worlds: implicit at 2 substeps (the paper's 120 Hz), implicitfast at 4 (240 Hz)
 #   R the paper's 120 Hz (with the table's 500 N·m effort limit): physics gather vs atomic, env, training fp32/TF32
-#   Q stage R's core (gather physics, training with gather and TF32) in ~2.5 minutes
+#   Q stage R's core (env with the gather and its factor check, training with gather and TF32) in ~2 minutes
 #   M stage G's core (physics atomic and gather, training with gather and TF32) in ~2.5 minutes
 #   E training states at 4096 worlds: the env's kernel profile, training with fp32 and TF32 matmuls, the env with
 #     5 solver iterations (issue 4)
@@ -80,10 +80,8 @@ stageR() {
     --train-tf32 both --gather-factorisation --device cuda:0 --out "$OUT/env_R.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-400
 }
 stageQ() {
-  # stage R's two key figures in ~2.5 minutes, for a call with little device time left: physics with the gather
-  # factorisation (its factor checked on the GPU), then training with the gather and TF32 matmuls
-  python -m benchmarks.physics --steps 20 --device cuda:0 --json --envs 4096 --gather-factorisation 2>&1 \
-    | grep -E '^\{|Error' | tee -a "$OUT/physics_R.jsonl"
+  # stage R's key figures in ~2 minutes, for a call with little device time left: the env with the gather
+  # factorisation (its factor checked against MuJoCo-Warp's on these states) and training with it and TF32
   python -m benchmarks.env --envs 4096 --steps 20 --objects 16 --train-envs 4096 --train-iterations 2 \
     --train-tf32 on --gather-factorisation --device cuda:0 --out "$OUT/env_R.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-400
 }

@@ -206,9 +206,10 @@ def _factor_i_sparse(m, d, M, L, D):
 
 
 def factor_discrepancy(mjw_model, mjw_data) -> dict[str, float]:
-    """Both factorisations of the data's current mass matrices, side by side: the factor's largest entry and the
-    largest difference of the gather factor from MuJoCo-Warp's, relative to that entry (L) and to each entry (D⁻¹). A check
-    of a registered model on a new device (benchmarks/physics.py reports it), not part of the step."""
+    """Both factorisations of the data's current mass matrices, side by side: the factor's largest entry, and the
+    largest difference of the gather factor from MuJoCo-Warp's relative to that entry (L) and to each entry
+    (D⁻¹). A check of a registered model on a new device (the physics and env benchmarks report it), not part
+    of the step."""
     if _ORIGINAL is None:
         raise RuntimeError("no model registered: factor_discrepancy compares the gather kernels with MuJoCo-Warp's")
     b = mjw_model.qLD_block_total

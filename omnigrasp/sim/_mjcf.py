@@ -18,9 +18,9 @@ def humanoid_mjcf(spec: HumanoidSpec, *, floor: bool = True) -> str:
     """The humanoid as an MJCF document: the same bodies, hinges, limits, armature, masses and PD gains.
 
     Each 3-DoF joint becomes three hinges (x, y, z of the parent-aligned frame), each driven by a
-    position actuator with the table's kp / kd, its P + D torque limited to the table's effort limit. Densities give the masses; self-collision excludes
-    every pair inside a ``self_collision_groups`` entry, as the simulation does (MuJoCo already
-    filters parent–child pairs).
+    position actuator with the table's kp / kd, its P + D torque limited to the table's effort limit.
+    Densities give the masses; self-collision excludes every pair inside a ``self_collision_groups`` entry, as
+    the simulation does (MuJoCo already filters parent–child pairs).
     """
     from ._scene import SceneCfg
 

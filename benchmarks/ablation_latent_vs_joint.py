@@ -48,6 +48,7 @@ def train_mode(mode: str, args, objects, curve_path: Path) -> dict:
     scene = SceneCfg(on_overflow="raise" if args.strict_overflow else "warn")
     env_cfg = GraspEnvCfg(num_envs=args.envs, device=args.device, protocol=args.protocol, seed=args.seed, scene=scene)
     env = GraspEnv(env_cfg, objects=objects, action_decoder=decoder)
+    env.stagger_episodes()  # as train_grasp does (TrainCfg.stagger_episodes)
     ppo = PPOCfg(num_steps_per_env=args.horizon, save_interval=10**9, logger="jsonl")
     if args.small_net:
         ppo = PPOCfg(num_steps_per_env=args.horizon, save_interval=10**9, logger="jsonl", mlp_hidden_dims=(256, 128, 64),

@@ -174,6 +174,7 @@ def bench_training(num_envs: int, iterations: int, device: str, objects, scene: 
     from omnigrasp.rl.train import PPOCfg, Runner
 
     env = GraspEnv(GraspEnvCfg(num_envs=num_envs, device=device, scene=scene or SceneCfg()), objects=objects)
+    env.stagger_episodes()  # as train_grasp does (TrainCfg.stagger_episodes)
     ppo = PPOCfg()
     runner = Runner(env, ppo.runner_dict(num_envs), log_dir=None, device=device)
     runner.learn(1)  # warm-up: allocations, cuBLAS/cuDNN handles

@@ -29,6 +29,7 @@ def run(args) -> dict:
     objects = load_objects("procedural", "train", limit=args.objects, device=args.device)
     env_cfg = GraspEnvCfg(num_envs=args.envs, device=args.device, protocol=args.protocol, seed=args.seed)
     env = GraspEnv(env_cfg, objects=objects, action_decoder=action_decoder_for(args.action, None, args.device))
+    env.stagger_episodes()  # as train_grasp does (TrainCfg.stagger_episodes)
     ppo = PPOCfg(num_steps_per_env=args.horizon, save_interval=10**9, logger="jsonl")
     runner = Runner(env, ppo.runner_dict(args.envs), log_dir=str(out / "tb"), device=args.device)
     curve = Curve(out / "curve.jsonl", fresh=True)

@@ -202,7 +202,6 @@ def test_effort_limit_keeps_random_actions_from_throwing_the_humanoid(tmp_path):
     """Random joint actions (σ 0.36 through the PD action map; world 5 of the 8-world stability sweep, seed 1) at
     the default 120 Hz: with the table's 500 N·m torque limit the pelvis stays near its standing height; with
     unlimited torques the same targets throw it 2.5 m up (into the spin of the recorded state below)."""
-
     from omnigrasp.rl.grasp_env import PDActionMap
     from omnigrasp.sim import load_humanoid_spec
 
@@ -228,7 +227,7 @@ def test_effort_limit_keeps_random_actions_from_throwing_the_humanoid(tmp_path):
     ids=["default-120Hz", "implicit-120Hz", "implicitfast-240Hz"],
 )
 def test_spun_up_humanoid_needs_240Hz_or_the_implicit_integrator(integrator, substeps, stable):
-    """A recorded state of random joint actions with unlimited PD torques (σ 0.36): the humanoid 2.5 m up, its
+    """A recorded state of random joint actions with unlimited PD torques (σ 0.36): the humanoid airborne, its
     root spinning at ~40 rad/s, then 14 policy steps of the same PD targets. implicit at 120 Hz and implicitfast
     at 240 Hz keep every velocity physical; the default, implicitfast at 120 Hz, blows up from this state even
     with the table's torque limit. The limit keeps the humanoid out of it

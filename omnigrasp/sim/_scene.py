@@ -77,7 +77,7 @@ class SceneCfg:
     Coriolis/centrifugal forces) or "implicit" (also their velocity derivatives). 8 CPU worlds × 300 policy
     steps of random joint actions (σ 0.36, the start of joint-space PPO; benchmarks/integrator_stability.py,
     benchmarks/RESULTS.md): with the table's 500 N·m effort limit, implicitfast at 120 Hz keeps the humanoid's
-    fastest DoF at 36–41 rad/s over 20 seeds, with no non-finite world; with unlimited torques the humanoid is
+    fastest DoF at 36–43 rad/s over 40 seeds, with no non-finite world; with unlimited torques the humanoid is
     thrown up to 2.5 m, spinning at 40–100 rad/s, and implicitfast at 120 Hz blows up (|q̇| up to 2·10⁷ rad/s)
     where 240 Hz or implicit at 120 Hz survive. From such a spin (``tests/data/spin_up_replay.npz``)
     implicitfast at 120 Hz blows up even with the limit. implicitfast is the cheaper one on the GPU:

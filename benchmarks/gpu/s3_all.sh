@@ -12,9 +12,8 @@
 #     6 minutes)
 #   7 hard-negative mining: env rebuild with a new assignment at 4096 worlds (issue 7)
 #   8 the integrator baselines at 4096 worlds: implicit at 2 substeps (the paper's 120 Hz), implicitfast at 4 (240 Hz)
-#   R the paper's 120 Hz (with the table's 500 N·m effort limit): physics gather vs atomic, env, training fp32/TF32
+#   R the default (120 Hz, 500 N·m effort limit) in ~4 min: physics gather vs atomic, env, training fp32/TF32
 #   Q stage R's core (env with the gather and its factor check, training with gather and TF32) in ~2 minutes
-#   M stage G's core (physics atomic and gather, training with gather and TF32) in ~2.5 minutes
 #   E training states at 4096 worlds: the env's kernel profile, training with fp32 and TF32 matmuls, the env with
 #     5 solver iterations (issue 4)
 #   G the gather-form LDL factorisation (SceneCfg.gather_factorisation) against MuJoCo-Warp's: physics, profile,
@@ -59,24 +58,15 @@ stageG() {
     --train-tf32 both --gather-factorisation --device cuda:0 --out "$OUT/env_G.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-400
   OMNIGRASP_LDL_LAUNCH=levels $P --envs 4096 --gather-factorisation 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics_G.jsonl"
 }
-stageM() {
-  # stage G's core in ~2.5 minutes, for a call with little device time left: the gather physics first, then the
-  # atomic pair, then training with the gather and TF32
-  P30="python -m benchmarks.physics --steps 30 --device cuda:0 --json --envs 4096"
-  $P30 --gather-factorisation 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics_G.jsonl"
-  $P30 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics_G.jsonl"
-  python -m benchmarks.env --envs 4096 --steps 30 --objects 16 --train-envs 4096 --train-iterations 2 \
-    --train-tf32 on --gather-factorisation --device cuda:0 --out "$OUT/env_G.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-400
-}
 stageR() {
   # the default since 2026-12-20, the paper's 120 Hz (2 substeps; the humanoid table's 500 N·m PD effort limit
   # keeps it stable under random joint actions on CPU), in ~4 minutes at 4096 worlds: physics with the gather
   # factorisation (its factor checked against MuJoCo-Warp's on the GPU), then with MuJoCo-Warp's, then the env
   # and training with the gather, fp32 and then TF32 matmuls (training records count non-finite worlds)
-  P30="python -m benchmarks.physics --steps 30 --device cuda:0 --json --envs 4096 --substeps 2"
+  P30="python -m benchmarks.physics --steps 30 --device cuda:0 --json --envs 4096"
   $P30 --gather-factorisation 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics_R.jsonl"
   $P30 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics_R.jsonl"
-  python -m benchmarks.env --envs 4096 --steps 30 --objects 16 --substeps 2 --train-envs 4096 --train-iterations 2 \
+  python -m benchmarks.env --envs 4096 --steps 30 --objects 16 --train-envs 4096 --train-iterations 2 \
     --train-tf32 both --gather-factorisation --device cuda:0 --out "$OUT/env_R.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-400
 }
 stageQ() {

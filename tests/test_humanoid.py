@@ -66,7 +66,7 @@ def test_mjcf_export_matches(spec, tmp_path):
     assert d.ncon == 0  # rest pose: no self-contact, feet just above the floor
 
 
-def test_effort_limit_clamps_the_pd_torque(spec, tmp_path):
+def test_effort_limit_clamps_the_pd_torque(spec, tmp_path, unlimited_humanoid_table):
     """The table's effort limit bounds each hinge's P + D torque, in the simulation's MuJoCo model and in the MJCF
     export (where a 1 rad PD error at kp 800 would ask for 800 N·m); null means unlimited, and a bad value is
     named."""
@@ -85,12 +85,9 @@ def test_effort_limit_clamps_the_pd_torque(spec, tmp_path):
     sim = Scene(SceneCfg(num_worlds=1, health_check_interval=0)).solver.mj_model
     assert np.allclose(sim.jnt_actfrcrange[1:154], [-spec.effort_limit, spec.effort_limit])
 
-    text = spec.source.read_text()
-    unlimited = tmp_path / "unlimited.yaml"
-    unlimited.write_text(text.replace(f"effort_limit: {spec.effort_limit}", "effort_limit: null"))
-    assert load_humanoid_spec(unlimited).effort_limit is None
+    assert load_humanoid_spec(unlimited_humanoid_table).effort_limit is None
     bad = tmp_path / "bad.yaml"
-    bad.write_text(text.replace(f"effort_limit: {spec.effort_limit}", "effort_limit: -5"))
+    bad.write_text(spec.source.read_text().replace(f"effort_limit: {spec.effort_limit}", "effort_limit: -5"))
     with pytest.raises(HumanoidSpecError, match="effort_limit"):
         load_humanoid_spec(bad)
 

@@ -198,18 +198,14 @@ def test_gather_plan_refuses_a_layout_it_cannot_defer():
     assert build_plan(bad, rowadr, rownnz, "cpu") is None
 
 
-def test_effort_limit_keeps_random_actions_from_throwing_the_humanoid(tmp_path):
+def test_effort_limit_keeps_random_actions_from_throwing_the_humanoid(unlimited_humanoid_table):
     """Random joint actions (σ 0.36 through the PD action map; world 5 of the 8-world stability sweep, seed 1) at
     the default 120 Hz: with the table's 500 N·m torque limit the pelvis stays near its standing height; with
     unlimited torques the same targets throw it 2.5 m up (into the spin of the recorded state below)."""
     from omnigrasp.rl.grasp_env import PDActionMap
-    from omnigrasp.sim import load_humanoid_spec
 
-    table = load_humanoid_spec()
-    unlimited = tmp_path / "unlimited.yaml"
-    unlimited.write_text(table.source.read_text().replace(f"effort_limit: {table.effort_limit}", "effort_limit: null"))
     top = {}
-    for name, path in (("limited", None), ("unlimited", str(unlimited))):
+    for name, path in (("limited", None), ("unlimited", str(unlimited_humanoid_table))):
         s = Scene(SceneCfg(num_worlds=1, humanoid_path=path, health_check_interval=0))
         assert (s.spec.effort_limit is None) == (name == "unlimited")
         action_map = PDActionMap(s.spec.dof_limits(), "cpu")

@@ -169,13 +169,15 @@ def bench_env(
     }
 
 
-def bench_training(num_envs: int, iterations: int, device: str, objects, scene: SceneCfg | None = None) -> dict:
+def bench_training(
+    num_envs: int, iterations: int, device: str, objects, scene: SceneCfg | None = None, tf32_matmul: bool = True
+) -> dict:
     from omnigrasp.rl.grasp_env import GraspEnv, GraspEnvCfg
     from omnigrasp.rl.train import PPOCfg, Runner
 
     env = GraspEnv(GraspEnvCfg(num_envs=num_envs, device=device, scene=scene or SceneCfg()), objects=objects)
     env.stagger_episodes()  # as train_grasp does (TrainCfg.stagger_episodes)
-    ppo = PPOCfg()
+    ppo = PPOCfg(tf32_matmul=tf32_matmul)  # the runner sets the process's matmul precision from it
     runner = Runner(env, ppo.runner_dict(num_envs), log_dir=None, device=device)
     runner.learn(1)  # warm-up: allocations, cuBLAS/cuDNN handles
     split = []  # rsl-rl's own host-timed rollout and update times of each iteration
@@ -214,8 +216,9 @@ def main() -> None:
     p.add_argument("--train-iterations", type=int, default=3)
     p.add_argument("--out", default=None, help="append JSON lines here as results come")
     p.add_argument("--dense-mass-matrix", action="store_true", help="factorise the mass matrix densely (tile Cholesky)")
-    p.add_argument("--train-tf32", choices=["off", "on", "both"], default="off",
-                   help="time training with full-fp32 matmuls (torch's default), with TF32 tensor-core matmuls, or both")
+    p.add_argument("--train-tf32", choices=["off", "on", "both"], default="on",
+                   help="time training with TF32 tensor-core matmuls (PPOCfg.tf32_matmul, the default), with full-fp32"
+                        " matmuls, or both")
     p.add_argument("--gather-factorisation", action="store_true",
                    help="factorise the mass matrix with omnigrasp's gather-form LDL kernels (SceneCfg.gather_factorisation)")
     p.add_argument("--substeps", type=int, default=SceneCfg.substeps, help="integrator substeps per 1/60 s sim step")
@@ -241,11 +244,10 @@ def main() -> None:
     for n in args.envs:
         emit({"bench": "env", **bench_env(n, args.steps, args.device, objects, scene, args.profile if n == args.envs[0] else 0)})
     for tf32 in {"off": [False], "on": [True], "both": [False, True]}[args.train_tf32] if args.train_envs else []:
-        torch.backends.cuda.matmul.allow_tf32 = tf32  # process-wide: the networks and the latent decoder
         emit({"bench": "train", "dense_mass_matrix": args.dense_mass_matrix, "tf32_matmul": tf32,
               "gather_factorisation": args.gather_factorisation,
               "solver_iteration_limit": args.iterations, "ls_iterations": args.ls_iterations,
-              **bench_training(args.train_envs, args.train_iterations, args.device, objects, scene)})
+              **bench_training(args.train_envs, args.train_iterations, args.device, objects, scene, tf32)})
 
 
 if __name__ == "__main__":

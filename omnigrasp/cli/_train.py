@@ -49,11 +49,8 @@ def _grasp(args) -> int:
     )
     if args.substeps is not None:
         env.scene.substeps = args.substeps
-    ppo = PPOCfg(num_steps_per_env=args.horizon, save_interval=args.save_interval)
-    if args.small_net:
-        ppo = PPOCfg(
-            num_steps_per_env=args.horizon, save_interval=args.save_interval, mlp_hidden_dims=(256, 128, 64), rnn_hidden_dim=128
-        )
+    net = {"mlp_hidden_dims": (256, 128, 64), "rnn_hidden_dim": 128} if args.small_net else {}
+    ppo = PPOCfg(num_steps_per_env=args.horizon, save_interval=args.save_interval, tf32_matmul=not args.fp32_matmul, **net)
     from ..rl.mining import MiningCfg
 
     cfg = TrainCfg(
@@ -96,6 +93,8 @@ def register(sub) -> None:
     g.add_argument("--no-stagger", action="store_true",
                    help="start every world's first episode together (default: each delayed by a random part of the "
                         "grasp phase, so episodes do not end in lockstep)")
+    g.add_argument("--fp32-matmul", action="store_true",
+                   help="full-fp32 network matmuls on CUDA (default: TF32 tensor cores, PPOCfg.tf32_matmul)")
     g.add_argument("--seed", type=int, default=0)
     g.add_argument("--run-dir", default=None, help="run folder (default runs/grasp/<date_time>)")
     g.add_argument("--resume", default=None, help='checkpoint to resume from, or "auto" (latest in --run-dir)')

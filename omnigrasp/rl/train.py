@@ -57,6 +57,9 @@ class PPOCfg:
     """rsl-rl's per-step NaN check syncs the host; the scene already resets non-finite worlds."""
     logger: str = "tensorboard"
     """"tensorboard", or "jsonl" (scalars.jsonl in the run folder; needs no TensorBoard install)."""
+    tf32_matmul: bool = True
+    """On CUDA, run the networks' fp32 matmuls on TF32 tensor cores (``torch.set_float32_matmul_precision
+    ("high")``; False: full fp32, "highest"). Process-wide: the runner sets it when it is built."""
 
     def runner_dict(self, num_envs: int) -> dict:
         """The nested dict rsl-rl 5.5 takes (the typed config stays on our side)."""
@@ -77,6 +80,7 @@ class PPOCfg:
             "num_steps_per_env": self.num_steps_per_env,
             "save_interval": self.save_interval,
             "check_for_nan": self.check_for_nan,
+            "tf32_matmul": self.tf32_matmul,
             "obs_groups": {"actor": ["policy"], "critic": ["critic"]},
             "logger": "tensorboard" if self.logger == "tensorboard" else {"class_name": "omnigrasp.rl._log_writer:JsonlLogWriter"},
             "algorithm": {
@@ -177,6 +181,11 @@ class Runner(OnPolicyRunner):
     with the run's configuration under ``infos["omnigrasp"]`` so a checkpoint loads on its own."""
 
     omnigrasp_cfg: dict | None = None
+
+    def __init__(self, env, train_cfg: dict, log_dir: str | None = None, device: str = "cpu") -> None:
+        if str(device).startswith("cuda"):  # TF32 or full fp32 matmuls, as the config asks (PPOCfg.tf32_matmul)
+            torch.set_float32_matmul_precision("high" if train_cfg.get("tf32_matmul", False) else "highest")
+        super().__init__(env, train_cfg, log_dir=log_dir, device=device)
 
     def _configure_multi_gpu(self) -> None:
         """rsl-rl's torchrun setup (NCCL, one GPU per rank), plus CPU ranks over gloo for tests and laptops."""

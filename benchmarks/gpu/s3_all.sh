@@ -12,8 +12,8 @@
 #     6 minutes)
 #   7 hard-negative mining: env rebuild with a new assignment at 4096 worlds (issue 7)
 #   8 the integrator baselines at 4096 worlds: implicit at 2 substeps (the paper's 120 Hz), implicitfast at 4 (240 Hz)
-#   R the default (120 Hz, 500 N·m effort limit) in ~4 min: physics gather vs atomic, env, training fp32/TF32
-#   Q stage R's core (env with the gather and its factor check, training with gather and TF32) in ~2 minutes
+#   Q the env and training samples/s at the shipped defaults, then with the gather factorisation, in ~4 minutes
+#   R the gather against MuJoCo-Warp's factorisation in ~4 min: physics, then env and training fp32/TF32 with it
 #   E training states at 4096 worlds: the env's kernel profile, training with fp32 and TF32 matmuls, the env with
 #     5 solver iterations (issue 4)
 #   G the gather-form LDL factorisation (SceneCfg.gather_factorisation) against MuJoCo-Warp's: physics, profile,
@@ -59,10 +59,9 @@ stageG() {
   OMNIGRASP_LDL_LAUNCH=levels $P --envs 4096 --gather-factorisation 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics_G.jsonl"
 }
 stageR() {
-  # the default since 2026-12-20, the paper's 120 Hz (2 substeps; the humanoid table's 500 N·m PD effort limit
-  # keeps it stable under random joint actions on CPU), in ~4 minutes at 4096 worlds: physics with the gather
-  # factorisation (its factor checked against MuJoCo-Warp's on the GPU), then with MuJoCo-Warp's, then the env
-  # and training with the gather, fp32 and then TF32 matmuls (training records count non-finite worlds)
+  # the gather factorisation against MuJoCo-Warp's at the default (120 Hz, 500 N·m effort limit), ~4 minutes at
+  # 4096 worlds: physics with the gather (its factor checked against MuJoCo-Warp's on the GPU), then with
+  # MuJoCo-Warp's, then the env and training with the gather, full-fp32 and TF32 matmuls (stage Q has the defaults)
   P30="python -m benchmarks.physics --steps 30 --device cuda:0 --json --envs 4096"
   $P30 --gather-factorisation 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics_R.jsonl"
   $P30 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics_R.jsonl"
@@ -70,10 +69,12 @@ stageR() {
     --train-tf32 both --gather-factorisation --device cuda:0 --out "$OUT/env_R.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-400
 }
 stageQ() {
-  # stage R's key figures in ~2 minutes, for a call with little device time left: the env with the gather
-  # factorisation (its factor checked against MuJoCo-Warp's on these states) and training with it and TF32
-  python -m benchmarks.env --envs 4096 --steps 20 --objects 16 --train-envs 4096 --train-iterations 2 \
-    --train-tf32 on --gather-factorisation --device cuda:0 --out "$OUT/env_R.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-400
+  # issue 4's figure in ~4 minutes: the env and training at the shipped defaults (MuJoCo-Warp's factorisation,
+  # TF32 matmuls), then both with the gather factorisation (its factor checked against MuJoCo-Warp's on these
+  # states); training records count the worlds that turn non-finite
+  local E="python -m benchmarks.env --envs 4096 --steps 20 --objects 16 --train-envs 4096 --train-iterations 2 --device cuda:0"
+  $E --out "$OUT/env_Q.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-400
+  $E --gather-factorisation --out "$OUT/env_Q.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-400
 }
 stageE() {
   # training states: the env loop's kernel profile (fallen humanoids, not the standing ones of stage 1), PPO

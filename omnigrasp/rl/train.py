@@ -154,8 +154,9 @@ def checkpoint_action_decoder(checkpoint: str | Path, device):
 
 
 def _checkpoint_cfg(checkpoint: str | Path) -> dict:
-    """The run configuration a checkpoint carries under ``infos["omnigrasp"]`` ({} if none)."""
-    data = torch.load(Path(checkpoint), map_location="cpu", weights_only=False)
+    """The run configuration a checkpoint carries under ``infos["omnigrasp"]`` ({} if none). Memory-mapped: the
+    networks' tensors are not read, so asking a checkpoint for its config costs no full load."""
+    data = torch.load(Path(checkpoint), map_location="cpu", weights_only=False, mmap=True)
     return (data.get("infos") or {}).get("omnigrasp") or {}
 
 

@@ -185,7 +185,7 @@ class Runner(OnPolicyRunner):
 
     def __init__(self, env, train_cfg: dict, log_dir: str | None = None, device: str = "cpu") -> None:
         if str(device).startswith("cuda"):  # TF32 or full fp32 matmuls, as the config asks (PPOCfg.tf32_matmul)
-            torch.set_float32_matmul_precision("high" if train_cfg.get("tf32_matmul", False) else "highest")
+            torch.set_float32_matmul_precision("high" if train_cfg.get("tf32_matmul", PPOCfg.tf32_matmul) else "highest")
         super().__init__(env, train_cfg, log_dir=log_dir, device=device)
 
     def _configure_multi_gpu(self) -> None:

@@ -40,7 +40,7 @@ def train_mode(mode: str, args, objects, curve_path: Path) -> dict:
     """Train one action space for half the budget; returns its record list and timings."""
     from omnigrasp.motion_prior import latent_action_decoder
     from omnigrasp.rl.grasp_env import GraspEnv, GraspEnvCfg
-    from omnigrasp.rl.train import PPOCfg, Runner
+    from omnigrasp.rl.train import PPOCfg, grasp_training_runner
     from omnigrasp.sim import SceneCfg
 
     t_build = time.perf_counter()
@@ -48,7 +48,6 @@ def train_mode(mode: str, args, objects, curve_path: Path) -> dict:
     scene = SceneCfg(on_overflow="raise" if args.strict_overflow else "warn")
     env_cfg = GraspEnvCfg(num_envs=args.envs, device=args.device, protocol=args.protocol, seed=args.seed, scene=scene)
     env = GraspEnv(env_cfg, objects=objects, action_decoder=decoder)
-    env.stagger_episodes()  # as train_grasp does (TrainCfg.stagger_episodes)
     ppo = PPOCfg(num_steps_per_env=args.horizon, save_interval=10**9, logger="jsonl")
     if args.small_net:
         ppo = PPOCfg(num_steps_per_env=args.horizon, save_interval=10**9, logger="jsonl", mlp_hidden_dims=(256, 128, 64),
@@ -59,7 +58,7 @@ def train_mode(mode: str, args, objects, curve_path: Path) -> dict:
     earlier = [r for r in kept if r["mode"] == mode] if args.resume else []
     if not args.resume:  # a fresh arm replaces this mode's earlier records
         write_records(curve_path, [r for r in kept if r["mode"] != mode])
-    runner = Runner(env, ppo.runner_dict(args.envs), log_dir=str(Path(args.out) / mode), device=args.device)
+    runner = grasp_training_runner(env, ppo, log_dir=Path(args.out) / mode)
     if args.resume:
         runner.load(str(checkpoint), map_location=args.device)
         runner.current_learning_iteration += 1  # the checkpoint's iteration is done

@@ -173,12 +173,11 @@ def bench_training(
     num_envs: int, iterations: int, device: str, objects, scene: SceneCfg | None = None, tf32_matmul: bool = True
 ) -> dict:
     from omnigrasp.rl.grasp_env import GraspEnv, GraspEnvCfg
-    from omnigrasp.rl.train import PPOCfg, Runner
+    from omnigrasp.rl.train import PPOCfg, grasp_training_runner
 
     env = GraspEnv(GraspEnvCfg(num_envs=num_envs, device=device, scene=scene or SceneCfg()), objects=objects)
-    env.stagger_episodes()  # as train_grasp does (TrainCfg.stagger_episodes)
     ppo = PPOCfg(tf32_matmul=tf32_matmul)  # the runner sets the process's matmul precision from it
-    runner = Runner(env, ppo.runner_dict(num_envs), log_dir=None, device=device)
+    runner = grasp_training_runner(env, ppo)
     runner.learn(1)  # warm-up: allocations, cuBLAS/cuDNN handles
     split = []  # rsl-rl's own host-timed rollout and update times of each iteration
     on_ppo_iteration(runner, lambda kw: split.append((kw["collect_time"], kw["learn_time"])))

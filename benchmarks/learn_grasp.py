@@ -22,16 +22,15 @@ CURVE_KEYS = ("/reward/total", "/metrics/succ_grasp", "/metrics/succ_traj", "/ta
 def run(args) -> dict:
     from omnigrasp.objects import load_objects
     from omnigrasp.rl.grasp_env import GraspEnv, GraspEnvCfg
-    from omnigrasp.rl.train import PPOCfg, Runner, action_decoder_for
+    from omnigrasp.rl.train import PPOCfg, action_decoder_for, grasp_training_runner
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     objects = load_objects("procedural", "train", limit=args.objects, device=args.device)
     env_cfg = GraspEnvCfg(num_envs=args.envs, device=args.device, protocol=args.protocol, seed=args.seed)
     env = GraspEnv(env_cfg, objects=objects, action_decoder=action_decoder_for(args.action, None, args.device))
-    env.stagger_episodes()  # as train_grasp does (TrainCfg.stagger_episodes)
     ppo = PPOCfg(num_steps_per_env=args.horizon, save_interval=10**9, logger="jsonl")
-    runner = Runner(env, ppo.runner_dict(args.envs), log_dir=str(out / "tb"), device=args.device)
+    runner = grasp_training_runner(env, ppo, log_dir=out / "tb")
     curve = Curve(out / "curve.jsonl", fresh=True)
     records = curve.records
     t_start = time.perf_counter()

@@ -29,7 +29,7 @@ def _worker(args) -> None:
     quiet_warp()
     from omnigrasp.objects import load_objects
     from omnigrasp.rl.grasp_env import GraspEnv, GraspEnvCfg
-    from omnigrasp.rl.train import PPOCfg, Runner
+    from omnigrasp.rl.train import PPOCfg, grasp_training_runner
 
     rank, world, local = int(os.environ["RANK"]), int(os.environ["WORLD_SIZE"]), int(os.environ["LOCAL_RANK"])
     device = f"cuda:{local}" if args.device == "cuda" else "cpu"
@@ -37,10 +37,9 @@ def _worker(args) -> None:
         torch.set_num_threads(1)
     objects = load_objects("procedural", "train", limit=args.objects, device=device, workers=1)
     env = GraspEnv(GraspEnvCfg(num_envs=args.envs, device=device, seed=args.seed + rank), objects=objects)
-    env.stagger_episodes()  # as train_grasp does (TrainCfg.stagger_episodes)
     small = {"mlp_hidden_dims": (64, 64, 64), "rnn_hidden_dim": 32} if args.small_net else {}
     ppo = PPOCfg(num_steps_per_env=args.horizon, save_interval=10**9, logger="jsonl", **small)
-    runner = Runner(env, ppo.runner_dict(args.envs), log_dir=None, device=device)
+    runner = grasp_training_runner(env, ppo)
     runner.learn(1)  # warm-up: allocations, graph capture, the process group's first collectives
     if device.startswith("cuda"):
         torch.cuda.synchronize()

@@ -11,7 +11,7 @@ from host_sync import HostSyncDetector
 from omnigrasp.objects._asset import box_asset
 from omnigrasp.rl.grasp_env import GraspEnv, GraspEnvCfg, PDActionMap
 from omnigrasp.rl.observations import ObsLayout, compute_policy_obs
-from omnigrasp.rl.train import PPOCfg, TrainCfg, latest_checkpoint, train_grasp
+from omnigrasp.rl.train import PPOCfg, TrainCfg, grasp_training_runner, latest_checkpoint, train_grasp
 from omnigrasp.rotations import normalize, quat_apply, quat_from_yaw, quat_mul
 
 
@@ -139,6 +139,18 @@ def test_stagger_episodes_delays_each_world_by_its_own_steps(env):
     assert (env._frame == torch.clamp(env.episode_length_buf, min=0)).all() and torch.isfinite(obs["critic"]).all()
     with pytest.raises(ValueError, match="max_delay_steps"):
         env.stagger_episodes(max_delay_steps=0)
+
+
+def test_grasp_training_runner_staggers_the_episodes_unless_told_not_to(env):
+    """train_grasp and the training benchmarks build their runner through one function: it delays each world's
+    episode by its own steps before rsl-rl's runner takes the env, and leaves the episodes alone when told."""
+    ppo = PPOCfg(num_steps_per_env=2, mlp_hidden_dims=(16, 16, 16), rnn_hidden_dim=8)
+    env.reset_worlds(torch.ones(4, dtype=torch.bool))
+    grasp_training_runner(env, ppo, stagger_episodes=False)
+    assert env.episode_length_buf.tolist() == [0, 0, 0, 0]
+    runner = grasp_training_runner(env, ppo)
+    start = env.episode_length_buf.tolist()
+    assert runner.env is env and all(-45 < s <= 0 for s in start) and len(set(start)) > 1
 
 
 def test_reset_sets_the_pregrasp_slots_in_use(env):

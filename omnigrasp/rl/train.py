@@ -213,6 +213,18 @@ class Runner(OnPolicyRunner):
         os.replace(tmp, path)
 
 
+def grasp_training_runner(
+    env: GraspEnv, ppo: PPOCfg, *, log_dir: str | Path | None = None, stagger_episodes: bool = True
+) -> Runner:
+    """The runner that trains a grasp policy on ``env``, as ``train_grasp`` builds it: the worlds' episodes
+    staggered first (``GraspEnv.stagger_episodes``, ``TrainCfg.stagger_episodes``), then rsl-rl's runner on
+    ``ppo``'s settings. Benchmarks that time or study training build theirs here, so they train what users do."""
+    if stagger_episodes:
+        env.stagger_episodes()
+    return Runner(env, ppo.runner_dict(env.num_envs), log_dir=None if log_dir is None else str(log_dir),
+                  device=str(env.device))
+
+
 def load_runner(checkpoint: str | Path, env: GraspEnv) -> Runner:
     """A runner for ``env`` with the checkpoint's networks (rebuilt from the checkpoint's own config) loaded."""
     path = Path(checkpoint)
@@ -339,9 +351,7 @@ def train_grasp(cfg: TrainCfg, *, env: GraspEnv | None = None) -> tuple[Runner, 
     if env is not None:
         _check_action_space(cfg, env)
     env = env or GraspEnv(cfg.env, action_decoder=action_decoder_for(cfg.action, cfg.prior, cfg.env.device))
-    if cfg.stagger_episodes:
-        env.stagger_episodes()
-    runner = Runner(env, cfg.ppo.runner_dict(env.num_envs), log_dir=str(run_dir), device=str(env.device))
+    runner = grasp_training_runner(env, cfg.ppo, log_dir=run_dir, stagger_episodes=cfg.stagger_episodes)
     runner.omnigrasp_cfg = to_yaml_dict(cfg)
     if env.action_decoder is not None:
         runner.omnigrasp_cfg["prior_fingerprint"] = env.action_decoder.fingerprint

@@ -25,7 +25,7 @@ from pathlib import Path
 import torch
 import warp as wp
 
-from benchmarks.curve_log import Curve, extras_mean, on_ppo_iteration
+from benchmarks.curve_log import Curve, extras_mean, on_ppo_iteration, ppo_state
 
 KEYS = {
     "reward": "/reward/total",
@@ -77,6 +77,7 @@ def train_mode(mode: str, args, objects, curve_path: Path) -> dict:
             "rollout_s": kw["collect_time"],  # rsl-rl's host-timed rollout and update of the iteration
             "update_s": kw["learn_time"],
             **{name: extras_mean(ex, key) for name, key in KEYS.items()},
+            **ppo_state(kw),
         })
 
     on_ppo_iteration(runner, record)

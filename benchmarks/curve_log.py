@@ -36,6 +36,17 @@ def extras_mean(ep_extras: list[dict], key: str) -> float | None:
     return float(torch.cat(vals).mean()) if vals else None
 
 
+def ppo_state(kw: dict) -> dict:
+    """The optimiser's state after one PPO iteration, from what rsl-rl's ``logger.log`` receives (``kw``): the
+    learning rate the adaptive schedule set, the policy's mean action std and the update's mean losses
+    (value, surrogate, entropy). A curve that carries them shows why a run stalls or collapses."""
+    return {
+        "learning_rate": float(kw["learning_rate"]),
+        "action_std": float(torch.as_tensor(kw["action_std"]).float().mean()),
+        **{f"{name}_loss": float(value) for name, value in kw["loss_dict"].items()},
+    }
+
+
 def on_ppo_iteration(runner, callback: Callable[[dict], None]) -> None:
     """Call ``callback(kw)`` after each PPO iteration of ``runner``, just before rsl-rl logs it (``kw``: what its
     ``logger.log`` receives — ``it``, ``collect_time``, ``learn_time``, ...; ``runner.logger.ep_extras`` holds

@@ -140,7 +140,7 @@ def bench_env(
         from benchmarks.physics import kernel_profile
 
         extra["profile_training_states"] = kernel_profile(lambda: env.scene.simulate(use_graph=False), profile_steps)
-    if env.scene.cfg.gather_factorisation:  # the gather factor against MuJoCo-Warp's, on these states and device
+    if env.scene.gather_factorisation:  # the gather factor against MuJoCo-Warp's, on these states and device
         from omnigrasp.sim import _ldl
 
         extra["gather_factor_discrepancy"] = _ldl.factor_discrepancy(env.scene.solver.mjw_model, env.scene.solver.mjw_data)
@@ -154,7 +154,7 @@ def bench_env(
         "ls_iterations": env.scene.cfg.ls_iterations,
         **_solver_iterations(env.scene),
         "dense_mass_matrix": env.scene.cfg.dense_mass_matrix,
-        "gather_factorisation": env.scene.cfg.gather_factorisation,
+        "gather_factorisation": env.scene.gather_factorisation,
         "build_s": build_s,
         "env_steps_per_s": env_sps,
         "physics_steps_per_s": phys_sps,
@@ -170,15 +170,19 @@ def bench_env(
 
 
 def bench_training(
-    num_envs: int, iterations: int, device: str, objects, scene: SceneCfg | None = None, tf32_matmul: bool = True
+    num_envs: int, iterations: int, device: str, objects, scene: SceneCfg | None = None, tf32_matmul: bool = True,
+    compile_mode: str | None = None,
 ) -> dict:
     from omnigrasp.rl.grasp_env import GraspEnv, GraspEnvCfg
     from omnigrasp.rl.train import PPOCfg, grasp_training_runner
 
     env = GraspEnv(GraspEnvCfg(num_envs=num_envs, device=device, scene=scene or SceneCfg()), objects=objects)
-    ppo = PPOCfg(tf32_matmul=tf32_matmul)  # the runner sets the process's matmul precision from it
+    # the runner sets the process's matmul precision from it and wraps the networks in torch.compile
+    ppo = PPOCfg(tf32_matmul=tf32_matmul, torch_compile_mode=compile_mode)
     runner = grasp_training_runner(env, ppo)
-    runner.learn(1)  # warm-up: allocations, cuBLAS/cuDNN handles
+    # warm-up: allocations, cuBLAS/cuDNN handles; compiled networks also meet the minibatch shapes that vary
+    # (recurrent minibatches are padded to their longest trajectory) and recompile for dynamic shapes
+    runner.learn(1 if compile_mode is None else 3)
     split = []  # rsl-rl's own host-timed rollout and update times of each iteration
     on_ppo_iteration(runner, lambda kw: split.append((kw["collect_time"], kw["learn_time"])))
     torch.cuda.synchronize() if device.startswith("cuda") else None
@@ -193,6 +197,7 @@ def bench_training(
         "iterations": iterations,
         "horizon": ppo.num_steps_per_env,
         "network": f"GRU {ppo.rnn_hidden_dim} + MLP {list(ppo.mlp_hidden_dims)}",
+        "torch_compile_mode": compile_mode,
         "samples_per_s": samples / elapsed,
         "seconds_per_iteration": elapsed / iterations,
         # host clocks without a device sync between the two: GPU work of the rollout may spill into the update
@@ -218,8 +223,11 @@ def main() -> None:
     p.add_argument("--train-tf32", choices=["off", "on", "both"], default="on",
                    help="time training with TF32 tensor-core matmuls (PPOCfg.tf32_matmul, the default), with full-fp32"
                         " matmuls, or both")
-    p.add_argument("--gather-factorisation", action="store_true",
-                   help="factorise the mass matrix with omnigrasp's gather-form LDL kernels (SceneCfg.gather_factorisation)")
+    p.add_argument("--train-compile", default=None, metavar="MODE",
+                   help="time training with the networks in torch.compile of this mode (PPOCfg.torch_compile_mode)")
+    p.add_argument("--gather-factorisation", action=argparse.BooleanOptionalAction, default=SceneCfg.gather_factorisation,
+                   help="factorise the mass matrix with omnigrasp's gather-form LDL kernels (SceneCfg.gather_factorisation,"
+                        " the default); --no-gather-factorisation: MuJoCo-Warp's")
     p.add_argument("--substeps", type=int, default=SceneCfg.substeps, help="integrator substeps per 1/60 s sim step")
     p.add_argument("--iterations", type=int, default=SceneCfg.iterations, help="constraint-solver iterations")
     p.add_argument("--ls-iterations", type=int, default=SceneCfg.ls_iterations, help="line-search iterations")
@@ -246,7 +254,8 @@ def main() -> None:
         emit({"bench": "train", "dense_mass_matrix": args.dense_mass_matrix, "tf32_matmul": tf32,
               "gather_factorisation": args.gather_factorisation,
               "solver_iteration_limit": args.iterations, "ls_iterations": args.ls_iterations,
-              **bench_training(args.train_envs, args.train_iterations, args.device, objects, scene, tf32)})
+              **bench_training(args.train_envs, args.train_iterations, args.device, objects, scene, tf32,
+                              args.train_compile)})
 
 
 if __name__ == "__main__":

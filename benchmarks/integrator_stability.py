@@ -28,7 +28,8 @@ def main(argv=None) -> None:
     p.add_argument("--integrator", default=SceneCfg.integrator, choices=("implicit", "implicitfast"))
     p.add_argument("--substeps", type=int, default=SceneCfg.substeps, help="integrator substeps per 1/60 s")
     p.add_argument("--cone", default=SceneCfg.cone, choices=("pyramidal", "elliptic"), help="friction cone")
-    p.add_argument("--gather-factorisation", action="store_true", help="SceneCfg.gather_factorisation")
+    p.add_argument("--gather-factorisation", action=argparse.BooleanOptionalAction,
+                   default=SceneCfg.gather_factorisation, help="SceneCfg.gather_factorisation")
     p.add_argument("--humanoid", default=None, metavar="YAML", help="humanoid table (default: the shipped one)")
     p.add_argument("--envs", type=int, default=8)
     p.add_argument("--steps", type=int, default=300, help="policy steps")

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import torch
 
-from benchmarks.curve_log import Curve, extras_mean, on_ppo_iteration
+from benchmarks.curve_log import Curve, extras_mean, on_ppo_iteration, ppo_state
 
 CURVE_KEYS = ("/reward/total", "/metrics/succ_grasp", "/metrics/succ_traj", "/task/contact_rate", "/metrics/episodes")
 
@@ -44,6 +44,7 @@ def run(args) -> dict:
             "mean_episode_reward": (sum(runner.logger.rewbuffer) / len(runner.logger.rewbuffer))
             if runner.logger.rewbuffer
             else None,
+            **ppo_state(kw),
         }
         for key in CURVE_KEYS:
             rec[key] = extras_mean(runner.logger.ep_extras, key)

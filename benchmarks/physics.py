@@ -52,7 +52,7 @@ def run_physics_bench(
         raise RuntimeError(f"benchmark workload invalid: finite={finite}, mean pelvis motion {moved} m")
     d = scene.solver.mjw_data
     # the gather kernels against MuJoCo-Warp's on this device and these states (a wrong factor is not fast)
-    discrepancy = _ldl.factor_discrepancy(scene.solver.mjw_model, d) if cfg.gather_factorisation else None
+    discrepancy = _ldl.factor_discrepancy(scene.solver.mjw_model, d) if scene.gather_factorisation else None
     nacon = int(d.nacon.numpy()[0]) if hasattr(d, "nacon") else -1
     nefc = d.nefc.numpy() if hasattr(d, "nefc") else np.array([-1])
     policy_sps = num_worlds * steps / elapsed
@@ -71,7 +71,7 @@ def run_physics_bench(
         "ls_iterations": cfg.ls_iterations,
         "self_collision": cfg.self_collision,
         "dense_mass_matrix": cfg.dense_mass_matrix,
-        "gather_factorisation": cfg.gather_factorisation and _ldl.LAUNCH,
+        "gather_factorisation": scene.gather_factorisation and _ldl.LAUNCH,
         "gather_factor_discrepancy": discrepancy,
         "cuda_graph": scene.summary()["cuda_graph"],
         "nconmax_per_world": scene.nconmax,
@@ -134,6 +134,8 @@ def format_result(r: dict) -> str:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    from omnigrasp.sim import SceneCfg
+
     p.add_argument("--envs", type=int, nargs="+", default=[4], help="number of worlds (several: one run each)")
     p.add_argument("--steps", type=int, default=20, help="policy steps to time")
     p.add_argument("--device", default="cpu", help='"cpu" or "cuda:0"')
@@ -144,8 +146,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-self-collision", action="store_true", help="disable humanoid self-collision")
     p.add_argument("--nconmax", type=int, default=None, help="contacts per world (default: derived from the model)")
     p.add_argument("--dense-mass-matrix", action="store_true", help="factorise the mass matrix densely (tile Cholesky)")
-    p.add_argument("--gather-factorisation", action="store_true",
-                   help="factorise the mass matrix with omnigrasp's gather-form LDL kernels (SceneCfg.gather_factorisation)")
+    p.add_argument("--gather-factorisation", action=argparse.BooleanOptionalAction, default=SceneCfg.gather_factorisation,
+                   help="factorise the mass matrix with omnigrasp's gather-form LDL kernels (SceneCfg.gather_factorisation,"
+                        " the default); --no-gather-factorisation: MuJoCo-Warp's")
     p.add_argument("--njmax", type=int, default=None, help="constraint rows per world (default: derived)")
     p.add_argument("--json", action="store_true", help="print JSON lines instead of text")
     p.add_argument("--profile", action="store_true", help="also time every kernel (CUDA only, first --envs size)")
@@ -169,8 +172,7 @@ def run_from_args(args) -> list[dict]:
         overrides["njmax"] = args.njmax
     if args.dense_mass_matrix:
         overrides["dense_mass_matrix"] = True
-    if args.gather_factorisation:
-        overrides["gather_factorisation"] = True
+    overrides["gather_factorisation"] = args.gather_factorisation
     results = []
     for n in args.envs:
         r = run_physics_bench(n, args.steps, args.device, **overrides)

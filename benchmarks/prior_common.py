@@ -8,7 +8,7 @@ from pathlib import Path
 
 import torch
 
-from benchmarks.curve_log import Curve, extras_mean, on_ppo_iteration
+from benchmarks.curve_log import Curve, extras_mean, on_ppo_iteration, ppo_state
 
 
 def imitation_stage(
@@ -54,6 +54,7 @@ def imitation_stage(
             "terminated_rate": extras_mean(ex, "/imitation/terminated_rate"),
             "episodes": episodes,
             "success_rate": successes / episodes if episodes else None,
+            **ppo_state(kw),
         }
         curve.add(rec)
 

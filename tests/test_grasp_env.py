@@ -153,6 +153,21 @@ def test_grasp_training_runner_staggers_the_episodes_unless_told_not_to(env):
     assert runner.env is env and all(-45 < s <= 0 for s in start) and len(set(start)) > 1
 
 
+def test_torch_compile_mode_wraps_the_networks_and_the_checkpoint_keeps_plain_weights(env, tmp_path):
+    """PPOCfg.torch_compile_mode reaches rsl-rl: actor and critic run through torch.compile (wrapping is lazy, so
+    nothing compiles here), while the checkpoint holds the modules' own weights, loadable by an eager runner."""
+    small = dict(num_steps_per_env=2, mlp_hidden_dims=(16, 16, 16), rnn_hidden_dim=8)
+    eager = grasp_training_runner(env, PPOCfg(**small), stagger_episodes=False)
+    assert not isinstance(eager.alg.actor, torch._dynamo.eval_frame.OptimizedModule)
+    compiled = grasp_training_runner(env, PPOCfg(**small, torch_compile_mode="default"), stagger_episodes=False)
+    assert isinstance(compiled.alg.actor, torch._dynamo.eval_frame.OptimizedModule)
+    assert isinstance(compiled.alg.critic, torch._dynamo.eval_frame.OptimizedModule)
+    compiled.save(str(tmp_path / "model.pt"))
+    eager.load(str(tmp_path / "model.pt"))
+    for a, b in zip(eager.alg.actor.parameters(), compiled.alg.get_policy().parameters(), strict=True):
+        assert torch.equal(a, b)
+
+
 def test_reset_sets_the_pregrasp_slots_in_use(env):
     """The reward reads the hand slots of each world's pre-grasp from a buffer that reset_worlds sets."""
     env.pregrasp_used.zero_()

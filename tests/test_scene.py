@@ -167,7 +167,7 @@ def test_gather_factorisation_only_for_registered_models():
     from omnigrasp.sim import _ldl
 
     on = Scene(SceneCfg(num_worlds=1, gather_factorisation=True, health_check_interval=0))
-    off = Scene(SceneCfg(num_worlds=1, health_check_interval=0))
+    off = Scene(SceneCfg(num_worlds=1, gather_factorisation=False, health_check_interval=0))
     assert id(on.solver.mjw_model) in _ldl._PLANS and id(off.solver.mjw_model) not in _ldl._PLANS
     model_id = id(on.solver.mjw_model)
     del on
@@ -177,11 +177,23 @@ def test_gather_factorisation_only_for_registered_models():
     assert model_id not in _ldl._PLANS  # the plan goes with its model
 
 
-def test_gather_factorisation_needs_a_sparse_block():
-    """With the dense option the humanoid's tree is one tile block: nothing for the gather kernels, and the build
-    says so instead of silently running MuJoCo-Warp's factorisation."""
-    with pytest.raises(ValueError, match="gather_factorisation=False"):
-        Scene(SceneCfg(num_worlds=1, dense_mass_matrix=True, gather_factorisation=True, health_check_interval=0))
+def test_gather_factorisation_is_the_default_where_the_model_allows_it(monkeypatch):
+    """The default scene factorises with the gather kernels; with the dense option the humanoid's tree is one tile
+    block, nothing for them, and the scene keeps MuJoCo-Warp's path quietly; a sparse layout the gather cannot
+    defer keeps it too, with a warning that names the switch."""
+    import warnings
+
+    from omnigrasp.sim import _ldl
+
+    assert Scene(SceneCfg(num_worlds=1, health_check_interval=0)).gather_factorisation
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        dense = Scene(SceneCfg(num_worlds=1, dense_mass_matrix=True, health_check_interval=0))
+    assert not dense.gather_factorisation and id(dense.solver.mjw_model) not in _ldl._PLANS
+    monkeypatch.setattr(_ldl, "build_plan", lambda *a, **k: None)
+    with pytest.warns(UserWarning, match="gather_factorisation=False"):
+        refused = Scene(SceneCfg(num_worlds=1, health_check_interval=0))
+    assert not refused.gather_factorisation and id(refused.solver.mjw_model) not in _ldl._PLANS
 
 
 def test_gather_plan_refuses_a_layout_it_cannot_defer():

@@ -14,12 +14,13 @@ run() {
   echo "[prebuild] $*"
   "$@" 2>&1 >/dev/null | grep -E '^\[aot\]|Error' || true
 }
+# the default (the gather factorisation, fused launch: it asks for the CUDA block size on CPU as well), then
+# MuJoCo-Warp's own factorisation and the gather's launch per level
 run python -m benchmarks.physics --envs 4 --steps 2 --device cpu
 run python -m benchmarks.physics --envs 4 --steps 2 --device cpu --integrator implicit --substeps 2
 run python -m benchmarks.physics --envs 4 --steps 2 --device cpu --integrator implicitfast --substeps 4
-# the gather factorisation's module in both launch shapes (its fused launch asks for the CUDA block size on CPU)
-run python -m benchmarks.physics --envs 4 --steps 2 --device cpu --gather-factorisation
-OMNIGRASP_LDL_LAUNCH=levels run python -m benchmarks.physics --envs 4 --steps 2 --device cpu --gather-factorisation
+run python -m benchmarks.physics --envs 4 --steps 2 --device cpu --no-gather-factorisation
+OMNIGRASP_LDL_LAUNCH=levels run python -m benchmarks.physics --envs 4 --steps 2 --device cpu
 # stage 6: the dense mass-matrix path's three 159-wide tile-Cholesky modules take 577 s to build for sm_90 here
 # (factorise 4.5 min, factorise-and-solve 4.8 min, solve 7 s; cubins of 5.9, 6.8 and 1.5 MB), longer than stage
 # 6's 240 s on the GPU machine

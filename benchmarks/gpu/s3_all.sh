@@ -12,12 +12,13 @@
 #     6 minutes)
 #   7 hard-negative mining: env rebuild with a new assignment at 4096 worlds (issue 7)
 #   8 the integrator baselines at 4096 worlds: implicit at 2 substeps (the paper's 120 Hz), implicitfast at 4 (240 Hz)
-#   Q the env and training samples/s at the shipped defaults, then with the gather factorisation, in ~4 minutes
+#   Q the env and training samples/s at the shipped defaults (gather factorisation, TF32), then training with the
+#     networks in torch.compile, in ~4 minutes
 #   R the gather against MuJoCo-Warp's factorisation in ~4 min: physics, then env and training fp32/TF32 with it
 #   E training states at 4096 worlds: the env's kernel profile, training with fp32 and TF32 matmuls, the env with
 #     5 solver iterations (issue 4)
-#   G the gather-form LDL factorisation (SceneCfg.gather_factorisation) against MuJoCo-Warp's: physics, profile,
-#     env and training at 4096 worlds (issues 2, 4)
+#   G the gather-form LDL factorisation (SceneCfg.gather_factorisation, the default) against MuJoCo-Warp's:
+#     physics, profile, env and training at 4096 worlds, and its per-level launch (issues 2, 4)
 #   9 the motion prior on the GPU: PHC-X imitation + PULSE-X distillation in PMIN minutes (default 4), the prior
 #     written to $OUT/pulsex_gpu.pt with its record and curves (issue 6); PRIOR=FILE makes stage 5 use a prior file
 # Stage 4's synthesis runs WORKERS CPU processes (default one per core, at most 16); with LIFT_AFTER=FILE its
@@ -28,7 +29,8 @@
 #   STAGES=5 MIN=14 MODES=latent bash benchmarks/gpu/s3_all.sh
 #   STAGES=5 MIN=14 MODES=joint bash benchmarks/gpu/s3_all.sh
 # A longer arm over calls on the same warm machine: STAGES=5 MIN=15 MODES=latent, then the same with RESUME=1
-# (7.5 + 7.5 minutes of training; the curves come back after each call)
+# (7.5 + 7.5 minutes of training; the curves come back after each call). A restart builds a fresh env (every
+# world starts an episode at once); one uninterrupted arm of 9 minutes in one call: STAGES=5 MIN=18 MODES=latent
 # One call of ~8 minutes for stages 1, 2, 3 and 4 (4's CPU synthesis beside the timed stages, its lift after them):
 #   rm -f /tmp/timed.done; { STAGES=4 WORKERS=12 LIFT_AFTER=/tmp/timed.done bash benchmarks/gpu/s3_all.sh > $OUT/log4.txt 2>&1 & }
 #   STAGES=12T3 bash benchmarks/gpu/s3_all.sh 2>&1 | tee $OUT/log.txt; wait
@@ -52,29 +54,29 @@ stageG() {
   # the gather-form LDL factorisation against MuJoCo-Warp's atomic one, same call, at 4096 worlds: physics
   # (atomic, then gather fused with its kernel profile), the env and training with it (stage E's), then the
   # gather with one launch per level
-  $P --envs 4096 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics_G.jsonl"
-  $P --envs 4096 --gather-factorisation --profile 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics_G.jsonl"
+  $P --envs 4096 --no-gather-factorisation 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics_G.jsonl"
+  $P --envs 4096 --profile 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics_G.jsonl"
   python -m benchmarks.env --envs 4096 --steps 60 --objects 16 --profile 5 --train-envs 4096 --train-iterations 3 \
-    --train-tf32 both --gather-factorisation --device cuda:0 --out "$OUT/env_G.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-400
-  OMNIGRASP_LDL_LAUNCH=levels $P --envs 4096 --gather-factorisation 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics_G.jsonl"
+    --train-tf32 both --device cuda:0 --out "$OUT/env_G.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-400
+  OMNIGRASP_LDL_LAUNCH=levels $P --envs 4096 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics_G.jsonl"
 }
 stageR() {
   # the gather factorisation against MuJoCo-Warp's at the default (120 Hz, 500 N·m effort limit), ~4 minutes at
   # 4096 worlds: physics with the gather (its factor checked against MuJoCo-Warp's on the GPU), then with
   # MuJoCo-Warp's, then the env and training with the gather, full-fp32 and TF32 matmuls (stage Q has the defaults)
   P30="python -m benchmarks.physics --steps 30 --device cuda:0 --json --envs 4096"
-  $P30 --gather-factorisation 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics_R.jsonl"
   $P30 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics_R.jsonl"
+  $P30 --no-gather-factorisation 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics_R.jsonl"
   python -m benchmarks.env --envs 4096 --steps 30 --objects 16 --train-envs 4096 --train-iterations 2 \
-    --train-tf32 both --gather-factorisation --device cuda:0 --out "$OUT/env_R.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-400
+    --train-tf32 both --device cuda:0 --out "$OUT/env_R.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-400
 }
 stageQ() {
-  # issue 4's figure in ~4 minutes: the env and training at the shipped defaults (MuJoCo-Warp's factorisation,
-  # TF32 matmuls), then both with the gather factorisation (its factor checked against MuJoCo-Warp's on these
-  # states); training records count the worlds that turn non-finite
-  local E="python -m benchmarks.env --envs 4096 --steps 20 --objects 16 --train-envs 4096 --train-iterations 2 --device cuda:0"
+  # issue 4's figure in ~4 minutes: the env and training at the shipped defaults (the gather factorisation, its
+  # factor checked against MuJoCo-Warp's on these states; TF32 matmuls), then training with the networks in
+  # torch.compile (3 warm-up iterations); training records count the worlds that turn non-finite
+  local E="python -m benchmarks.env --envs 4096 --steps 20 --objects 16 --train-envs 4096 --train-iterations 3 --device cuda:0"
   $E --out "$OUT/env_Q.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-400
-  $E --gather-factorisation --out "$OUT/env_Q.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-400
+  $E --envs 64 --train-compile default --out "$OUT/env_Q.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-400
 }
 stageE() {
   # training states: the env loop's kernel profile (fallen humanoids, not the standing ones of stage 1), PPO
@@ -92,11 +94,15 @@ stage4() {
 stage5() {
   # the work folder stays on a warm machine: arms run in separate calls share its curves file, and RESUME=1
   # continues each arm from its checkpoint there; the curves, plot and summary come back (not the checkpoints)
+  # (the curves are also copied every 15 s, so a call cut off at its limit still brings them back)
   local work=/tmp/ablation
+  mkdir -p "$OUT/ablation"
+  ( while sleep 15; do cp "$work/curves.jsonl" "$OUT/ablation/" 2>/dev/null; done ) & local copier=$!
   python -m benchmarks.ablation_latent_vs_joint --device cuda:0 --envs 4096 --objects 8 --minutes "${MIN:-6}" \
     --modes "${MODES:-latent,joint}" ${PRIOR:+--prior $PRIOR} ${RESUME:+--resume} --out "$work" 2>&1 \
     | grep -E '^\{|Error|error' | tail -8
-  mkdir -p "$OUT/ablation" && cp "$work/curves.jsonl" "$work/curves.png" "$work/summary.json" "$OUT/ablation/"
+  kill "$copier" 2>/dev/null
+  cp "$work/curves.jsonl" "$work/curves.png" "$work/summary.json" "$OUT/ablation/"
 }
 stage6() { timeout 240 $P --envs 4096 --dense-mass-matrix 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics.jsonl"; }
 stage7() { python -m benchmarks.mining_rebuild --envs 4096 --objects 64 --device cuda:0 2>&1 | grep "^{" | tee "$OUT/mining.jsonl"; }

@@ -60,6 +60,9 @@ class PPOCfg:
     tf32_matmul: bool = True
     """On CUDA, run the networks' fp32 matmuls on TF32 tensor cores (``torch.set_float32_matmul_precision
     ("high")``; False: full fp32, "highest"). Process-wide: the runner sets it when it is built."""
+    torch_compile_mode: str | None = None
+    """Wrap the actor and critic in ``torch.compile`` with this mode ("default" or "max-autotune-no-cudagraphs";
+    rsl-rl refuses the CUDA-graph modes), or None: eager. The first iterations pay for the compilation."""
 
     def runner_dict(self, num_envs: int) -> dict:
         """The nested dict rsl-rl 5.5 takes (the typed config stays on our side)."""
@@ -81,6 +84,7 @@ class PPOCfg:
             "save_interval": self.save_interval,
             "check_for_nan": self.check_for_nan,
             "tf32_matmul": self.tf32_matmul,
+            "torch_compile_mode": self.torch_compile_mode,
             "obs_groups": {"actor": ["policy"], "critic": ["critic"]},
             "logger": "tensorboard" if self.logger == "tensorboard" else {"class_name": "omnigrasp.rl._log_writer:JsonlLogWriter"},
             "algorithm": {

@@ -19,8 +19,8 @@ scaled (checked when a model is registered; :func:`register` refuses a model tha
 run either in one launch, a thread block per world with a barrier between levels, or in one launch each
 (``LAUNCH``).
 
-Only models passed to :func:`register` use it (``SceneCfg.gather_factorisation``); every other model in the
-process keeps MuJoCo-Warp's own code path.
+Only models passed to :func:`register` use it (``SceneCfg.gather_factorisation``, on by default); every other
+model in the process keeps MuJoCo-Warp's own code path.
 """
 
 from __future__ import annotations

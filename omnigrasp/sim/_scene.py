@@ -117,9 +117,9 @@ class SceneCfg:
     """Export solver contacts with forces after each policy step (for hand–object contact sensing)."""
     gather_factorisation: bool = True
     """Factorise the humanoid's mass matrix with omnigrasp's gather-form sparse LDLᵀ kernels
-    (:mod:`omnigrasp.sim._ldl`) instead of MuJoCo-Warp's atomic level updates: the same factor (to float
-    rounding; checked on an H100 at 4096 worlds), each thread summing up to 16 descendant rows into one matrix
-    entry, which made the GPU physics 1.79× and training 1.25× as fast. It applies where the model has a sparse
+    (:mod:`omnigrasp.sim._ldl`) instead of MuJoCo-Warp's atomic level updates: each thread sums up to 16
+    descendant rows into one matrix entry, and the factor is the same to float rounding. On an H100 at 4096
+    worlds it made the physics 1.79× and PPO training 1.25× as fast (benchmarks/RESULTS.md). It applies where the model has a sparse
     mass-matrix block (trees of more than 64 DoF, not with ``dense_mass_matrix``) whose layout allows the
     deferred scaling; ``Scene.gather_factorisation`` says whether it did. False keeps MuJoCo-Warp's kernels,
     which a model built without the switch always does."""

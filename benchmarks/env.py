@@ -6,7 +6,8 @@ env loop (on the state that loop left: fallen humanoids cost the solver more tha
 ``physics_in_env_steps_per_s`` from the env loop's own ``simulate()`` calls, timed on the device; its ratio
 ``ratio_env_to_physics_same_states`` compares the same physics, so the rest of the env step is all it measures.
 
-    python -m benchmarks.env --envs 1024 4096 8192 --steps 100 --device cuda:0 [--train-envs 4096 [--train-tf32 both]]
+    python -m benchmarks.env --envs 1024 4096 8192 --steps 100 --device cuda:0 [--train-envs 4096 [--train-tf32 both]
+        [--train-compile MODE] [--train-profile]]
         [--iterations N --ls-iterations N] [--profile STEPS] [--out FILE]
 
 Every figure is checked before it is reported: observations finite, the worlds moved, and on CUDA the env
@@ -171,7 +172,7 @@ def bench_env(
 
 def bench_training(
     num_envs: int, iterations: int, device: str, objects, scene: SceneCfg | None = None, tf32_matmul: bool = True,
-    compile_mode: str | None = None,
+    compile_mode: str | None = None, profile_update: bool = False,
 ) -> dict:
     from omnigrasp.rl.grasp_env import GraspEnv, GraspEnvCfg
     from omnigrasp.rl.train import PPOCfg, grasp_training_runner
@@ -192,6 +193,7 @@ def bench_training(
     elapsed = time.perf_counter() - t
     samples = num_envs * ppo.num_steps_per_env * iterations
     health = env.scene.check_health()  # flushes the count since the scene's last periodic check into the total
+    extra = {"update_profile": update_profile(runner)} if profile_update else {}
     return {
         "num_envs": num_envs,
         "iterations": iterations,
@@ -207,6 +209,48 @@ def bench_training(
         # worlds that turned non-finite under PPO's first, near-random joint actions, warm-up iteration included
         "nonfinite_resets": env.scene.nonfinite_resets_total,
         "overflow_worlds": health["overflow_worlds"],
+        **extra,
+    }
+
+
+def update_profile(runner, top: int = 12) -> dict:
+    """One more training iteration with its PPO update (``runner.alg.update``) under the torch profiler: the
+    update's wall time, the kernels it launched and their summed device time (a busy fraction well below 1 means
+    the update waits on the host: launches, syncs), the aten ops it dispatched, and the ``top`` kernels (CUDA) or
+    ops (CPU) by self time."""
+    from torch.profiler import ProfilerActivity, profile
+
+    cuda = torch.device(runner.env.device).type == "cuda"
+    sync = torch.cuda.synchronize if cuda else (lambda: None)
+    original, seen = runner.alg.update, {}
+
+    def profiled():
+        sync()
+        t = time.perf_counter()
+        with profile(activities=[ProfilerActivity.CPU] + ([ProfilerActivity.CUDA] if cuda else [])) as prof:
+            out = original()
+            sync()
+        seen["wall_s"], seen["prof"] = time.perf_counter() - t, prof
+        return out
+
+    runner.alg.update = profiled
+    try:
+        runner.learn(1)
+    finally:
+        runner.alg.update = original
+    stats = seen["prof"].key_averages()
+    kernels = [e for e in stats if e.self_device_time_total > 0 and not e.key.startswith(("aten::", "autograd::"))]
+    device_s = sum(e.self_device_time_total for e in kernels) / 1e6
+    ranked = sorted(kernels, key=lambda e: -e.self_device_time_total) if cuda else \
+        sorted((e for e in stats if e.key.startswith("aten::")), key=lambda e: -e.self_cpu_time_total)
+    return {
+        "wall_s": seen["wall_s"],
+        "kernel_launches": sum(e.count for e in kernels),
+        "kernel_time_s": device_s,
+        "device_busy_fraction": device_s / seen["wall_s"] if cuda else None,
+        "aten_ops": sum(e.count for e in stats if e.key.startswith("aten::")),
+        "top": [{"name": e.key[:80], "count": e.count,
+                 "self_ms": (e.self_device_time_total if cuda else e.self_cpu_time_total) / 1e3} for e in ranked[:top]],
     }
 
 
@@ -225,6 +269,8 @@ def main() -> None:
                         " matmuls, or both")
     p.add_argument("--train-compile", default=None, metavar="MODE",
                    help="time training with the networks in torch.compile of this mode (PPOCfg.torch_compile_mode)")
+    p.add_argument("--train-profile", action="store_true",
+                   help="after the timed iterations, profile one more iteration's PPO update (torch profiler)")
     p.add_argument("--gather-factorisation", action=argparse.BooleanOptionalAction, default=SceneCfg.gather_factorisation,
                    help="factorise the mass matrix with omnigrasp's gather-form LDL kernels (SceneCfg.gather_factorisation,"
                         " the default); --no-gather-factorisation: MuJoCo-Warp's")
@@ -255,7 +301,7 @@ def main() -> None:
               "gather_factorisation": args.gather_factorisation,
               "solver_iteration_limit": args.iterations, "ls_iterations": args.ls_iterations,
               **bench_training(args.train_envs, args.train_iterations, args.device, objects, scene, tf32,
-                              args.train_compile)})
+                              args.train_compile, args.train_profile)})
 
 
 if __name__ == "__main__":

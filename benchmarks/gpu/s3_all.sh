@@ -12,7 +12,8 @@
 #     6 minutes)
 #   7 hard-negative mining: env rebuild with a new assignment at 4096 worlds (issue 7)
 #   8 the integrator baselines at 4096 worlds: implicit at 2 substeps (the paper's 120 Hz), implicitfast at 4 (240 Hz)
-#   Q the env and training samples/s at the shipped defaults (gather factorisation, TF32), in ~2 minutes
+#   Q the env and training samples/s at the shipped defaults (gather factorisation, TF32), then one PPO update
+#     under the torch profiler, in ~2 minutes
 #   R the gather against MuJoCo-Warp's factorisation in ~4 min: physics, then env and training fp32/TF32 with it
 #   E training states at 4096 worlds: the env's kernel profile, training with fp32 and TF32 matmuls, the env with
 #     5 solver iterations (issue 4)
@@ -72,9 +73,10 @@ stageR() {
 stageQ() {
   # issue 4's figure in ~2 minutes: the env and training at the shipped defaults (the gather factorisation, its
   # factor checked against MuJoCo-Warp's on these states; TF32 matmuls); training records count the worlds that
-  # turn non-finite (--train-compile MODE times the networks under torch.compile: slower on the H100, 2026-12-21)
+  # turn non-finite (--train-compile MODE times the networks under torch.compile: slower on the H100, 2026-12-21);
+  # then one more iteration's update under the torch profiler (its record in full in env_Q.jsonl)
   python -m benchmarks.env --envs 4096 --steps 20 --objects 16 --train-envs 4096 --train-iterations 5 --device cuda:0 \
-    --out "$OUT/env_Q.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-400
+    --train-profile --out "$OUT/env_Q.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-600
 }
 stageE() {
   # training states: the env loop's kernel profile (fallen humanoids, not the standing ones of stage 1), PPO

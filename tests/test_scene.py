@@ -185,7 +185,8 @@ def test_gather_factorisation_is_the_default_where_the_model_allows_it(monkeypat
 
     from omnigrasp.sim import _ldl
 
-    assert Scene(SceneCfg(num_worlds=1, health_check_interval=0)).gather_factorisation
+    default = Scene(SceneCfg(num_worlds=1, health_check_interval=0))
+    assert default.gather_factorisation and default.summary()["gather_factorisation"]
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         dense = Scene(SceneCfg(num_worlds=1, dense_mass_matrix=True, health_check_interval=0))

@@ -609,6 +609,7 @@ class Scene:
             "integrator_dt": self.cfg.integrator_dt,
             "steps_per_policy_step": self.cfg.steps_per_policy_step,
             "cuda_graph": self._graph is not None,
+            "gather_factorisation": self.gather_factorisation,
         }
 
 

@@ -134,8 +134,6 @@ def format_result(r: dict) -> str:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    from omnigrasp.sim import SceneCfg
-
     p.add_argument("--envs", type=int, nargs="+", default=[4], help="number of worlds (several: one run each)")
     p.add_argument("--steps", type=int, default=20, help="policy steps to time")
     p.add_argument("--device", default="cpu", help='"cpu" or "cuda:0"')
@@ -146,7 +144,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-self-collision", action="store_true", help="disable humanoid self-collision")
     p.add_argument("--nconmax", type=int, default=None, help="contacts per world (default: derived from the model)")
     p.add_argument("--dense-mass-matrix", action="store_true", help="factorise the mass matrix densely (tile Cholesky)")
-    p.add_argument("--gather-factorisation", action=argparse.BooleanOptionalAction, default=SceneCfg.gather_factorisation,
+    # default None: SceneCfg's (the gather), without importing the simulator to build the CLI
+    p.add_argument("--gather-factorisation", action=argparse.BooleanOptionalAction, default=None,
                    help="factorise the mass matrix with omnigrasp's gather-form LDL kernels (SceneCfg.gather_factorisation,"
                         " the default); --no-gather-factorisation: MuJoCo-Warp's")
     p.add_argument("--njmax", type=int, default=None, help="constraint rows per world (default: derived)")
@@ -172,7 +171,8 @@ def run_from_args(args) -> list[dict]:
         overrides["njmax"] = args.njmax
     if args.dense_mass_matrix:
         overrides["dense_mass_matrix"] = True
-    overrides["gather_factorisation"] = args.gather_factorisation
+    if args.gather_factorisation is not None:
+        overrides["gather_factorisation"] = args.gather_factorisation
     results = []
     for n in args.envs:
         r = run_physics_bench(n, args.steps, args.device, **overrides)

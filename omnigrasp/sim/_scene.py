@@ -119,10 +119,10 @@ class SceneCfg:
     """Factorise the humanoid's mass matrix with omnigrasp's gather-form sparse LDLᵀ kernels
     (:mod:`omnigrasp.sim._ldl`) instead of MuJoCo-Warp's atomic level updates: each thread sums up to 16
     descendant rows into one matrix entry, and the factor is the same to float rounding. On an H100 at 4096
-    worlds it made the physics 1.79× and PPO training 1.25× as fast (benchmarks/RESULTS.md). It applies where the model has a sparse
-    mass-matrix block (trees of more than 64 DoF, not with ``dense_mass_matrix``) whose layout allows the
-    deferred scaling; ``Scene.gather_factorisation`` says whether it did. False keeps MuJoCo-Warp's kernels,
-    which a model built without the switch always does."""
+    worlds it made the physics 1.79× and PPO training 1.25× as fast (benchmarks/RESULTS.md). It applies where
+    the model has a sparse mass-matrix block (trees of more than 64 DoF, not with ``dense_mass_matrix``) whose
+    layout allows the deferred scaling; ``Scene.gather_factorisation`` says whether it did. False keeps
+    MuJoCo-Warp's kernels, which a model built without the switch always does."""
     dense_mass_matrix: bool = False
     """Factorise the humanoid's mass matrix as one dense block (tile Cholesky) instead of MuJoCo-Warp's
     sparse LDL, which it uses for trees of more than 64 DoF. The sparse path launches one kernel per level

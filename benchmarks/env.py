@@ -7,7 +7,7 @@ env loop (on the state that loop left: fallen humanoids cost the solver more tha
 ``ratio_env_to_physics_same_states`` compares the same physics, so the rest of the env step is all it measures.
 
     python -m benchmarks.env --envs 1024 4096 8192 --steps 100 --device cuda:0 [--train-envs 4096 [--train-tf32 both]
-        [--train-compile MODE] [--train-profile]]
+        [--train-mixed-precision both] [--train-compile MODE] [--train-profile]]
         [--iterations N --ls-iterations N] [--profile STEPS] [--out FILE]
 
 Every figure is checked before it is reported: observations finite, the worlds moved, and on CUDA the env
@@ -172,14 +172,14 @@ def bench_env(
 
 def bench_training(
     num_envs: int, iterations: int, device: str, objects, scene: SceneCfg | None = None, tf32_matmul: bool = True,
-    compile_mode: str | None = None, profile_update: bool = False,
+    compile_mode: str | None = None, profile_update: bool = False, mixed_precision: bool = False,
 ) -> dict:
     from omnigrasp.rl.grasp_env import GraspEnv, GraspEnvCfg
     from omnigrasp.rl.train import PPOCfg, grasp_training_runner
 
     env = GraspEnv(GraspEnvCfg(num_envs=num_envs, device=device, scene=scene or SceneCfg()), objects=objects)
     # the runner sets the process's matmul precision from it and wraps the networks in torch.compile
-    ppo = PPOCfg(tf32_matmul=tf32_matmul, torch_compile_mode=compile_mode)
+    ppo = PPOCfg(tf32_matmul=tf32_matmul, torch_compile_mode=compile_mode, mixed_precision=mixed_precision)
     runner = grasp_training_runner(env, ppo)
     # warm-up: allocations, cuBLAS/cuDNN handles; compiled networks also meet the minibatch shapes that vary
     # (recurrent minibatches are padded to their longest trajectory) and recompile for dynamic shapes
@@ -200,6 +200,7 @@ def bench_training(
         "horizon": ppo.num_steps_per_env,
         "network": f"GRU {ppo.rnn_hidden_dim} + MLP {list(ppo.mlp_hidden_dims)}",
         "torch_compile_mode": compile_mode,
+        "mixed_precision": mixed_precision,
         "samples_per_s": samples / elapsed,
         "seconds_per_iteration": elapsed / iterations,
         # host clocks without a device sync between the two: GPU work of the rollout may spill into the update
@@ -267,6 +268,9 @@ def main() -> None:
     p.add_argument("--train-tf32", choices=["off", "on", "both"], default="on",
                    help="time training with TF32 tensor-core matmuls (PPOCfg.tf32_matmul, the default), with full-fp32"
                         " matmuls, or both")
+    p.add_argument("--train-mixed-precision", choices=["off", "on", "both"], default="off",
+                   help="time training with the PPO update's forward passes under bf16 autocast (PPOCfg.mixed_precision),"
+                        " without (the default), or both")
     p.add_argument("--train-compile", default=None, metavar="MODE",
                    help="time training with the networks in torch.compile of this mode (PPOCfg.torch_compile_mode)")
     p.add_argument("--train-profile", action="store_true",
@@ -296,12 +300,14 @@ def main() -> None:
 
     for n in args.envs:
         emit({"bench": "env", **bench_env(n, args.steps, args.device, objects, scene, args.profile if n == args.envs[0] else 0)})
-    for tf32 in {"off": [False], "on": [True], "both": [False, True]}[args.train_tf32] if args.train_envs else []:
+    choice = {"off": [False], "on": [True], "both": [False, True]}
+    variants = [(t, m) for t in choice[args.train_tf32] for m in choice[args.train_mixed_precision]]
+    for tf32, mixed in variants if args.train_envs else []:
         emit({"bench": "train", "dense_mass_matrix": args.dense_mass_matrix, "tf32_matmul": tf32,
               "gather_factorisation": args.gather_factorisation,
               "solver_iteration_limit": args.iterations, "ls_iterations": args.ls_iterations,
               **bench_training(args.train_envs, args.train_iterations, args.device, objects, scene, tf32,
-                              args.train_compile, args.train_profile)})
+                              args.train_compile, args.train_profile, mixed)})
 
 
 if __name__ == "__main__":

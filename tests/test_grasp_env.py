@@ -168,6 +168,22 @@ def test_torch_compile_mode_wraps_the_networks_and_the_checkpoint_keeps_plain_we
         assert torch.equal(a, b)
 
 
+def test_mixed_precision_runs_the_update_mlps_in_bf16_and_the_rollout_in_fp32(env):
+    """PPOCfg.mixed_precision reaches rsl-rl's PPO: during the update the actor's linear layers compute in bf16;
+    the rollout's passes, and every pass without the switch, stay in fp32."""
+    small = dict(num_steps_per_env=2, mlp_hidden_dims=(16, 16, 16), rnn_hidden_dim=8)
+    for mixed, update_dtype in ((False, torch.float32), (True, torch.bfloat16)):
+        runner = grasp_training_runner(env, PPOCfg(**small, mixed_precision=mixed), stagger_episodes=False)
+        assert runner.alg.use_mixed_precision is mixed
+        first = next(m for m in runner.alg.actor.modules() if isinstance(m, torch.nn.Linear))
+        seen = []
+        first.register_forward_hook(lambda m, i, o, seen=seen: seen.append((torch.is_grad_enabled(), o.dtype)))
+        runner.learn(1)
+        rollout = {d for grad, d in seen if not grad}
+        update = {d for grad, d in seen if grad}
+        assert rollout == {torch.float32} and update == {update_dtype}
+
+
 def test_reset_sets_the_pregrasp_slots_in_use(env):
     """The reward reads the hand slots of each world's pre-grasp from a buffer that reset_worlds sets."""
     env.pregrasp_used.zero_()

@@ -4,7 +4,7 @@
 # of ../shared/hooks/device-bundle:
 #   1 physics-only throughput at 4096/1024/8192 worlds (default: implicitfast, 2 substeps), kernel profile at 4096
 #     (issue 2)
-#   2 full env throughput vs physics, PPO samples/s at 4096 worlds             (issue 4)
+#   2 full env throughput vs its physics on the same states at 4096/1024/8192 worlds (issue 4)
 #   3 the procedural set resting on the table, one batch                       (issue 3)
 #   4 pre-grasps of the procedural set in the floating-hand lift test          (issue 5)
 #   5 latent vs joint actions at equal wall-clock, MIN minutes in all (also the learning evidence; issues 4, 6)
@@ -12,8 +12,8 @@
 #     6 minutes)
 #   7 hard-negative mining: env rebuild with a new assignment at 4096 worlds (issue 7)
 #   8 the integrator baselines at 4096 worlds: implicit at 2 substeps (the paper's 120 Hz), implicitfast at 4 (240 Hz)
-#   Q the env and training samples/s at the shipped defaults (gather factorisation, TF32), then one PPO update
-#     under the torch profiler, in ~2 minutes
+#   Q the env and training samples/s at the shipped defaults (gather factorisation, TF32), then training with
+#     bf16 autocast in the update; one PPO update of each under the torch profiler, in ~4 minutes
 #   R the gather against MuJoCo-Warp's factorisation in ~4 min: physics, then env and training fp32/TF32 with it
 #   E training states at 4096 worlds: the env's kernel profile, training with fp32 and TF32 matmuls, the env with
 #     5 solver iterations (issue 4)
@@ -47,8 +47,9 @@ stage8() {
   $P --envs 4096 --integrator implicitfast --substeps 4 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics.jsonl"
 }
 stage2() {
-  python -m benchmarks.env --envs 4096 1024 8192 --steps 60 --objects 16 --train-envs 4096 --train-iterations 3 \
-    --train-tf32 both --device cuda:0 --out "$OUT/env.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-300
+  # the env against its own physics on the same states at the three sizes, 30 steps each (training: stage Q)
+  python -m benchmarks.env --envs 4096 1024 8192 --steps 30 --objects 16 --device cuda:0 --out "$OUT/env.jsonl" \
+    2>&1 | grep -E '^\{|Error|error' | cut -c1-300
 }
 stageG() {
   # the gather-form LDL factorisation against MuJoCo-Warp's atomic one, same call, at 4096 worlds: physics
@@ -71,12 +72,13 @@ stageR() {
     --train-tf32 both --device cuda:0 --out "$OUT/env_R.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-400
 }
 stageQ() {
-  # issue 4's figure in ~2 minutes: the env and training at the shipped defaults (the gather factorisation, its
-  # factor checked against MuJoCo-Warp's on these states; TF32 matmuls); training records count the worlds that
-  # turn non-finite (--train-compile MODE times the networks under torch.compile: slower on the H100, 2026-12-21);
-  # then one more iteration's update under the torch profiler (its record in full in env_Q.jsonl)
+  # issue 4's figure in ~4 minutes: the env and training at the shipped defaults (the gather factorisation, its
+  # factor checked against MuJoCo-Warp's on these states; TF32 matmuls), then training with the update's forward
+  # passes under bf16 autocast (PPOCfg.mixed_precision); training records count the worlds that turn non-finite
+  # (--train-compile MODE times the networks under torch.compile: slower on the H100, 2026-12-21); after each,
+  # one more iteration's update under the torch profiler (its record in full in env_Q.jsonl)
   python -m benchmarks.env --envs 4096 --steps 20 --objects 16 --train-envs 4096 --train-iterations 5 --device cuda:0 \
-    --train-profile --out "$OUT/env_Q.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-600
+    --train-mixed-precision both --train-profile --out "$OUT/env_Q.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-600
 }
 stageE() {
   # training states: the env loop's kernel profile (fallen humanoids, not the standing ones of stage 1), PPO

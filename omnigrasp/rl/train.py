@@ -60,6 +60,10 @@ class PPOCfg:
     tf32_matmul: bool = True
     """On CUDA, run the networks' fp32 matmuls on TF32 tensor cores (``torch.set_float32_matmul_precision
     ("high")``; False: full fp32, "highest"). Process-wide: the runner sets it when it is built."""
+    mixed_precision: bool = False
+    """Run the PPO update's forward passes and losses under bf16 autocast (rsl-rl's ``use_mixed_precision``): the
+    MLPs' matmuls in bf16, the GRU, the gradients, the optimizer and the rollout in fp32. No loss scaling is
+    needed (bf16 has fp32's range)."""
     torch_compile_mode: str | None = None
     """Wrap the actor and critic in ``torch.compile`` with this mode ("default" or "max-autotune-no-cudagraphs";
     rsl-rl refuses the CUDA-graph modes), or None: eager. The first iterations pay for the compilation."""
@@ -100,6 +104,7 @@ class PPOCfg:
                 "entropy_coef": self.entropy_coef,
                 "max_grad_norm": self.max_grad_norm,
                 "use_clipped_value_loss": True,
+                "use_mixed_precision": self.mixed_precision,
             },
             "actor": {
                 **model(self.mlp_hidden_dims),

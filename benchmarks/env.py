@@ -6,8 +6,8 @@ env loop (on the state that loop left: fallen humanoids cost the solver more tha
 ``physics_in_env_steps_per_s`` from the env loop's own ``simulate()`` calls, timed on the device; its ratio
 ``ratio_env_to_physics_same_states`` compares the same physics, so the rest of the env step is all it measures.
 
-    python -m benchmarks.env --envs 1024 4096 8192 --steps 100 --device cuda:0 [--train-envs 4096 [--train-tf32 both]
-        [--train-mixed-precision both] [--train-compile MODE] [--train-profile]]
+    python -m benchmarks.env --envs 1024 4096 8192 --steps 100 --device cuda:0 [--train-envs 4096
+        [--train-ppo FIELD=VALUE[,...]]... [--train-profile]]
         [--iterations N --ls-iterations N] [--profile STEPS] [--out FILE]
 
 Every figure is checked before it is reported: observations finite, the worlds moved, and on CUDA the env
@@ -18,14 +18,17 @@ source lines that synchronise; ``tests/host_sync.py`` finds the same calls on CP
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import time
 import warnings
 
 import torch
 import warp as wp
+import yaml
 
 from benchmarks.curve_log import on_ppo_iteration
+from omnigrasp.rl.train import PPOCfg
 from omnigrasp.sim import SceneCfg
 
 
@@ -171,15 +174,18 @@ def bench_env(
 
 
 def bench_training(
-    num_envs: int, iterations: int, device: str, objects, scene: SceneCfg | None = None, tf32_matmul: bool = True,
-    compile_mode: str | None = None, profile_update: bool = False, mixed_precision: bool = False,
+    num_envs: int, iterations: int, device: str, objects, scene: SceneCfg | None = None, ppo=None,
+    profile_update: bool = False,
 ) -> dict:
+    """PPO training samples/s at ``num_envs`` worlds with ``ppo`` (a ``PPOCfg``; None: the defaults), timed over
+    ``iterations`` after warm-up, with rsl-rl's rollout/update split; ``profile_update`` adds :func:`update_profile`."""
     from omnigrasp.rl.grasp_env import GraspEnv, GraspEnvCfg
-    from omnigrasp.rl.train import PPOCfg, grasp_training_runner
+    from omnigrasp.rl.train import grasp_training_runner
 
     env = GraspEnv(GraspEnvCfg(num_envs=num_envs, device=device, scene=scene or SceneCfg()), objects=objects)
+    ppo = ppo or PPOCfg()
+    compile_mode = ppo.torch_compile_mode
     # the runner sets the process's matmul precision from it and wraps the networks in torch.compile
-    ppo = PPOCfg(tf32_matmul=tf32_matmul, torch_compile_mode=compile_mode, mixed_precision=mixed_precision)
     runner = grasp_training_runner(env, ppo)
     # warm-up: allocations, cuBLAS/cuDNN handles; compiled networks also meet the minibatch shapes that vary
     # (recurrent minibatches are padded to their longest trajectory) and recompile for dynamic shapes
@@ -199,8 +205,7 @@ def bench_training(
         "iterations": iterations,
         "horizon": ppo.num_steps_per_env,
         "network": f"GRU {ppo.rnn_hidden_dim} + MLP {list(ppo.mlp_hidden_dims)}",
-        "torch_compile_mode": compile_mode,
-        "mixed_precision": mixed_precision,
+        **{k: getattr(ppo, k) for k in ("tf32_matmul", "mixed_precision", "one_sync_update", "torch_compile_mode")},
         "samples_per_s": samples / elapsed,
         "seconds_per_iteration": elapsed / iterations,
         # host clocks without a device sync between the two: GPU work of the rollout may spill into the update
@@ -244,8 +249,13 @@ def update_profile(runner, top: int = 12) -> dict:
     device_s = sum(e.self_device_time_total for e in kernels) / 1e6
     ranked = sorted(kernels, key=lambda e: -e.self_device_time_total) if cuda else \
         sorted((e for e in stats if e.key.startswith("aten::")), key=lambda e: -e.self_cpu_time_total)
+    runtime = sorted((e for e in stats if e.key.startswith("cuda")), key=lambda e: -e.self_cpu_time_total)
+    aten = sorted((e for e in stats if e.key.startswith("aten::")), key=lambda e: -e.count)
     return {
         "wall_s": seen["wall_s"],
+        # host side: CUDA runtime calls (launches, syncs, copies) and the most frequent aten ops, with host time
+        "runtime_calls": [{"name": e.key, "count": e.count, "cpu_ms": e.self_cpu_time_total / 1e3} for e in runtime[:8]],
+        "frequent_aten_ops": [{"name": e.key, "count": e.count, "cpu_ms": e.self_cpu_time_total / 1e3} for e in aten[:12]],
         "kernel_launches": sum(e.count for e in kernels),
         "kernel_time_s": device_s,
         "device_busy_fraction": device_s / seen["wall_s"] if cuda else None,
@@ -253,6 +263,18 @@ def update_profile(runner, top: int = 12) -> dict:
         "top": [{"name": e.key[:80], "count": e.count,
                  "self_ms": (e.self_device_time_total if cuda else e.self_cpu_time_total) / 1e3} for e in ranked[:top]],
     }
+
+
+def _ppo_overrides(text: str) -> dict:
+    """``"a=1,b=true"`` as PPOCfg field overrides (values parsed as YAML); raises naming an unknown field."""
+    fields = {f.name for f in dataclasses.fields(PPOCfg)}
+    out = {}
+    for item in filter(None, (t.strip() for t in text.split(","))):
+        key, sep, value = item.partition("=")
+        if not sep or key not in fields:
+            raise SystemExit(f"--train-ppo {text!r}: {item!r} is not FIELD=VALUE with a PPOCfg field ({', '.join(sorted(fields))})")
+        out[key] = yaml.safe_load(value)
+    return out
 
 
 def main() -> None:
@@ -265,14 +287,9 @@ def main() -> None:
     p.add_argument("--train-iterations", type=int, default=3)
     p.add_argument("--out", default=None, help="append JSON lines here as results come")
     p.add_argument("--dense-mass-matrix", action="store_true", help="factorise the mass matrix densely (tile Cholesky)")
-    p.add_argument("--train-tf32", choices=["off", "on", "both"], default="on",
-                   help="time training with TF32 tensor-core matmuls (PPOCfg.tf32_matmul, the default), with full-fp32"
-                        " matmuls, or both")
-    p.add_argument("--train-mixed-precision", choices=["off", "on", "both"], default="off",
-                   help="time training with the PPO update's forward passes under bf16 autocast (PPOCfg.mixed_precision),"
-                        " without (the default), or both")
-    p.add_argument("--train-compile", default=None, metavar="MODE",
-                   help="time training with the networks in torch.compile of this mode (PPOCfg.torch_compile_mode)")
+    p.add_argument("--train-ppo", action="append", default=None, metavar="FIELD=VALUE[,FIELD=VALUE]",
+                   help="time training once per use, with these PPOCfg fields changed (e.g. tf32_matmul=false or"
+                        " mixed_precision=true,one_sync_update=true; values in YAML); not given: the defaults")
     p.add_argument("--train-profile", action="store_true",
                    help="after the timed iterations, profile one more iteration's PPO update (torch profiler)")
     p.add_argument("--gather-factorisation", action=argparse.BooleanOptionalAction, default=SceneCfg.gather_factorisation,
@@ -284,6 +301,7 @@ def main() -> None:
     p.add_argument("--profile", type=int, default=0, metavar="STEPS",
                    help="also time every kernel of STEPS physics steps on the env loop's final states (CUDA)")
     args = p.parse_args()
+    train_variants = [_ppo_overrides(v) for v in args.train_ppo or [""]]  # bad fields fail before any build
     scene = SceneCfg(dense_mass_matrix=args.dense_mass_matrix, gather_factorisation=args.gather_factorisation,
                      iterations=args.iterations, ls_iterations=args.ls_iterations, substeps=args.substeps)
     from omnigrasp._warp import quiet_warp
@@ -300,15 +318,12 @@ def main() -> None:
 
     for n in args.envs:
         emit({"bench": "env", **bench_env(n, args.steps, args.device, objects, scene, args.profile if n == args.envs[0] else 0)})
-    choice = {"off": [False], "on": [True], "both": [False, True]}
-    variants = [(t, m) for t in choice[args.train_tf32] for m in choice[args.train_mixed_precision]]
-    for tf32, mixed in variants if args.train_envs else []:
-        emit({"bench": "train", "dense_mass_matrix": args.dense_mass_matrix, "tf32_matmul": tf32,
+    for overrides in train_variants if args.train_envs else []:
+        emit({"bench": "train", "dense_mass_matrix": args.dense_mass_matrix, "ppo_overrides": overrides,
               "gather_factorisation": args.gather_factorisation,
               "solver_iteration_limit": args.iterations, "ls_iterations": args.ls_iterations,
-              **bench_training(args.train_envs, args.train_iterations, args.device, objects, scene, tf32,
-                              args.train_compile, args.train_profile, mixed)})
-
+              **bench_training(args.train_envs, args.train_iterations, args.device, objects, scene,
+                              PPOCfg(**overrides), args.train_profile)})
 
 if __name__ == "__main__":
     main()

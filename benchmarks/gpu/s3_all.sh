@@ -13,7 +13,7 @@
 #   7 hard-negative mining: env rebuild with a new assignment at 4096 worlds (issue 7)
 #   8 the integrator baselines at 4096 worlds: implicit at 2 substeps (the paper's 120 Hz), implicitfast at 4 (240 Hz)
 #   Q the env and training samples/s at the shipped defaults (gather factorisation, TF32), then training with
-#     bf16 autocast in the update; one PPO update of each under the torch profiler, in ~4 minutes
+#     PPO's one-sync update and bf16 autocast; one PPO update of each under the torch profiler, in ~4 minutes
 #   R the gather against MuJoCo-Warp's factorisation in ~4 min: physics, then env and training fp32/TF32 with it
 #   E training states at 4096 worlds: the env's kernel profile, training with fp32 and TF32 matmuls, the env with
 #     5 solver iterations (issue 4)
@@ -58,7 +58,7 @@ stageG() {
   $P --envs 4096 --no-gather-factorisation 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics_G.jsonl"
   $P --envs 4096 --profile 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics_G.jsonl"
   python -m benchmarks.env --envs 4096 --steps 60 --objects 16 --profile 5 --train-envs 4096 --train-iterations 3 \
-    --train-tf32 both --device cuda:0 --out "$OUT/env_G.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-400
+    --train-ppo tf32_matmul=false --train-ppo tf32_matmul=true --device cuda:0 --out "$OUT/env_G.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-400
   OMNIGRASP_LDL_LAUNCH=levels $P --envs 4096 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics_G.jsonl"
 }
 stageR() {
@@ -69,23 +69,25 @@ stageR() {
   $P30 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics_R.jsonl"
   $P30 --no-gather-factorisation 2>&1 | grep -E '^\{|Error' | tee -a "$OUT/physics_R.jsonl"
   python -m benchmarks.env --envs 4096 --steps 30 --objects 16 --train-envs 4096 --train-iterations 2 \
-    --train-tf32 both --device cuda:0 --out "$OUT/env_R.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-400
+    --train-ppo tf32_matmul=false --train-ppo tf32_matmul=true --device cuda:0 --out "$OUT/env_R.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-400
 }
 stageQ() {
   # issue 4's figure in ~4 minutes: the env and training at the shipped defaults (the gather factorisation, its
-  # factor checked against MuJoCo-Warp's on these states; TF32 matmuls), then training with the update's forward
-  # passes under bf16 autocast (PPOCfg.mixed_precision); training records count the worlds that turn non-finite
-  # (--train-compile MODE times the networks under torch.compile: slower on the H100, 2026-12-21); after each,
-  # one more iteration's update under the torch profiler (its record in full in env_Q.jsonl)
-  python -m benchmarks.env --envs 4096 --steps 20 --objects 16 --train-envs 4096 --train-iterations 5 --device cuda:0 \
-    --train-mixed-precision both --train-profile --out "$OUT/env_Q.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-600
+  # factor checked against MuJoCo-Warp's on these states; TF32 matmuls), then training with PPO's update under
+  # one host sync (PPOCfg.one_sync_update), with bf16 autocast in it as well (PPOCfg.mixed_precision), and bf16
+  # alone; training records count the worlds that turn non-finite; after each, one more iteration's update under
+  # the torch profiler (its record in full in env_Q.jsonl). (--train-ppo torch_compile_mode=default times the
+  # networks under torch.compile: slower on the H100, 2026-12-21.)
+  python -m benchmarks.env --envs 4096 --steps 20 --objects 16 --train-envs 4096 --train-iterations 4 --device cuda:0 \
+    --train-ppo "" --train-ppo one_sync_update=true --train-ppo one_sync_update=true,mixed_precision=true \
+    --train-ppo mixed_precision=true --train-profile --out "$OUT/env_Q.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-600
 }
 stageE() {
   # training states: the env loop's kernel profile (fallen humanoids, not the standing ones of stage 1), PPO
   # samples/s with fp32 and TF32 matmuls and rsl-rl's rollout/update split, then the env with half the solver
   # iterations (what the constraint solver costs in these states)
   python -m benchmarks.env --envs 4096 --steps 60 --objects 16 --profile 5 --train-envs 4096 --train-iterations 3 \
-    --train-tf32 both --device cuda:0 --out "$OUT/env_E.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-400
+    --train-ppo tf32_matmul=false --train-ppo tf32_matmul=true --device cuda:0 --out "$OUT/env_E.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-400
   python -m benchmarks.env --envs 4096 --steps 60 --objects 16 --iterations 5 --ls-iterations 5 --device cuda:0 \
     --out "$OUT/env_E.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-400
 }

@@ -1,0 +1,122 @@
+"""rsl-rl's PPO with an update that keeps the host off the device's critical path.
+
+rsl-rl 5.5's ``PPO.update`` synchronises the host with the device about eight times per minibatch: three
+``.item()`` calls for the logged losses, and in the recurrent minibatch generator a trajectory count turned into
+a slice bound and two boolean-mask gathers of the hidden states, all recomputed for every minibatch. Each sync
+drains the device's queue, so the host's dispatch of the next minibatch and the device's work on it run one
+after the other instead of overlapping. Here the trajectory bounds and the hidden states of every minibatch are
+gathered once per update (one sync), the losses are summed on the device and read once at the end; the loss,
+the gradient clipping and the optimizer step are rsl-rl's, in the same order, so an update gives the same
+parameters (``tests/test_ppo_update.py``). What this update does not cover (RND, symmetry, the adaptive learning
+rate) runs rsl-rl's own.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Generator
+
+import torch
+from rsl_rl.algorithms import PPO
+from rsl_rl.storage import RolloutStorage
+from rsl_rl.utils import split_and_pad_trajectories
+from torch import nn
+
+
+class HostLightPPO(PPO):
+    """:class:`rsl_rl.algorithms.PPO` with one host sync per update instead of several per minibatch."""
+
+    def update(self) -> dict[str, float]:
+        if self.rnd or self.symmetry or (self.desired_kl is not None and self.schedule == "adaptive"):
+            return super().update()
+        recurrent = self.actor.is_recurrent or self.critic.is_recurrent
+        generator = (recurrent_minibatches if recurrent else RolloutStorage.mini_batch_generator)(
+            self.storage, self.num_mini_batches, self.num_learning_epochs
+        )
+        sums = torch.zeros(3, device=self.device)  # value, surrogate, entropy
+        for batch in generator:
+            if self.normalize_advantage_per_mini_batch:
+                with torch.no_grad():
+                    batch.advantages = (batch.advantages - batch.advantages.mean()) / (batch.advantages.std() + 1e-8)
+            with torch.amp.autocast(
+                device_type=torch.device(self.device).type, enabled=self.use_mixed_precision, dtype=torch.bfloat16
+            ):
+                self.actor(batch.observations, masks=batch.masks, hidden_state=batch.hidden_states[0],
+                           stochastic_output=True)
+                actions_log_prob = self.actor.get_output_log_prob(batch.actions)
+                values = self.critic(batch.observations, masks=batch.masks, hidden_state=batch.hidden_states[1])
+                entropy = self.actor.output_entropy
+                ratio = torch.exp(actions_log_prob - torch.squeeze(batch.old_actions_log_prob))
+                surrogate = -torch.squeeze(batch.advantages) * ratio
+                surrogate_clipped = -torch.squeeze(batch.advantages) * torch.clamp(
+                    ratio, 1.0 - self.clip_param, 1.0 + self.clip_param
+                )
+                surrogate_loss = torch.max(surrogate, surrogate_clipped).mean()
+                if self.use_clipped_value_loss:
+                    value_clipped = batch.values + (values - batch.values).clamp(-self.clip_param, self.clip_param)
+                    value_losses = (values - batch.returns).pow(2)
+                    value_losses_clipped = (value_clipped - batch.returns).pow(2)
+                    value_loss = torch.max(value_losses, value_losses_clipped).mean()
+                else:
+                    value_loss = (batch.returns - values).pow(2).mean()
+                loss = surrogate_loss + self.value_loss_coef * value_loss - self.entropy_coef * entropy.mean()
+            self.optimizer.zero_grad()
+            loss.backward()
+            if self.is_multi_gpu:
+                self.reduce_parameters()
+            nn.utils.clip_grad_norm_(self.actor.parameters(), self.max_grad_norm)
+            nn.utils.clip_grad_norm_(self.critic.parameters(), self.max_grad_norm)
+            self.optimizer.step()
+            sums += torch.stack([x.detach().float() for x in (value_loss, surrogate_loss, entropy.mean())])
+
+        obs = self.storage.observations.flatten(0, 1)
+        self.actor.update_normalization(obs)
+        self.critic.update_normalization(obs)
+        value, surrogate, entropy = (sums / (self.num_learning_epochs * self.num_mini_batches)).tolist()
+        self.storage.clear()
+        return {"value": value, "surrogate": surrogate, "entropy": entropy}
+
+
+def recurrent_minibatches(
+    storage: RolloutStorage, num_mini_batches: int, num_epochs: int
+) -> Generator[RolloutStorage.Batch, None, None]:
+    """The minibatches of ``RolloutStorage.recurrent_mini_batch_generator`` (the same trajectories, hidden states
+    and masks, in the same order), with the trajectory bounds and the hidden states gathered once for all
+    minibatches instead of once per minibatch, so no minibatch waits on the device."""
+    padded_obs, masks = split_and_pad_trajectories(storage.observations, storage.dones)
+    envs = storage.num_envs // num_mini_batches
+    starts = torch.zeros_like(storage.dones.squeeze(-1), dtype=torch.bool)  # [T, E]: a trajectory starts here
+    starts[1:] = storage.dones.squeeze(-1)[:-1]
+    starts[0] = True
+    per_batch = starts[:, : envs * num_mini_batches].sum(dim=0).view(num_mini_batches, envs).sum(dim=1)
+    bounds = [0, *torch.cumsum(per_batch, 0).tolist()]  # the update's one sync
+    starts_by_env = starts.permute(1, 0)
+
+    def first_steps(saved: list[torch.Tensor] | None):
+        """Each trajectory's hidden state at its first step, [layers, trajectories, H] (a GRU's alone, an LSTM's
+        as a pair), in the generator's order: env by env, then time."""
+        if saved is None:
+            return None
+        states = [s.permute(2, 0, 1, 3)[starts_by_env].transpose(1, 0) for s in saved]
+        return states[0] if len(states) == 1 else tuple(states)
+
+    hidden_a, hidden_c = first_steps(storage.saved_hidden_state_a), first_steps(storage.saved_hidden_state_c)
+
+    def take(hidden, a: int, b: int):
+        if hidden is None:
+            return None
+        return hidden[:, a:b].contiguous() if isinstance(hidden, torch.Tensor) else tuple(h[:, a:b].contiguous() for h in hidden)
+
+    for _ in range(num_epochs):
+        for i in range(num_mini_batches):
+            start, stop, a, b = i * envs, (i + 1) * envs, bounds[i], bounds[i + 1]
+            yield RolloutStorage.Batch(
+                observations=padded_obs[:, a:b],
+                actions=storage.actions[:, start:stop],
+                values=storage.values[:, start:stop],
+                advantages=storage.advantages[:, start:stop],
+                returns=storage.returns[:, start:stop],
+                old_actions_log_prob=storage.actions_log_prob[:, start:stop],
+                old_distribution_params=tuple(p[:, start:stop] for p in storage.distribution_params),
+                hidden_states=(take(hidden_a, a, b), take(hidden_c, a, b)),
+                masks=masks[:, a:b],
+            )

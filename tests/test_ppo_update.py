@@ -1,0 +1,83 @@
+"""HostLightPPO's update against rsl-rl's: same minibatches, same parameters, same logged losses."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import pytest
+import torch
+from rsl_rl.algorithms import PPO
+from tensordict import TensorDict
+
+from omnigrasp.rl._ppo import HostLightPPO, recurrent_minibatches
+from omnigrasp.rl.train import PPOCfg
+
+ENVS, STEPS, ACTIONS = 8, 6, 3
+
+
+def _filled_algorithm(ppo: PPOCfg, seed: int = 0) -> PPO:
+    """rsl-rl's PPO on small networks with a rollout of random observations, rewards and episode ends (several per
+    world, so the recurrent minibatches hold more trajectories than worlds), returns computed. A first rollout is
+    dropped, so the worlds' first trajectories start mid-episode, from a recurrent state that is not zero."""
+    torch.manual_seed(seed)
+    obs = lambda: TensorDict({"policy": torch.randn(ENVS, 5), "critic": torch.randn(ENVS, 7)}, batch_size=[ENVS])  # noqa: E731
+    cfg = ppo.runner_dict(ENVS)
+    cfg["multi_gpu"] = None
+    cfg["algorithm"]["class_name"] = "PPO"
+    alg = PPO.construct_algorithm(obs(), SimpleNamespace(num_envs=ENVS, num_actions=ACTIONS), cfg, "cpu")
+    with torch.inference_mode():  # as OnPolicyRunner.learn collects
+        for rollout in range(2):
+            alg.storage.clear()
+            for _ in range(STEPS):
+                o = obs()
+                alg.act(o)
+                dones = (torch.rand(ENVS) < (0.3 if rollout else 0.0)).float()
+                alg.process_env_step(o, torch.randn(ENVS), dones, {"time_outs": torch.zeros(ENVS)})
+        alg.compute_returns(obs())
+    return alg
+
+
+@pytest.mark.parametrize("rnn_type", ["gru", "lstm", None])
+def test_host_light_update_gives_rsl_rl_s_parameters_and_losses(rnn_type):
+    ppo = PPOCfg(num_steps_per_env=STEPS, minibatch_size=ENVS * STEPS // 4, num_learning_epochs=2,
+                 mlp_hidden_dims=(16, 16), rnn_type=rnn_type, rnn_hidden_dim=8)
+    reference, host_light = _filled_algorithm(ppo), _filled_algorithm(ppo)  # the same seed: the same start
+    host_light.__class__ = HostLightPPO
+    if rnn_type is None:  # the plain minibatches are shuffled: both draw the same permutations
+        torch.manual_seed(1)
+    losses = reference.update()
+    if rnn_type is None:
+        torch.manual_seed(1)
+    light_losses = host_light.update()
+    for a, b in zip(reference.actor.parameters(), host_light.actor.parameters(), strict=True):
+        torch.testing.assert_close(a, b, rtol=0, atol=1e-6)
+    for a, b in zip(reference.critic.parameters(), host_light.critic.parameters(), strict=True):
+        torch.testing.assert_close(a, b, rtol=0, atol=1e-6)
+    assert losses.keys() == light_losses.keys()
+    for k in losses:
+        assert light_losses[k] == pytest.approx(losses[k], rel=1e-5, abs=1e-7)
+    assert host_light.storage.step == 0  # the storage is cleared for the next rollout
+
+
+def test_recurrent_minibatches_match_rsl_rl_s_generator():
+    """Trajectories, masks, hidden states and per-world tensors of every minibatch, in rsl-rl's order."""
+    alg = _filled_algorithm(PPOCfg(num_steps_per_env=STEPS, mlp_hidden_dims=(16,), rnn_type="lstm", rnn_hidden_dim=4))
+    ours = list(recurrent_minibatches(alg.storage, 4, 2))
+    theirs = list(alg.storage.recurrent_mini_batch_generator(4, 2))
+    assert len(ours) == len(theirs) == 8
+    assert sum(b.masks.shape[1] for b in ours[:4]) > ENVS  # episodes ended: more trajectories than worlds
+    assert ours[0].hidden_states[0][0].abs().sum() > 0  # trajectories that continue an episode: a state to carry
+    for a, b in zip(ours, theirs, strict=True):
+        for key in ("policy", "critic"):
+            assert torch.equal(a.observations[key], b.observations[key])
+        assert torch.equal(a.masks, b.masks)
+        for name in ("actions", "values", "advantages", "returns", "old_actions_log_prob"):
+            assert torch.equal(getattr(a, name), getattr(b, name))
+        for ha, hb in zip(a.hidden_states, b.hidden_states, strict=True):
+            for x, y in zip(ha, hb, strict=True):
+                assert torch.equal(x, y)
+
+
+def test_one_sync_update_selects_the_algorithm():
+    assert PPOCfg(one_sync_update=True).runner_dict(4)["algorithm"]["class_name"] == "omnigrasp.rl._ppo:HostLightPPO"
+    assert PPOCfg(one_sync_update=False).runner_dict(4)["algorithm"]["class_name"] == "PPO"

@@ -205,7 +205,7 @@ def bench_training(
         "iterations": iterations,
         "horizon": ppo.num_steps_per_env,
         "network": f"GRU {ppo.rnn_hidden_dim} + MLP {list(ppo.mlp_hidden_dims)}",
-        **{k: getattr(ppo, k) for k in ("tf32_matmul", "mixed_precision", "one_sync_update", "torch_compile_mode")},
+        **{k: getattr(ppo, k) for k in ("tf32_matmul", "mixed_precision", "host_light_update", "torch_compile_mode")},
         "samples_per_s": samples / elapsed,
         "seconds_per_iteration": elapsed / iterations,
         # host clocks without a device sync between the two: GPU work of the rollout may spill into the update
@@ -289,7 +289,7 @@ def main() -> None:
     p.add_argument("--dense-mass-matrix", action="store_true", help="factorise the mass matrix densely (tile Cholesky)")
     p.add_argument("--train-ppo", action="append", default=None, metavar="FIELD=VALUE[,FIELD=VALUE]",
                    help="time training once per use, with these PPOCfg fields changed (e.g. tf32_matmul=false or"
-                        " mixed_precision=true,one_sync_update=true; values in YAML); not given: the defaults")
+                        " mixed_precision=true,host_light_update=true; values in YAML); not given: the defaults")
     p.add_argument("--train-profile", action="store_true",
                    help="after the timed iterations, profile one more iteration's PPO update (torch profiler)")
     p.add_argument("--gather-factorisation", action=argparse.BooleanOptionalAction, default=SceneCfg.gather_factorisation,

@@ -78,6 +78,28 @@ def test_recurrent_minibatches_match_rsl_rl_s_generator():
                 assert torch.equal(x, y)
 
 
-def test_one_sync_update_selects_the_algorithm():
-    assert PPOCfg(one_sync_update=True).runner_dict(4)["algorithm"]["class_name"] == "omnigrasp.rl._ppo:HostLightPPO"
-    assert PPOCfg(one_sync_update=False).runner_dict(4)["algorithm"]["class_name"] == "PPO"
+def test_host_light_update_selects_the_algorithm():
+    assert PPOCfg(host_light_update=True).runner_dict(4)["algorithm"]["class_name"] == "omnigrasp.rl._ppo:HostLightPPO"
+    assert PPOCfg(host_light_update=False).runner_dict(4)["algorithm"]["class_name"] == "PPO"
+
+
+def test_pad_trajectories_matches_rsl_rl_s_split_and_pad():
+    """Episode ends anywhere, none in some worlds, one at the last step: the same padded trajectories and masks as
+    rsl-rl's, for a tensor and for a TensorDict of observation groups."""
+    from rsl_rl.utils import split_and_pad_trajectories
+
+    from omnigrasp.rl._ppo import pad_trajectories
+
+    torch.manual_seed(3)
+    dones = (torch.rand(STEPS, ENVS, 1) < 0.35).float()
+    dones[:, 0] = 0  # a world whose one trajectory spans the rollout
+    dones[-1, 1] = 1
+    x = torch.randn(STEPS, ENVS, 4)
+    obs = TensorDict({"policy": x, "critic": torch.randn(STEPS, ENVS, 2)}, batch_size=[STEPS, ENVS])
+    for data in (x, obs):
+        ours, our_masks, count = pad_trajectories(data, dones)
+        theirs, their_masks = split_and_pad_trajectories(data, dones)
+        assert torch.equal(our_masks, their_masks) and count == their_masks.shape[1] > ENVS
+        for key in ("policy", "critic") if isinstance(data, TensorDict) else (None,):
+            a, b = (ours, theirs) if key is None else (ours[key], theirs[key])
+            assert torch.equal(a, b)

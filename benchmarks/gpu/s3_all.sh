@@ -15,6 +15,7 @@
 #   Q the env and training samples/s at the shipped defaults (gather factorisation, TF32), then training with
 #     PPO's one-sync update and bf16 autocast; one PPO update of each under the torch profiler, in ~4 minutes
 #   R the gather against MuJoCo-Warp's factorisation in ~4 min: physics, then env and training fp32/TF32 with it
+#   U PPO's update: HostLightPPO against rsl-rl's PPO, and with bf16 autocast, at 4096 worlds, in ~3 minutes
 #   E training states at 4096 worlds: the env's kernel profile, training with fp32 and TF32 matmuls, the env with
 #     5 solver iterations (issue 4)
 #   G the gather-form LDL factorisation (SceneCfg.gather_factorisation, the default) against MuJoCo-Warp's:
@@ -74,13 +75,22 @@ stageR() {
 stageQ() {
   # issue 4's figure in ~4 minutes: the env and training at the shipped defaults (the gather factorisation, its
   # factor checked against MuJoCo-Warp's on these states; TF32 matmuls), then training with PPO's update under
-  # one host sync (PPOCfg.one_sync_update), with bf16 autocast in it as well (PPOCfg.mixed_precision), and bf16
+  # one host sync (PPOCfg.host_light_update), with bf16 autocast in it as well (PPOCfg.mixed_precision), and bf16
   # alone; training records count the worlds that turn non-finite; after each, one more iteration's update under
   # the torch profiler (its record in full in env_Q.jsonl). (--train-ppo torch_compile_mode=default times the
   # networks under torch.compile: slower on the H100, 2026-12-21.)
   python -m benchmarks.env --envs 4096 --steps 20 --objects 16 --train-envs 4096 --train-iterations 4 --device cuda:0 \
-    --train-ppo "" --train-ppo one_sync_update=true --train-ppo one_sync_update=true,mixed_precision=true \
+    --train-ppo "" --train-ppo host_light_update=true --train-ppo host_light_update=true,mixed_precision=true \
     --train-ppo mixed_precision=true --train-profile --out "$OUT/env_Q.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-600
+}
+stageU() {
+  # PPO's update alone in ~3 minutes: training at 4096 worlds with HostLightPPO (PPOCfg.host_light_update), with
+  # rsl-rl's PPO, then HostLightPPO with bf16 autocast, 3 timed iterations each plus one profiled update (a tiny
+  # env benchmark first: 64 worlds, 5 steps)
+  python -m benchmarks.env --envs 64 --steps 5 --objects 16 --train-envs 4096 --train-iterations 3 --device cuda:0 \
+    --train-ppo host_light_update=true --train-ppo host_light_update=false \
+    --train-ppo host_light_update=true,mixed_precision=true --train-profile --out "$OUT/env_U.jsonl" 2>&1 \
+    | grep -E '^\{|Error|error' | cut -c1-400
 }
 stageE() {
   # training states: the env loop's kernel profile (fallen humanoids, not the standing ones of stage 1), PPO

@@ -1,14 +1,16 @@
-"""rsl-rl's PPO with an update that keeps the host off the device's critical path.
+"""rsl-rl's PPO with an update that does less host work.
 
-rsl-rl 5.5's ``PPO.update`` synchronises the host with the device about eight times per minibatch: three
-``.item()`` calls for the logged losses, and in the recurrent minibatch generator a trajectory count turned into
-a slice bound and two boolean-mask gathers of the hidden states, all recomputed for every minibatch. Each sync
-drains the device's queue, so the host's dispatch of the next minibatch and the device's work on it run one
-after the other instead of overlapping. Here the trajectory bounds and the hidden states of every minibatch are
-gathered once per update (one sync), the losses are summed on the device and read once at the end; the loss,
-the gradient clipping and the optimizer step are rsl-rl's, in the same order, so an update gives the same
-parameters (``tests/test_ppo_update.py``). What this update does not cover (RND, symmetry, the adaptive learning
-rate) runs rsl-rl's own.
+rsl-rl 5.5's ``PPO.update`` is bound by the host on the GPU: at 4096 worlds an update dispatched 163,000 aten ops
+and 44,000 kernels for 1.1 s of device work (H200, 2026-12-21, ``benchmarks.env --train-profile``). Half of both
+came from padding the rollout into trajectories (``split_and_pad_trajectories``: one view and one copy kernel per
+trajectory, ~7,800 trajectories per observation group); and the update synchronised the host with the device
+about eight times per minibatch (the logged losses' ``.item()``, and in the recurrent minibatch generator a
+trajectory count turned into a slice bound and two boolean gathers of the hidden states, recomputed for every
+minibatch). Here the trajectories are padded in one scatter per tensor, the minibatches' bounds and hidden states
+are gathered once per update, and the losses are summed on the device and read once at the end. The loss, the
+gradient clipping and the optimizer step are rsl-rl's, in the same order, so an update gives the same parameters
+(``tests/test_ppo_update.py``). What this update does not cover (RND, symmetry, the adaptive learning rate) runs
+rsl-rl's own.
 """
 
 from __future__ import annotations
@@ -18,12 +20,13 @@ from collections.abc import Generator
 import torch
 from rsl_rl.algorithms import PPO
 from rsl_rl.storage import RolloutStorage
-from rsl_rl.utils import split_and_pad_trajectories
+from tensordict import TensorDict
 from torch import nn
 
 
 class HostLightPPO(PPO):
-    """:class:`rsl_rl.algorithms.PPO` with one host sync per update instead of several per minibatch."""
+    """:class:`rsl_rl.algorithms.PPO` with the update's host work cut: trajectories padded in one scatter, two host
+    syncs per update instead of about eight per minibatch."""
 
     def update(self) -> dict[str, float]:
         if self.rnd or self.symmetry or (self.desired_kl is not None and self.schedule == "adaptive"):
@@ -76,19 +79,53 @@ class HostLightPPO(PPO):
         return {"value": value, "surrogate": surrogate, "entropy": entropy}
 
 
+def pad_trajectories(
+    tensor: torch.Tensor | TensorDict, dones: torch.Tensor
+) -> tuple[torch.Tensor | TensorDict, torch.Tensor, int]:
+    """``rsl_rl.utils.split_and_pad_trajectories`` in one scatter per tensor instead of one copy per trajectory:
+    the rollout [T, E, ...] cut at the episode ends into trajectories, ordered world by world, then in time, each
+    zero-padded to T steps: [T, trajectories, ...], with the mask of the valid steps [T, trajectories] and the
+    number of trajectories (the one host sync: it sizes the result)."""
+    steps, envs = dones.shape[:2]
+    ends = dones.reshape(steps, envs).transpose(1, 0).bool().clone()  # [E, T]: an episode ends after this step
+    ends[:, -1] = True
+    starts = torch.ones_like(ends)
+    starts[:, 1:] = ends[:, :-1]
+    flat_starts = starts.reshape(-1)
+    trajectory = torch.cumsum(flat_starts, 0) - 1  # [E·T] the trajectory of each step
+    index = torch.arange(flat_starts.numel(), device=dones.device)
+    first = torch.cummax(torch.where(flat_starts, index, torch.zeros_like(index)), 0).values
+    step = index - first  # [E·T] the step's place in its trajectory
+    count = int(trajectory[-1]) + 1
+    masks = torch.zeros(steps, count, dtype=torch.bool, device=dones.device)
+    masks[step, trajectory] = True
+
+    def pad(x: torch.Tensor) -> torch.Tensor:
+        out = x.new_zeros(steps, count, *x.shape[2:])
+        out[step, trajectory] = x.transpose(1, 0).reshape(steps * envs, *x.shape[2:])
+        return out
+
+    if isinstance(tensor, TensorDict):
+        padded = TensorDict({k: pad(v) for k, v in tensor.items()}, batch_size=[steps, count], device=tensor.device)
+    else:
+        padded = pad(tensor)
+    return padded, masks, count
+
+
 def recurrent_minibatches(
     storage: RolloutStorage, num_mini_batches: int, num_epochs: int
 ) -> Generator[RolloutStorage.Batch, None, None]:
     """The minibatches of ``RolloutStorage.recurrent_mini_batch_generator`` (the same trajectories, hidden states
-    and masks, in the same order), with the trajectory bounds and the hidden states gathered once for all
-    minibatches instead of once per minibatch, so no minibatch waits on the device."""
-    padded_obs, masks = split_and_pad_trajectories(storage.observations, storage.dones)
+    and masks, in the same order), with the trajectories padded by :func:`pad_trajectories` and their bounds and
+    hidden states gathered once for all minibatches instead of once per minibatch, so no minibatch waits on the
+    device."""
+    padded_obs, masks, _ = pad_trajectories(storage.observations, storage.dones)
     envs = storage.num_envs // num_mini_batches
     starts = torch.zeros_like(storage.dones.squeeze(-1), dtype=torch.bool)  # [T, E]: a trajectory starts here
     starts[1:] = storage.dones.squeeze(-1)[:-1]
     starts[0] = True
     per_batch = starts[:, : envs * num_mini_batches].sum(dim=0).view(num_mini_batches, envs).sum(dim=1)
-    bounds = [0, *torch.cumsum(per_batch, 0).tolist()]  # the update's one sync
+    bounds = [0, *torch.cumsum(per_batch, 0).tolist()]
     starts_by_env = starts.permute(1, 0)
 
     def first_steps(saved: list[torch.Tensor] | None):

@@ -64,10 +64,11 @@ class PPOCfg:
     """Run the PPO update's forward passes and losses under bf16 autocast (rsl-rl's ``use_mixed_precision``): the
     MLPs' matmuls in bf16, the GRU, the gradients, the optimizer and the rollout in fp32. No loss scaling is
     needed (bf16 has fp32's range)."""
-    one_sync_update: bool = False
-    """Run PPO's update as :class:`omnigrasp.rl._ppo.HostLightPPO`: rsl-rl's loss and optimizer steps with one host
-    sync per update instead of about eight per minibatch, so the host's dispatch overlaps the device's work. False:
-    rsl-rl's ``PPO``. Both give the same parameters."""
+    host_light_update: bool = False
+    """Run PPO's update as :class:`omnigrasp.rl._ppo.HostLightPPO`: rsl-rl's loss and optimizer steps on the same
+    minibatches, with far less host work (the trajectories padded in one scatter instead of one copy each, about
+    15,000 launches per update at 4096 worlds; two host syncs per update instead of about eight per minibatch).
+    False: rsl-rl's ``PPO``. Both give the same parameters (``tests/test_ppo_update.py``)."""
     torch_compile_mode: str | None = None
     """Wrap the actor and critic in ``torch.compile`` with this mode ("default" or "max-autotune-no-cudagraphs";
     rsl-rl refuses the CUDA-graph modes), or None: eager. The first iterations pay for the compilation."""
@@ -96,7 +97,7 @@ class PPOCfg:
             "obs_groups": {"actor": ["policy"], "critic": ["critic"]},
             "logger": "tensorboard" if self.logger == "tensorboard" else {"class_name": "omnigrasp.rl._log_writer:JsonlLogWriter"},
             "algorithm": {
-                "class_name": "omnigrasp.rl._ppo:HostLightPPO" if self.one_sync_update else "PPO",
+                "class_name": "omnigrasp.rl._ppo:HostLightPPO" if self.host_light_update else "PPO",
                 "learning_rate": self.learning_rate,
                 "schedule": "fixed",
                 "gamma": self.gamma,

@@ -36,15 +36,24 @@ def extras_mean(ep_extras: list[dict], key: str) -> float | None:
     return float(torch.cat(vals).mean()) if vals else None
 
 
-def ppo_state(kw: dict) -> dict:
+def ppo_state(kw: dict, storage=None) -> dict:
     """The optimiser's state after one PPO iteration, from what rsl-rl's ``logger.log`` receives (``kw``): the
     learning rate the adaptive schedule set, the policy's mean action std and the update's mean losses
-    (value, surrogate, entropy). A curve that carries them shows why a run stalls or collapses."""
-    return {
+    (value, surrogate, entropy). A curve that carries them shows why a run stalls or collapses. With the runner's
+    rollout ``storage`` (``runner.alg.storage``: cleared, not overwritten, by the update) also the iteration's
+    extremes: the largest |reward|, |return| and |raw observation| of any world and step, which show whether an
+    outlier (a world whose physics blew up, a reward term without bound) came before a collapse."""
+    state = {
         "learning_rate": float(kw["learning_rate"]),
         "action_std": float(torch.as_tensor(kw["action_std"]).float().mean()),
         **{f"{name}_loss": float(value) for name, value in kw["loss_dict"].items()},
     }
+    if storage is not None:
+        state["reward_max_abs"] = float(storage.rewards.abs().max())
+        state["return_max_abs"] = float(storage.returns.abs().max())
+        for group, obs in storage.observations.items():
+            state[f"obs_{group}_max_abs"] = float(obs.abs().max())
+    return state
 
 
 def on_ppo_iteration(runner, callback: Callable[[dict], None]) -> None:

@@ -199,6 +199,7 @@ def bench_training(
     elapsed = time.perf_counter() - t
     samples = num_envs * ppo.num_steps_per_env * iterations
     health = env.scene.check_health()  # flushes the count since the scene's last periodic check into the total
+    timed = list(split)  # the profiled iteration below is not one of the timed ones
     extra = {"update_profile": update_profile(runner)} if profile_update else {}
     return {
         "num_envs": num_envs,
@@ -209,8 +210,8 @@ def bench_training(
         "samples_per_s": samples / elapsed,
         "seconds_per_iteration": elapsed / iterations,
         # host clocks without a device sync between the two: GPU work of the rollout may spill into the update
-        "rollout_s_per_iteration": sum(c for c, _ in split) / len(split),
-        "update_s_per_iteration": sum(u for _, u in split) / len(split),
+        "rollout_s_per_iteration": sum(c for c, _ in timed) / len(timed),
+        "update_s_per_iteration": sum(u for _, u in timed) / len(timed),
         "world_steps": num_envs * ppo.num_steps_per_env * (iterations + 1),
         # worlds that turned non-finite under PPO's first, near-random joint actions, warm-up iteration included
         "nonfinite_resets": env.scene.nonfinite_resets_total,

@@ -54,7 +54,7 @@ def imitation_stage(
             "terminated_rate": extras_mean(ex, "/imitation/terminated_rate"),
             "episodes": episodes,
             "success_rate": successes / episodes if episodes else None,
-            **ppo_state(kw),
+            **ppo_state(kw, runner.alg.storage),
         }
         curve.add(rec)
 

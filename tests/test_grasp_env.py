@@ -209,6 +209,16 @@ def test_host_sync_detector_catches_syncs_and_passes_device_work():
     assert all("test_grasp_env.py" in where for _, where in sync.hits)
 
 
+def test_env_steps_outside_inference_mode_after_a_rollout_inside_it(env):
+    """rsl-rl collects its rollouts under torch.inference_mode; a log window written there (log_interval 4) must not
+    leave the env with inference tensors that a later step outside it (evaluation, a user's loop) updates in place."""
+    with torch.inference_mode():
+        for _ in range(4):
+            env.step(torch.zeros(4, 153))
+    obs, _, _, extras = env.step(torch.zeros(4, 153))
+    assert torch.isfinite(obs["policy"]).all() and "log" in extras
+
+
 def test_env_step_has_no_host_sync(env):
     """Every step kind (plain, logging, table removal, episode end with resets, the power term) does device
     work only: on CUDA a read-back or an upload in env.step would stall the GPU pipeline every step."""

@@ -32,8 +32,10 @@ class HostLightPPO(PPO):
         if self.rnd or self.symmetry or (self.desired_kl is not None and self.schedule == "adaptive"):
             return super().update()
         recurrent = self.actor.is_recurrent or self.critic.is_recurrent
-        generator = (recurrent_minibatches if recurrent else RolloutStorage.mini_batch_generator)(
-            self.storage, self.num_mini_batches, self.num_learning_epochs
+        generator = (
+            recurrent_minibatches(self.storage, self.num_mini_batches, self.num_learning_epochs)
+            if recurrent
+            else self.storage.mini_batch_generator(self.num_mini_batches, self.num_learning_epochs)
         )
         sums = torch.zeros(3, device=self.device)  # value, surrogate, entropy
         for batch in generator:

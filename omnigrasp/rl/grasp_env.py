@@ -279,7 +279,7 @@ class GraspEnv(VecEnvBase):
             for name in METRIC_NAMES:
                 log[f"/metrics/{name}"] = torch.nan_to_num(overall[name].mean, nan=0.0)
             log["/metrics/episodes"] = overall["succ_traj"].count.float()
-            self._log_window = MetricsAggregator(1, device=self.device)
+            self._log_window.clear()
             self._steps_since_log = 0
 
         self.reset_worlds(done)

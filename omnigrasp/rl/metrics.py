@@ -251,6 +251,12 @@ class MetricsAggregator:
             self._sumsq[i].index_add_(0, ids, x * x)
             self._count[i].index_add_(0, ids, valid.double())
 
+    def clear(self) -> None:
+        """Forget every episode added, in place: the sums stay the tensors they were, so an aggregator made outside
+        ``torch.inference_mode`` and cleared inside it (rsl-rl's rollout) still takes :meth:`add` outside it."""
+        for t in (self._sum, self._sumsq, self._count):
+            t.zero_()
+
     @staticmethod
     def _stats(s: torch.Tensor, ss: torch.Tensor, n: torch.Tensor) -> MetricStats:
         safe = n.clamp_min(1.0)

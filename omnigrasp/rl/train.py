@@ -64,11 +64,12 @@ class PPOCfg:
     """Run the PPO update's forward passes and losses under bf16 autocast (rsl-rl's ``use_mixed_precision``): the
     MLPs' matmuls in bf16, the GRU, the gradients, the optimizer and the rollout in fp32. No loss scaling is
     needed (bf16 has fp32's range)."""
-    host_light_update: bool = False
+    host_light_update: bool = True
     """Run PPO's update as :class:`omnigrasp.rl._ppo.HostLightPPO`: rsl-rl's loss and optimizer steps on the same
-    minibatches, with far less host work (the trajectories padded in one scatter instead of one copy each, about
-    15,000 launches per update at 4096 worlds; two host syncs per update instead of about eight per minibatch).
-    False: rsl-rl's ``PPO``. Both give the same parameters (``tests/test_ppo_update.py``)."""
+    minibatches, with far less host work (the trajectories padded in one scatter instead of one copy each; two host
+    syncs per update instead of about eight per minibatch). At 4096 worlds on an H200 it cut an update's aten ops
+    from 161,533 to 49,332 and made training 1.11× as fast (benchmarks/RESULTS.md). False: rsl-rl's ``PPO``. Both
+    give the same parameters (``tests/test_ppo_update.py``)."""
     torch_compile_mode: str | None = None
     """Wrap the actor and critic in ``torch.compile`` with this mode ("default" or "max-autotune-no-cudagraphs";
     rsl-rl refuses the CUDA-graph modes), or None: eager. The first iterations pay for the compilation."""

@@ -33,6 +33,8 @@ KEYS = {
     "succ_traj": "/metrics/succ_traj",
     "contact_rate": "/task/contact_rate",
     "episodes": "/metrics/episodes",
+    "max_body_speed": "/health/max_body_speed",
+    "max_abs_reward": "/health/max_abs_reward",
 }
 
 

@@ -104,6 +104,10 @@ def test_env_contract(env):
     assert rew.shape == (4,) and done.dtype == torch.bool
     assert extras["time_outs"].shape == (4,)
     assert "/reward/approach" in extras["log"] and "/metrics/succ_grasp" in extras["log"]
+    # the outliers a mean hides: the step's largest |reward| of any world, and its fastest body (none moves fast
+    # in a humanoid standing under PD control)
+    assert float(extras["log"]["/health/max_abs_reward"]) == pytest.approx(float(rew.abs().max()))
+    assert 0.0 < float(extras["log"]["/health/max_body_speed"]) < 5.0
     assert torch.isfinite(obs["policy"]).all()
     # the runner may write random episode lengths: the buffer is updated in place
     buf = env.episode_length_buf

@@ -268,6 +268,9 @@ class GraspEnv(VecEnvBase):
         log["/reward/total"] = reward.total.mean()
         log["/task/contact_rate"] = contact.float().mean()
         log["/task/object_error_m"] = (obj_pos - ref.positions).norm(dim=-1).mean()
+        # outliers a mean hides: a world whose physics blew up while staying finite, a reward term without bound
+        log["/health/max_body_speed"] = scene.body_qd[..., :3].norm(dim=-1).amax()
+        log["/health/max_abs_reward"] = reward.total.abs().amax()
         health = scene.last_health
         if health is not None:
             log["/health/overflow_worlds"] = float(health["overflow_worlds"])

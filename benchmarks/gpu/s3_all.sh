@@ -12,10 +12,10 @@
 #     6 minutes)
 #   7 hard-negative mining: env rebuild with a new assignment at 4096 worlds (issue 7)
 #   8 the integrator baselines at 4096 worlds: implicit at 2 substeps (the paper's 120 Hz), implicitfast at 4 (240 Hz)
-#   Q the env and training samples/s at the shipped defaults (gather factorisation, TF32), then training with
-#     PPO's one-sync update and bf16 autocast; one PPO update of each under the torch profiler, in ~4 minutes
+#   Q the env and training samples/s at the shipped defaults (gather factorisation, TF32, HostLightPPO), then one
+#     PPO update under the torch profiler, in ~2 minutes
 #   R the gather against MuJoCo-Warp's factorisation in ~4 min: physics, then env and training fp32/TF32 with it
-#   U PPO's update: HostLightPPO against rsl-rl's PPO, and with bf16 autocast, at 4096 worlds, in ~3 minutes
+#   U PPO's update: HostLightPPO, with bf16 autocast, and rsl-rl's PPO, at 4096 worlds, in ~3.5 minutes
 #   E training states at 4096 worlds: the env's kernel profile, training with fp32 and TF32 matmuls, the env with
 #     5 solver iterations (issue 4)
 #   G the gather-form LDL factorisation (SceneCfg.gather_factorisation, the default) against MuJoCo-Warp's:
@@ -31,7 +31,7 @@
 #   STAGES=5 MIN=14 MODES=joint bash benchmarks/gpu/s3_all.sh
 # A longer arm over calls on the same warm machine: STAGES=5 MIN=15 MODES=latent, then the same with RESUME=1
 # (7.5 + 7.5 minutes of training; the curves come back after each call). A restart builds a fresh env (every
-# world starts an episode at once); one uninterrupted arm of 9 minutes in one call: STAGES=5 MIN=18 MODES=latent
+# world starts an episode at once); one uninterrupted arm of 8 minutes in one call: STAGES=5 MIN=16 MODES=latent
 # One call of ~8 minutes for stages 1, 2, 3 and 4 (4's CPU synthesis beside the timed stages, its lift after them):
 #   rm -f /tmp/timed.done; { STAGES=4 WORKERS=12 LIFT_AFTER=/tmp/timed.done bash benchmarks/gpu/s3_all.sh > $OUT/log4.txt 2>&1 & }
 #   STAGES=12T3 bash benchmarks/gpu/s3_all.sh 2>&1 | tee $OUT/log.txt; wait
@@ -73,24 +73,21 @@ stageR() {
     --train-ppo tf32_matmul=false --train-ppo tf32_matmul=true --device cuda:0 --out "$OUT/env_R.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-400
 }
 stageQ() {
-  # issue 4's figure in ~4 minutes: the env and training at the shipped defaults (the gather factorisation, its
-  # factor checked against MuJoCo-Warp's on these states; TF32 matmuls), then training with PPO's update under
-  # one host sync (PPOCfg.host_light_update), with bf16 autocast in it as well (PPOCfg.mixed_precision), and bf16
-  # alone; training records count the worlds that turn non-finite; after each, one more iteration's update under
-  # the torch profiler (its record in full in env_Q.jsonl). (--train-ppo torch_compile_mode=default times the
-  # networks under torch.compile: slower on the H100, 2026-12-21.)
-  python -m benchmarks.env --envs 4096 --steps 20 --objects 16 --train-envs 4096 --train-iterations 4 --device cuda:0 \
-    --train-ppo "" --train-ppo host_light_update=true --train-ppo host_light_update=true,mixed_precision=true \
-    --train-ppo mixed_precision=true --train-profile --out "$OUT/env_Q.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-600
+  # issue 4's figure in ~2 minutes: the env and training at the shipped defaults (the gather factorisation, its
+  # factor checked against MuJoCo-Warp's on these states; TF32 matmuls; HostLightPPO's update); training records
+  # count the worlds that turn non-finite; then one more iteration's update under the torch profiler (its record
+  # in full in env_Q.jsonl). Stage U compares the update's variants.
+  python -m benchmarks.env --envs 4096 --steps 20 --objects 16 --train-envs 4096 --train-iterations 5 --device cuda:0 \
+    --train-profile --out "$OUT/env_Q.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-600
 }
 stageU() {
-  # PPO's update alone in ~3 minutes: training at 4096 worlds with HostLightPPO (PPOCfg.host_light_update), with
-  # rsl-rl's PPO, then HostLightPPO with bf16 autocast, 3 timed iterations each plus one profiled update (a tiny
-  # env benchmark first: 64 worlds, 5 steps)
+  # PPO's update in ~3.5 minutes at 4096 worlds, 3 timed iterations each plus one profiled update: HostLightPPO
+  # (the default), HostLightPPO with bf16 autocast (PPOCfg.mixed_precision), then rsl-rl's PPO (a tiny env
+  # benchmark first: 64 worlds, 5 steps). On an H200, 2026-12-21: 39,796 against rsl-rl's 35,962 samples/s.
+  # (--train-ppo torch_compile_mode=default times the networks under torch.compile: slower on the H100.)
   python -m benchmarks.env --envs 64 --steps 5 --objects 16 --train-envs 4096 --train-iterations 3 --device cuda:0 \
-    --train-ppo host_light_update=true --train-ppo host_light_update=false \
-    --train-ppo host_light_update=true,mixed_precision=true --train-profile --out "$OUT/env_U.jsonl" 2>&1 \
-    | grep -E '^\{|Error|error' | cut -c1-400
+    --train-ppo "" --train-ppo mixed_precision=true --train-ppo host_light_update=false --train-profile \
+    --out "$OUT/env_U.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-400
 }
 stageE() {
   # training states: the env loop's kernel profile (fallen humanoids, not the standing ones of stage 1), PPO

@@ -62,8 +62,9 @@ class PPOCfg:
     ("high")``; False: full fp32, "highest"). Process-wide: the runner sets it when it is built."""
     mixed_precision: bool = False
     """Run the PPO update's forward passes and losses under bf16 autocast (rsl-rl's ``use_mixed_precision``): the
-    MLPs' matmuls in bf16, the GRU, the gradients, the optimizer and the rollout in fp32. No loss scaling is
-    needed (bf16 has fp32's range)."""
+    linear layers, and on CUDA the cuDNN GRU, compute in reduced precision; the parameters, the optimizer and the
+    rollout stay fp32. No loss scaling is needed (bf16 has fp32's range). On the GPU it cut the update's kernel
+    time by a third, but the update was bound by the host then (benchmarks/RESULTS.md), so it is off."""
     host_light_update: bool = True
     """Run PPO's update as :class:`omnigrasp.rl._ppo.HostLightPPO`: rsl-rl's loss and optimizer steps on the same
     minibatches, with far less host work (the trajectories padded in one scatter instead of one copy each; two host

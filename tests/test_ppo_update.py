@@ -15,13 +15,16 @@ from omnigrasp.rl.train import PPOCfg
 ENVS, STEPS, ACTIONS = 8, 6, 3
 
 
-def _filled_algorithm(ppo: PPOCfg, seed: int = 0) -> PPO:
+def _filled_algorithm(ppo: PPOCfg, seed: int = 0, models: PPOCfg | None = None) -> PPO:
     """rsl-rl's PPO on small networks with a rollout of random observations, rewards and episode ends (several per
     world, so the recurrent minibatches hold more trajectories than worlds), returns computed. A first rollout is
     dropped, so the worlds' first trajectories start mid-episode, from a recurrent state that is not zero."""
     torch.manual_seed(seed)
     obs = lambda: TensorDict({"policy": torch.randn(ENVS, 5), "critic": torch.randn(ENVS, 7)}, batch_size=[ENVS])  # noqa: E731
     cfg = ppo.runner_dict(ENVS)
+    if models is not None:  # the networks' classes from another config (same sizes, same seed: the same weights)
+        for key in ("actor", "critic"):
+            cfg[key]["class_name"] = models.runner_dict(ENVS)[key]["class_name"]
     cfg["multi_gpu"] = None
     cfg["algorithm"]["class_name"] = "PPO"
     alg = PPO.construct_algorithm(obs(), SimpleNamespace(num_envs=ENVS, num_actions=ACTIONS), cfg, "cpu")
@@ -103,3 +106,35 @@ def test_pad_trajectories_matches_rsl_rl_s_split_and_pad():
         for key in ("policy", "critic") if isinstance(data, TensorDict) else (None,):
             a, b = (ours, theirs) if key is None else (ours[key], theirs[key])
             assert torch.equal(a, b)
+
+
+@pytest.mark.parametrize("rnn_type", ["gru", "lstm"])
+def test_packed_rnn_update_gives_rsl_rl_s_parameters(rnn_type):
+    """PackedRNNModel runs the update's RNN over packed trajectories: one HostLightPPO update with it lands on
+    rsl-rl's parameters (padded RNN, rsl-rl's update) to float rounding, and the rollout's passes are rsl-rl's."""
+    from omnigrasp.rl._rnn import PackedRNNModel
+
+    ppo = PPOCfg(num_steps_per_env=STEPS, minibatch_size=ENVS * STEPS // 4, num_learning_epochs=2,
+                 mlp_hidden_dims=(16, 16), rnn_type=rnn_type, rnn_hidden_dim=8)
+    packed_cfg = PPOCfg(rnn_type=rnn_type, packed_rnn=True)
+    reference, packed = _filled_algorithm(ppo), _filled_algorithm(ppo, models=packed_cfg)
+    assert isinstance(packed.actor, PackedRNNModel) and isinstance(packed.critic, PackedRNNModel)
+    assert torch.equal(reference.storage.actions, packed.storage.actions)  # the same rollout
+    batch = next(recurrent_minibatches(packed.storage, 4, 1))
+    for ref_net, net, h in ((reference.actor, packed.actor, 0), (reference.critic, packed.critic, 1)):
+        a = ref_net.get_latent(batch.observations, batch.masks, batch.hidden_states[h])
+        b = net.get_latent(batch.observations, batch.masks, batch.hidden_states[h])
+        torch.testing.assert_close(a, b, rtol=0, atol=1e-6)
+    packed.__class__ = HostLightPPO
+    reference.update()
+    packed.update()
+    for a, b in zip(reference.actor.parameters(), packed.actor.parameters(), strict=True):
+        torch.testing.assert_close(a, b, rtol=0, atol=1e-5)
+    for a, b in zip(reference.critic.parameters(), packed.critic.parameters(), strict=True):
+        torch.testing.assert_close(a, b, rtol=0, atol=1e-5)
+
+
+def test_packed_rnn_selects_the_model():
+    assert PPOCfg(packed_rnn=True).runner_dict(4)["actor"]["class_name"] == "omnigrasp.rl._rnn:PackedRNNModel"
+    assert PPOCfg().runner_dict(4)["critic"]["class_name"] == "RNNModel"
+    assert PPOCfg(rnn_type=None, packed_rnn=True).runner_dict(4)["actor"]["class_name"] == "MLPModel"

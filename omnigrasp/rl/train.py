@@ -71,6 +71,11 @@ class PPOCfg:
     syncs per update instead of about eight per minibatch). At 4096 worlds on an H200 it cut an update's aten ops
     from 161,533 to 49,332 and made training 1.11× as fast (benchmarks/RESULTS.md). False: rsl-rl's ``PPO``. Both
     give the same parameters (``tests/test_ppo_update.py``)."""
+    packed_rnn: bool = False
+    """Run the recurrent layer of PPO's update over packed trajectories (:class:`omnigrasp.rl._rnn.PackedRNNModel`,
+    cuDNN's variable-length path) instead of rsl-rl's zero-padded ones. At 4096 worlds the padding nearly doubles
+    the steps the GRU runs over. The outputs are rsl-rl's to float rounding; the speed is not measured on the GPU
+    yet, so it is off."""
     torch_compile_mode: str | None = None
     """Wrap the actor and critic in ``torch.compile`` with this mode ("default" or "max-autotune-no-cudagraphs";
     rsl-rl refuses the CUDA-graph modes), or None: eager. The first iterations pay for the compilation."""
@@ -81,7 +86,8 @@ class PPOCfg:
 
         def model(hidden: tuple[int, ...]) -> dict:
             m = {
-                "class_name": "MLPModel" if self.rnn_type is None else "RNNModel",
+                "class_name": "MLPModel" if self.rnn_type is None
+                else "omnigrasp.rl._rnn:PackedRNNModel" if self.packed_rnn else "RNNModel",
                 "hidden_dims": list(hidden),
                 "activation": self.activation,
                 "obs_normalization": self.obs_normalization,

@@ -82,14 +82,14 @@ stageQ() {
     --train-profile --out "$OUT/env_Q.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-600
 }
 stageU() {
-  # PPO's update in ~4 minutes at 4096 worlds, 3 timed iterations each plus one profiled update: HostLightPPO
+  # PPO's update in ~5 minutes at 4096 worlds, 3 timed iterations each (stage Q profiles one): HostLightPPO
   # (the default), with the GRU over packed trajectories (PPOCfg.packed_rnn), with that and bf16 autocast
   # (PPOCfg.mixed_precision), then rsl-rl's PPO (a tiny env benchmark first: 64 worlds, 5 steps). On an H200,
   # 2026-12-21: HostLightPPO 39,796 against rsl-rl's 35,962 samples/s.
   # (--train-ppo torch_compile_mode=default times the networks under torch.compile: slower on the H100.)
   python -m benchmarks.env --envs 64 --steps 5 --objects 16 --train-envs 4096 --train-iterations 3 --device cuda:0 \
     --train-ppo "" --train-ppo packed_rnn=true --train-ppo packed_rnn=true,mixed_precision=true \
-    --train-ppo host_light_update=false --train-profile --out "$OUT/env_U.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-400
+    --train-ppo host_light_update=false --out "$OUT/env_U.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-400
 }
 stageE() {
   # training states: the env loop's kernel profile (fallen humanoids, not the standing ones of stage 1), PPO

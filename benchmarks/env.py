@@ -291,7 +291,7 @@ def main() -> None:
     p.add_argument("--dense-mass-matrix", action="store_true", help="factorise the mass matrix densely (tile Cholesky)")
     p.add_argument("--train-ppo", action="append", default=None, metavar="FIELD=VALUE[,FIELD=VALUE]",
                    help="time training once per use, with these PPOCfg fields changed (e.g. tf32_matmul=false or"
-                        " mixed_precision=true,host_light_update=true; values in YAML); not given: the defaults")
+                        " packed_rnn=true,mixed_precision=true; values in YAML); not given: the defaults")
     p.add_argument("--train-profile", action="store_true",
                    help="after the timed iterations, profile one more iteration's PPO update (torch profiler)")
     p.add_argument("--gather-factorisation", action=argparse.BooleanOptionalAction, default=SceneCfg.gather_factorisation,
@@ -326,6 +326,7 @@ def main() -> None:
               "solver_iteration_limit": args.iterations, "ls_iterations": args.ls_iterations,
               **bench_training(args.train_envs, args.train_iterations, args.device, objects, scene,
                               PPOCfg(**overrides), args.train_profile)})
+
 
 if __name__ == "__main__":
     main()

@@ -81,6 +81,15 @@ class HostLightPPO(PPO):
         return {"value": value, "surrogate": surrogate, "entropy": entropy}
 
 
+def trajectory_starts(dones: torch.Tensor) -> torch.Tensor:
+    """[T, E] bool: where a trajectory of the rollout starts (its first step, and each step after an episode end)."""
+    steps, envs = dones.shape[:2]
+    ended = dones.reshape(steps, envs).bool()
+    starts = torch.ones_like(ended)
+    starts[1:] = ended[:-1]
+    return starts
+
+
 def pad_trajectories(
     tensor: torch.Tensor | TensorDict, dones: torch.Tensor
 ) -> tuple[torch.Tensor | TensorDict, torch.Tensor, int]:
@@ -89,11 +98,7 @@ def pad_trajectories(
     zero-padded to T steps: [T, trajectories, ...], with the mask of the valid steps [T, trajectories] and the
     number of trajectories (the one host sync: it sizes the result)."""
     steps, envs = dones.shape[:2]
-    ends = dones.reshape(steps, envs).transpose(1, 0).bool().clone()  # [E, T]: an episode ends after this step
-    ends[:, -1] = True
-    starts = torch.ones_like(ends)
-    starts[:, 1:] = ends[:, :-1]
-    flat_starts = starts.reshape(-1)
+    flat_starts = trajectory_starts(dones).transpose(1, 0).reshape(-1)  # world by world, then in time
     trajectory = torch.cumsum(flat_starts, 0) - 1  # [E·T] the trajectory of each step
     index = torch.arange(flat_starts.numel(), device=dones.device)
     first = torch.cummax(torch.where(flat_starts, index, torch.zeros_like(index)), 0).values
@@ -123,9 +128,7 @@ def recurrent_minibatches(
     device."""
     padded_obs, masks, _ = pad_trajectories(storage.observations, storage.dones)
     envs = storage.num_envs // num_mini_batches
-    starts = torch.zeros_like(storage.dones.squeeze(-1), dtype=torch.bool)  # [T, E]: a trajectory starts here
-    starts[1:] = storage.dones.squeeze(-1)[:-1]
-    starts[0] = True
+    starts = trajectory_starts(storage.dones)
     per_batch = starts[:, : envs * num_mini_batches].sum(dim=0).view(num_mini_batches, envs).sum(dim=1)
     bounds = [0, *torch.cumsum(per_batch, 0).tolist()]
     starts_by_env = starts.permute(1, 0)

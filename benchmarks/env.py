@@ -28,6 +28,7 @@ import warp as wp
 import yaml
 
 from benchmarks.curve_log import on_ppo_iteration
+from benchmarks.physics import solver_load
 from omnigrasp.rl.train import PPOCfg
 from omnigrasp.sim import SceneCfg
 
@@ -91,18 +92,6 @@ def _objects(max_objects: int, device: str = "cpu"):
     return load_objects("procedural", "train", limit=max_objects, device=device)
 
 
-def _solver_load(scene) -> dict:
-    """What the constraint solver faced in the last integrator step: its iterations, mean and max over the worlds
-    (the CUDA graph's solver loop runs until the slowest world converges or the limit is reached), and the
-    contacts and constraint rows per world (a standing humanoid has 19 and 76: benchmarks.physics)."""
-    d = scene.solver.mjw_data
-    niter, nefc = d.solver_niter.numpy(), d.nefc.numpy()
-    return {"solver_iterations_mean": float(niter.mean()), "solver_iterations_max": int(niter.max()),
-            "solver_iteration_limit": scene.cfg.iterations,
-            "contacts_per_world": int(d.nacon.numpy()[0]) / scene.cfg.num_worlds,
-            "constraint_rows_mean": float(nefc.mean()), "constraint_rows_max": int(nefc.max())}
-
-
 def bench_env(
     num_envs: int, steps: int, device: str, objects, scene: SceneCfg | None = None, profile_steps: int = 0
 ) -> dict:
@@ -160,7 +149,7 @@ def bench_env(
         "substeps": env.scene.cfg.substeps,
         "iterations": env.scene.cfg.iterations,
         "ls_iterations": env.scene.cfg.ls_iterations,
-        **_solver_load(env.scene),
+        **solver_load(env.scene),
         "dense_mass_matrix": env.scene.cfg.dense_mass_matrix,
         "gather_factorisation": env.scene.gather_factorisation,
         "build_s": build_s,

@@ -12,9 +12,20 @@ import argparse
 import json
 import time
 
-import numpy as np
 import torch
 import warp as wp
+
+
+def solver_load(scene) -> dict:
+    """What the constraint solver faced in the last integrator step: its iterations, mean and max over the worlds
+    (the CUDA graph's solver loop runs until the slowest world converges or the limit is reached), and the
+    contacts and constraint rows per world (a standing humanoid has 19 and 76)."""
+    d = scene.solver.mjw_data
+    niter, nefc = d.solver_niter.numpy(), d.nefc.numpy()
+    return {"solver_iterations_mean": float(niter.mean()), "solver_iterations_max": int(niter.max()),
+            "solver_iteration_limit": scene.cfg.iterations,
+            "contacts_per_world": int(d.nacon.numpy()[0]) / scene.cfg.num_worlds,
+            "constraint_rows_mean": float(nefc.mean()), "constraint_rows_max": int(nefc.max())}
 
 
 def run_physics_bench(
@@ -53,8 +64,7 @@ def run_physics_bench(
     d = scene.solver.mjw_data
     # the gather kernels against MuJoCo-Warp's on this device and these states (a wrong factor is not fast)
     discrepancy = _ldl.factor_discrepancy(scene.solver.mjw_model, d) if scene.gather_factorisation else None
-    nacon = int(d.nacon.numpy()[0]) if hasattr(d, "nacon") else -1
-    nefc = d.nefc.numpy() if hasattr(d, "nefc") else np.array([-1])
+    load = solver_load(scene)
     policy_sps = num_worlds * steps / elapsed
     return {
         "device": str(scene.device) + (f" ({torch.cuda.get_device_name()})" if scene.device.is_cuda else ""),
@@ -76,9 +86,9 @@ def run_physics_bench(
         "cuda_graph": scene.summary()["cuda_graph"],
         "nconmax_per_world": scene.nconmax,
         "njmax_per_world": scene.njmax,
-        "contacts_per_world_at_end": nacon / num_worlds if nacon >= 0 else None,
-        "constraint_rows_per_world_at_end": float(np.mean(nefc)),
-        "max_constraint_rows_at_end": int(np.max(nefc)),
+        "contacts_per_world_at_end": load["contacts_per_world"],
+        "constraint_rows_per_world_at_end": load["constraint_rows_mean"],
+        "max_constraint_rows_at_end": load["constraint_rows_max"],
         "upright_fraction": float((pelvis_z > 0.7).float().mean().item()),
         "overflow_worlds": health["overflow_worlds"],
         "nonfinite_resets": health["nonfinite_resets"],

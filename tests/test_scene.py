@@ -263,3 +263,28 @@ def test_spun_up_humanoid_needs_240Hz_or_the_implicit_integrator(integrator, sub
         assert peak < 100.0 and s.check_health()["nonfinite_resets"] == 0
     else:
         assert peak > 1.0e3
+
+
+def test_solver_probe_applies_its_limit_and_restores_the_scene():
+    """``benchmarks/solver_iterations.py`` solves one step under other iteration limits: the limit takes effect, a
+    repeated solve gives the same bits, and the scene then steps on exactly as an unprobed twin does."""
+    from benchmarks.solver_iterations import OneStepProbe
+
+    cfg = SceneCfg(num_worlds=1, health_check_interval=0)
+    probed, twin = Scene(cfg), Scene(cfg)
+    targets = torch.zeros(1, 153)
+    targets[0, 3 * (probed.spec.body_index("L_Elbow") - 1) + 2] = 1.0
+    for s in (probed, twin):
+        s.step(targets)
+    probe = OneStepProbe(probed)
+    converged, iterations = probe(100, 50)
+    again, _ = probe(100, 50)
+    one, one_iterations = probe(1, 1)
+    assert np.array_equal(converged, again)
+    assert iterations[0] > 1 and one_iterations[0] == 1
+    assert not np.allclose(one, converged)
+    assert (probed.cfg.iterations, probed.cfg.ls_iterations) == (probe.opt.iterations, probe.opt.ls_iterations)
+    for s in (probed, twin):
+        s.step(targets)
+    assert torch.equal(probed.joint_q_all, twin.joint_q_all)
+    assert torch.equal(probed.joint_qd_all, twin.joint_qd_all)

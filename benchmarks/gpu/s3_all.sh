@@ -17,8 +17,9 @@
 #   R the gather against MuJoCo-Warp's factorisation in ~4 min: physics, then env and training fp32/TF32 with it
 #   U PPO's update: HostLightPPO, with packed trajectories, with bf16 autocast too, and rsl-rl's PPO, at 4096
 #     worlds, in ~4 minutes
+#   S training at 4096 worlds with the constraint solver's iteration limit at 5 (the default) and 10, ~2 minutes
 #   E training states at 4096 worlds: the env's kernel profile, training with fp32 and TF32 matmuls, the env with
-#     5 solver iterations (issue 4)
+#     the old solver limit of 10 iterations (issue 4)
 #   G the gather-form LDL factorisation (SceneCfg.gather_factorisation, the default) against MuJoCo-Warp's:
 #     physics, profile, env and training at 4096 worlds, and its per-level launch (issues 2, 4)
 #   9 the motion prior on the GPU: PHC-X imitation + PULSE-X distillation in PMIN minutes (default 4), the prior
@@ -84,20 +85,28 @@ stageQ() {
 stageU() {
   # PPO's update in ~5 minutes at 4096 worlds, 3 timed iterations each (stage Q profiles one): HostLightPPO
   # (the default), with the GRU over packed trajectories (PPOCfg.packed_rnn), with that and bf16 autocast
-  # (PPOCfg.mixed_precision), then rsl-rl's PPO (a tiny env benchmark first: 64 worlds, 5 steps). On an H200,
-  # 2026-12-21: HostLightPPO 39,796 against rsl-rl's 35,962 samples/s.
+  # (PPOCfg.mixed_precision), then rsl-rl's PPO (a tiny env benchmark first: 64 worlds, 5 steps). On two H200s,
+  # 2026-12-21: HostLightPPO 39,796 and 36,746 against rsl-rl's 35,962 and 35,064 samples/s; packed 31,249.
   # (--train-ppo torch_compile_mode=default times the networks under torch.compile: slower on the H100.)
   python -m benchmarks.env --envs 64 --steps 5 --objects 16 --train-envs 4096 --train-iterations 3 --device cuda:0 \
     --train-ppo "" --train-ppo packed_rnn=true --train-ppo packed_rnn=true,mixed_precision=true \
     --train-ppo host_light_update=false --out "$OUT/env_U.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-400
 }
+stageS() {
+  # the solver's iteration limit: training at 4096 worlds with 5 (the default) and 10, 3 timed iterations each.
+  # On an H100, 2026-12-21: 41,517 and 42,080 samples/s with 5, 39,236 with 10, 40,884 with 7.
+  for it in 5 10; do
+    python -m benchmarks.env --envs 64 --steps 5 --objects 16 --iterations $it --ls-iterations $it --train-envs 4096 \
+      --train-iterations 3 --device cuda:0 --out "$OUT/env_S.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-400
+  done
+}
 stageE() {
   # training states: the env loop's kernel profile (fallen humanoids, not the standing ones of stage 1), PPO
-  # samples/s with fp32 and TF32 matmuls and rsl-rl's rollout/update split, then the env with half the solver
-  # iterations (what the constraint solver costs in these states)
+  # samples/s with fp32 and TF32 matmuls and rsl-rl's rollout/update split, then the env with the old solver
+  # limit of 10 iterations (what the limit costs in these states)
   python -m benchmarks.env --envs 4096 --steps 60 --objects 16 --profile 5 --train-envs 4096 --train-iterations 3 \
     --train-ppo tf32_matmul=false --train-ppo tf32_matmul=true --device cuda:0 --out "$OUT/env_E.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-400
-  python -m benchmarks.env --envs 4096 --steps 60 --objects 16 --iterations 5 --ls-iterations 5 --device cuda:0 \
+  python -m benchmarks.env --envs 4096 --steps 60 --objects 16 --iterations 10 --ls-iterations 10 --device cuda:0 \
     --out "$OUT/env_E.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-400
 }
 stage3() { python benchmarks/objects_rest.py --device cuda:0 --json "$OUT/objects_rest.json" 2>&1 | tail -6; }

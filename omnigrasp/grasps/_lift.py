@@ -83,7 +83,8 @@ class LiftTestCfg:
     wrist_kd_rot: float = 10.0
     """Damping of the wrist hinges [N·m·s/rad]."""
     iterations: int = 10
-    """Constraint-solver iterations per step (as the scene)."""
+    """Constraint-solver iterations per step, at most. The scene's limit is 5; 5 here held the same grasps of 12
+    objects (126 against 125 of 182; ``benchmarks/RESULTS.md``), and the whole-set figures were measured with 10."""
     ls_iterations: int = 10
     """Line-search iterations per solver iteration."""
     cone: str = "elliptic"

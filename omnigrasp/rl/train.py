@@ -63,8 +63,10 @@ class PPOCfg:
     mixed_precision: bool = False
     """Run the PPO update's forward passes and losses under bf16 autocast (rsl-rl's ``use_mixed_precision``): the
     linear layers, and on CUDA the cuDNN GRU, compute in reduced precision; the parameters, the optimizer and the
-    rollout stay fp32. No loss scaling is needed (bf16 has fp32's range). On the GPU it cut the update's kernel
-    time by a third, but the update was bound by the host then (benchmarks/RESULTS.md), so it is off."""
+    rollout stay fp32. No loss scaling is needed (bf16 has fp32's range). It is off: the bf16 action means move
+    PPO's ratio before any step. With σ 0.36 and means of size ~1, a 153-d action's ratio is off by 15 % at the
+    median and a third of the samples start outside the 0.2 clip (48-d: 8 % and a tenth). Training was 3.7 %
+    faster with it on an H200 (benchmarks/RESULTS.md)."""
     host_light_update: bool = True
     """Run PPO's update as :class:`omnigrasp.rl._ppo.HostLightPPO`: rsl-rl's loss and optimizer steps on the same
     minibatches, with far less host work (the trajectories padded in one scatter instead of one copy each; two host

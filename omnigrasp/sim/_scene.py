@@ -66,10 +66,17 @@ class SceneCfg:
     PD torque to 500 N·m (``effort_limit``; with unlimited torques random targets throw the humanoid into spins
     that implicitfast at 120 Hz cannot take, and 4 substeps were needed). With 1 substep (60 Hz) contacts turn
     soft and a PD-standing humanoid tips over within 3 s."""
-    iterations: int = 10
-    """Constraint-solver (Newton) iterations per integrator step."""
-    ls_iterations: int = 10
-    """Line-search iterations per solver iteration."""
+    iterations: int = 5
+    """Constraint-solver (Newton) iterations per integrator step, at most; a world stops earlier once converged to
+    MuJoCo-Warp's tolerance. The batched solver loop runs until the slowest world is done, so the limit sets the
+    cost of the rare hard steps: at 4096 worlds on an H100 (2026-12-21), training ran at 41,517 and 42,080
+    samples/s with 5, 40,884 with 7 and 39,236 with 10. What 5 costs (``benchmarks/solver_iterations.py``, one
+    step from the same states solved with 5 and converged, 2-core CPU): under latent actions 6.5 % of world-steps
+    reach 5 and no joint velocity differs by more than 0.004 rad/s; under random joint targets (σ 0.36) 10 % reach
+    it, p99 0.13 and at most 0.46 rad/s on one DoF, the object under 1e-4 m/s. Grasps in the lift test hold the
+    same (126 against 125 of 182 with 10; see ``benchmarks/RESULTS.md``)."""
+    ls_iterations: int = 5
+    """Line-search iterations per solver iteration, at most (measured together with ``iterations``)."""
     cone: str = "pyramidal"
     """Friction cone: "pyramidal" or "elliptic"."""
     integrator: str = "implicitfast"

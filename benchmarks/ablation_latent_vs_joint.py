@@ -79,7 +79,7 @@ def train_mode(mode: str, args, objects, curve_path: Path) -> dict:
             "rollout_s": kw["collect_time"],  # rsl-rl's host-timed rollout and update of the iteration
             "update_s": kw["learn_time"],
             **{name: extras_mean(ex, key) for name, key in KEYS.items()},
-            **ppo_state(kw, runner.alg.storage),
+            **ppo_state(kw, runner.alg.storage, runner.alg.actor.obs_normalizer),
         })
 
     on_ppo_iteration(runner, record)

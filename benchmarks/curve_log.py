@@ -36,13 +36,15 @@ def extras_mean(ep_extras: list[dict], key: str) -> float | None:
     return float(torch.cat(vals).mean()) if vals else None
 
 
-def ppo_state(kw: dict, storage=None) -> dict:
+def ppo_state(kw: dict, storage=None, normalizer=None) -> dict:
     """The optimiser's state after one PPO iteration, from what rsl-rl's ``logger.log`` receives (``kw``): the
     learning rate the adaptive schedule set, the policy's mean action std and the update's mean losses
     (value, surrogate, entropy). A curve that carries them shows why a run stalls or collapses. With the runner's
     rollout ``storage`` (``runner.alg.storage``: cleared, not overwritten, by the update) also the iteration's
     extremes: the largest |reward|, |return| and |raw observation| of any world and step, which show whether an
-    outlier (a world whose physics blew up, a reward term without bound) came before a collapse."""
+    outlier (a world whose physics blew up, a reward term without bound) came before a collapse. With the actor's
+    observation ``normalizer`` (``runner.alg.actor.obs_normalizer``) also the largest |normalised policy
+    observation| before any clip (``PPOCfg.obs_clip``): whether a long-silent dimension came in large."""
     state = {
         "learning_rate": float(kw["learning_rate"]),
         "action_std": float(torch.as_tensor(kw["action_std"]).float().mean()),
@@ -53,6 +55,10 @@ def ppo_state(kw: dict, storage=None) -> dict:
         state["return_max_abs"] = float(storage.returns.abs().max())
         for group, obs in storage.observations.items():
             state[f"obs_{group}_max_abs"] = float(obs.abs().max())
+        if normalizer is not None and hasattr(normalizer, "_mean") and "policy" in storage.observations.keys():
+            scale = normalizer._std + normalizer.eps  # one step at a time: the whole rollout at once is ~1 GB
+            peak = max(((step - normalizer._mean) / scale).abs().max() for step in storage.observations["policy"])
+            state["obs_policy_normalised_max"] = float(peak)
     return state
 
 

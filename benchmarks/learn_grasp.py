@@ -45,7 +45,7 @@ def run(args) -> dict:
             "mean_episode_reward": (sum(runner.logger.rewbuffer) / len(runner.logger.rewbuffer))
             if runner.logger.rewbuffer
             else None,
-            **ppo_state(kw, runner.alg.storage),
+            **ppo_state(kw, runner.alg.storage, runner.alg.actor.obs_normalizer),
         }
         for key in CURVE_KEYS:
             rec[key] = extras_mean(runner.logger.ep_extras, key)

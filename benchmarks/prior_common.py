@@ -54,7 +54,7 @@ def imitation_stage(
             "terminated_rate": extras_mean(ex, "/imitation/terminated_rate"),
             "episodes": episodes,
             "success_rate": successes / episodes if episodes else None,
-            **ppo_state(kw, runner.alg.storage),
+            **ppo_state(kw, runner.alg.storage, runner.alg.actor.obs_normalizer),
         }
         curve.add(rec)
 

@@ -9,6 +9,7 @@ import warp as wp
 from host_sync import HostSyncDetector
 
 from omnigrasp.objects._asset import box_asset
+from omnigrasp.rl._normalization import ClippedNormalization
 from omnigrasp.rl.grasp_env import GraspEnv, GraspEnvCfg, PDActionMap
 from omnigrasp.rl.observations import ObsLayout, compute_policy_obs
 from omnigrasp.rl.train import PPOCfg, TrainCfg, grasp_training_runner, latest_checkpoint, train_grasp
@@ -254,6 +255,9 @@ def test_train_two_iterations_checkpoint_and_resume(env, tmp_path):
     runner, _ = train_grasp(cfg, env=env)
     assert runner.current_learning_iteration == 3  # continued 2, 3 after iterations 0, 1
     assert latest_checkpoint(run_dir).name == "model_3.pt"
+    for model in (runner.alg.actor, runner.alg.critic):  # PPOCfg.obs_clip, kept through the resume's load
+        assert isinstance(model.obs_normalizer, ClippedNormalization) and model.obs_normalizer.clip == 5.0
+        assert model.obs_normalizer.count > 0
     assert any(p.name.startswith("events.out.tfevents") for p in run_dir.iterdir())  # TensorBoard logs
 
 

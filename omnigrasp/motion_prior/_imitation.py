@@ -123,7 +123,7 @@ def read_imitation_checkpoint(checkpoint: str | Path) -> tuple[dict, ImitationPP
     if not cfg or cfg.get("task") != "imitate":
         raise ValueError(f"{path} is not a PHC-X checkpoint (infos['omnigrasp']['task'] != 'imitate'); "
                          "pass a model_<it>.pt written by `omnigrasp train imitate`")
-    ppo = ImitationPPOCfg(**{k: tuple(v) if isinstance(v, list) else v for k, v in cfg["ppo"].items()})
+    ppo = ImitationPPOCfg.from_checkpoint(cfg["ppo"])
     return cfg, ppo
 
 

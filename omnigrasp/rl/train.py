@@ -15,6 +15,7 @@ import torch
 import yaml
 from rsl_rl.runners import OnPolicyRunner
 
+from ._normalization import clip_normalized_observations
 from .grasp_env import GraspEnv, GraspEnvCfg
 from .mining import HardNegativeMiner, MiningCfg, failures_from_summary
 
@@ -51,6 +52,11 @@ class PPOCfg:
     activation: str = "swish"
     """SiLU (= swish), as the ref impl."""
     obs_normalization: bool = True
+    obs_clip: float | None = 5.0
+    """Clamp the normalised observations to ±obs_clip, as the paper's code (PHC on rl_games, whose running
+    normaliser clamps at 5); None: rsl-rl's unbounded normalisation. Unbounded, a dimension that was zero for
+    millions of samples (a finger contact force before the policy uses that finger) enters the networks in the
+    hundreds (omnigrasp/rl/_normalization.py). Checkpoints written before this field load with None."""
     save_interval: int = 50
     """Iterations between checkpoints (one is always written at the end)."""
     check_for_nan: bool = False
@@ -82,6 +88,12 @@ class PPOCfg:
     """Wrap the actor and critic in ``torch.compile`` with this mode ("default" or "max-autotune-no-cudagraphs";
     rsl-rl refuses the CUDA-graph modes), or None: eager. The first iterations pay for the compilation."""
 
+    @classmethod
+    def from_checkpoint(cls, ppo: dict):
+        """The settings stored in a checkpoint's ``infos["omnigrasp"]["ppo"]`` (YAML lists back to tuples). A field
+        the checkpoint predates takes its default, except ``obs_clip``: None, as those networks were trained."""
+        return cls(**{"obs_clip": None, **{k: tuple(v) if isinstance(v, list) else v for k, v in ppo.items()}})
+
     def runner_dict(self, num_envs: int) -> dict:
         """The nested dict rsl-rl 5.5 takes (the typed config stays on our side)."""
         batch = num_envs * self.num_steps_per_env
@@ -104,6 +116,7 @@ class PPOCfg:
             "check_for_nan": self.check_for_nan,
             "tf32_matmul": self.tf32_matmul,
             "torch_compile_mode": self.torch_compile_mode,
+            "obs_clip": self.obs_clip if self.obs_normalization else None,
             "obs_groups": {"actor": ["policy"], "critic": ["critic"]},
             "logger": "tensorboard" if self.logger == "tensorboard" else {"class_name": "omnigrasp.rl._log_writer:JsonlLogWriter"},
             "algorithm": {
@@ -211,6 +224,9 @@ class Runner(OnPolicyRunner):
         if str(device).startswith("cuda"):  # TF32 or full fp32 matmuls, as the config asks (PPOCfg.tf32_matmul)
             torch.set_float32_matmul_precision("high" if train_cfg.get("tf32_matmul", PPOCfg.tf32_matmul) else "highest")
         super().__init__(env, train_cfg, log_dir=log_dir, device=device)
+        if train_cfg.get("obs_clip") is not None:  # PPOCfg.obs_clip
+            clip_normalized_observations(self.alg, train_cfg["obs_clip"])
+            self.alg.compile(train_cfg.get("torch_compile_mode"))  # rewrap the models, now with the clipped normaliser
 
     def _configure_multi_gpu(self) -> None:
         """rsl-rl's torchrun setup (NCCL, one GPU per rank), plus CPU ranks over gloo for tests and laptops."""
@@ -257,7 +273,7 @@ def load_runner(checkpoint: str | Path, env: GraspEnv) -> Runner:
     cfg = _checkpoint_cfg(path)
     if not cfg:
         raise ValueError(f"{path} holds no omnigrasp config (infos['omnigrasp']); was it written by omnigrasp train?")
-    ppo = PPOCfg(**{k: tuple(v) if isinstance(v, list) else v for k, v in cfg["ppo"].items()})
+    ppo = PPOCfg.from_checkpoint(cfg["ppo"])
     runner = Runner(env, ppo.runner_dict(env.num_envs), log_dir=None, device=str(env.device))
     runner.load(str(path), map_location=str(env.device))
     return runner

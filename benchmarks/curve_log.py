@@ -8,6 +8,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import torch
+from rsl_rl.modules import EmpiricalNormalization
 
 
 class Curve:
@@ -55,9 +56,10 @@ def ppo_state(kw: dict, storage=None, normalizer=None) -> dict:
         state["return_max_abs"] = float(storage.returns.abs().max())
         for group, obs in storage.observations.items():
             state[f"obs_{group}_max_abs"] = float(obs.abs().max())
-        if normalizer is not None and hasattr(normalizer, "_mean") and "policy" in storage.observations.keys():
-            scale = normalizer._std + normalizer.eps  # one step at a time: the whole rollout at once is ~1 GB
-            peak = max(((step - normalizer._mean) / scale).abs().max() for step in storage.observations["policy"])
+        if isinstance(normalizer, EmpiricalNormalization) and "policy" in storage.observations.keys():
+            # rsl-rl's normalisation without the clip, one step at a time (the whole rollout at once is ~1 GB)
+            unclipped = EmpiricalNormalization.forward
+            peak = max(unclipped(normalizer, step).abs().max() for step in storage.observations["policy"])
             state["obs_policy_normalised_max"] = float(peak)
     return state
 

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from collections.abc import Callable
 
 import torch
 
@@ -21,6 +22,31 @@ from omnigrasp._warp import quiet_warp
 from omnigrasp.rl.grasp_env import GraspEnv, GraspEnvCfg
 from omnigrasp.rl.train import action_decoder_for
 from omnigrasp.sim import SceneCfg
+
+
+def add_random_action_arguments(p: argparse.ArgumentParser, steps: int) -> None:
+    """The options of a GraspEnv driven by random actions (:func:`random_action_env`): worlds, policy steps, σ,
+    latent or joint actions, seed and device."""
+    p.add_argument("--envs", type=int, default=8)
+    p.add_argument("--steps", type=int, default=steps, help="policy steps")
+    p.add_argument("--sigma", type=float, default=0.36, help="σ of the Gaussian actions")
+    p.add_argument("--latent", action="store_true",
+                   help="act through the shipped motion prior's decoder (Gaussian 48-d latents) instead of joint targets")
+    p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--device", default="cpu")
+
+
+def random_action_env(args: argparse.Namespace, scene: SceneCfg) -> tuple[GraspEnv, Callable[[], torch.Tensor]]:
+    """A lift-protocol GraspEnv of ``args.envs`` worlds on ``scene`` (one object each) and a function drawing its
+    next random action: Gaussian, σ ``args.sigma``, seeded, latent through the shipped prior with ``args.latent``."""
+    env = GraspEnv(
+        GraspEnvCfg(
+            num_envs=args.envs, device=args.device, seed=args.seed, protocol="lift", max_objects=args.envs, scene=scene
+        ),
+        action_decoder=action_decoder_for("latent" if args.latent else "joint", None, args.device),
+    )
+    gen = torch.Generator(device=env.device).manual_seed(args.seed)
+    return env, lambda: torch.randn(args.envs, env.num_actions, generator=gen, device=env.device) * args.sigma
 
 
 def main(argv=None) -> None:
@@ -31,26 +57,14 @@ def main(argv=None) -> None:
     p.add_argument("--gather-factorisation", action=argparse.BooleanOptionalAction,
                    default=SceneCfg.gather_factorisation, help="SceneCfg.gather_factorisation")
     p.add_argument("--humanoid", default=None, metavar="YAML", help="humanoid table (default: the shipped one)")
-    p.add_argument("--envs", type=int, default=8)
-    p.add_argument("--steps", type=int, default=300, help="policy steps")
-    p.add_argument("--sigma", type=float, default=0.36, help="σ of the Gaussian actions")
-    p.add_argument("--latent", action="store_true",
-                   help="act through the shipped motion prior's decoder (Gaussian 48-d latents) instead of joint targets")
-    p.add_argument("--seed", type=int, default=1)
-    p.add_argument("--device", default="cpu")
+    add_random_action_arguments(p, steps=300)
     args = p.parse_args(argv)
     quiet_warp()
     scene = SceneCfg(
         on_overflow="warn", integrator=args.integrator, substeps=args.substeps, cone=args.cone,
         gather_factorisation=args.gather_factorisation, humanoid_path=args.humanoid,
     )
-    env = GraspEnv(
-        GraspEnvCfg(
-            num_envs=args.envs, device=args.device, seed=args.seed, protocol="lift", max_objects=args.envs, scene=scene
-        ),
-        action_decoder=action_decoder_for("latent" if args.latent else "joint", None, args.device),
-    )
-    gen = torch.Generator(device=env.device).manual_seed(args.seed)
+    env, random_action = random_action_env(args, scene)
     peaks = []  # per step: (|q̇| of the humanoid's fastest DoF, that DoF, the step)
     object_peak = 0.0  # the object's fastest velocity component (knocked objects spin: a light one fast)
     humanoid = slice(0, env.scene.dof_qd_slice.stop)
@@ -58,7 +72,7 @@ def main(argv=None) -> None:
     down = 0  # world-steps with the pelvis below 0.6 m (fallen)
     t0 = time.perf_counter()
     for step in range(args.steps):
-        env.step(torch.randn(args.envs, env.num_actions, generator=gen, device=env.device) * args.sigma)
+        env.step(random_action())
         speed = env.scene.joint_qd_all.abs().amax(dim=0)
         peaks.append((speed[humanoid].max().item(), int(speed[humanoid].argmax()), step))
         object_peak = max(object_peak, speed[humanoid.stop :].max().item())

@@ -16,30 +16,20 @@ import json
 import torch
 from rsl_rl.modules import EmpiricalNormalization
 
+from benchmarks.integrator_stability import add_random_action_arguments, random_action_env
 from omnigrasp._warp import quiet_warp
-from omnigrasp.rl.grasp_env import GraspEnv, GraspEnvCfg
 from omnigrasp.rl.observations import ObsLayout
-from omnigrasp.rl.train import PPOCfg, action_decoder_for
+from omnigrasp.rl.train import PPOCfg
 from omnigrasp.sim import SceneCfg
 
 
 def main(argv=None) -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--envs", type=int, default=8)
-    p.add_argument("--steps", type=int, default=240, help="policy steps")
-    p.add_argument("--sigma", type=float, default=0.36, help="σ of the Gaussian actions")
-    p.add_argument("--latent", action="store_true", help="act through the shipped motion prior's decoder")
+    add_random_action_arguments(p, steps=240)
     p.add_argument("--clip", type=float, default=PPOCfg.obs_clip, help="clip to count exceedances of")
-    p.add_argument("--seed", type=int, default=1)
-    p.add_argument("--device", default="cpu")
     args = p.parse_args(argv)
     quiet_warp()
-    mode = "latent" if args.latent else "joint"
-    env = GraspEnv(
-        GraspEnvCfg(num_envs=args.envs, device=args.device, seed=args.seed, protocol="lift", max_objects=args.envs,
-                    scene=SceneCfg(on_overflow="warn", health_check_interval=0)),
-        action_decoder=action_decoder_for(mode, None, args.device),
-    )
+    env, random_action = random_action_env(args, SceneCfg(on_overflow="warn", health_check_interval=0))
     blocks = {k: v for k, v in ObsLayout().describe().items() if k != "policy_total"}
     obs = env.get_observations()["policy"]
     if obs.shape[-1] != sum(blocks.values()):
@@ -48,21 +38,20 @@ def main(argv=None) -> None:
     peak = torch.zeros(obs.shape[-1], device=env.device)
     raw_peak = torch.zeros_like(peak)
     over = torch.zeros_like(peak)
-    gen = torch.Generator(device=env.device).manual_seed(args.seed)
     for _ in range(args.steps):
         norm.update(obs)
         z = norm(obs).abs()
         peak = torch.maximum(peak, z.amax(dim=0))
         raw_peak = torch.maximum(raw_peak, obs.abs().amax(dim=0))
         over += (z > args.clip).sum(dim=0)
-        obs = env.step(torch.randn(args.envs, env.num_actions, generator=gen, device=env.device) * args.sigma)[0]["policy"]
+        obs = env.step(random_action())[0]["policy"]
     report, start = {}, 0
     for name, size in blocks.items():
         part = slice(start, start + size)
         report[name] = {"normalised_max": round(peak[part].max().item(), 2), "raw_max": round(raw_peak[part].max().item(), 2),
                         "values_over_clip": int(over[part].sum().item())}
         start += size
-    print(json.dumps({"actions": mode, "worlds": args.envs, "policy_steps": args.steps, "clip": args.clip,
+    print(json.dumps({"actions": "latent" if args.latent else "joint", "worlds": args.envs, "policy_steps": args.steps, "clip": args.clip,
                       "values": args.envs * args.steps * obs.shape[-1], "blocks": report}))
 
 

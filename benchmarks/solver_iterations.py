@@ -18,12 +18,10 @@ import argparse
 import json
 
 import numpy as np
-import torch
 import warp as wp
 
+from benchmarks.integrator_stability import add_random_action_arguments, random_action_env
 from omnigrasp._warp import quiet_warp
-from omnigrasp.rl.grasp_env import GraspEnv, GraspEnvCfg
-from omnigrasp.rl.train import action_decoder_for
 from omnigrasp.sim import SceneCfg
 
 
@@ -59,26 +57,14 @@ def main(argv=None) -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--limits", type=int, nargs="+", default=[3, 5, 10], help="iteration limits to compare")
     p.add_argument("--reference", type=int, default=100, help="iteration limit of the converged solve")
-    p.add_argument("--envs", type=int, default=8)
-    p.add_argument("--steps", type=int, default=150, help="policy steps")
     p.add_argument("--every", type=int, default=3, help="probe every this many policy steps")
-    p.add_argument("--sigma", type=float, default=0.36, help="σ of the Gaussian actions")
-    p.add_argument("--latent", action="store_true", help="act through the shipped motion prior's decoder")
-    p.add_argument("--seed", type=int, default=1)
-    p.add_argument("--device", default="cpu")
+    add_random_action_arguments(p, steps=150)
     args = p.parse_args(argv)
     quiet_warp()
-    env = GraspEnv(
-        GraspEnvCfg(
-            num_envs=args.envs, device=args.device, seed=args.seed, protocol="lift", max_objects=args.envs,
-            scene=SceneCfg(on_overflow="warn", health_check_interval=0),
-        ),
-        action_decoder=action_decoder_for("latent" if args.latent else "joint", None, args.device),
-    )
+    env, random_action = random_action_env(args, SceneCfg(on_overflow="warn", health_check_interval=0))
     scene = env.scene
     probe = OneStepProbe(scene)
     humanoid = slice(0, scene.dof_qd_slice.stop)
-    gen = torch.Generator(device=env.device).manual_seed(args.seed)
     rows = {lim: [] for lim in args.limits}  # per probe: (niter, humanoid |Δq̇|, object |Δq̇|) per world
     change, ref_iters, repeat_diff = [], [], 0.0
     for step in range(args.steps):
@@ -93,7 +79,7 @@ def main(argv=None) -> None:
                 qd, niter = probe(lim, lim)
                 err = np.abs(qd - ref)
                 rows[lim].append((niter, err[:, humanoid].max(axis=1), err[:, humanoid.stop :].max(axis=1)))
-        env.step(torch.randn(args.envs, env.num_actions, generator=gen, device=env.device) * args.sigma)
+        env.step(random_action())
     ref_iters = np.concatenate(ref_iters)
     change = np.concatenate(change)
     common = {

@@ -71,10 +71,10 @@ class SceneCfg:
     MuJoCo-Warp's tolerance. The batched solver loop runs until the slowest world is done, so the limit sets the
     cost of the rare hard steps: at 4096 worlds on an H100 (2026-12-21), training ran at 41,517 and 42,080
     samples/s with 5, 40,884 with 7 and 39,236 with 10. What 5 costs (``benchmarks/solver_iterations.py``, one
-    step from the same states solved with 5 and converged, 2-core CPU): under latent actions 6.5 % of world-steps
-    reach 5 and no joint velocity differs by more than 0.004 rad/s; under random joint targets (σ 0.36) 10 % reach
-    it, p99 0.13 and at most 0.46 rad/s on one DoF, the object under 1e-4 m/s. Grasps in the lift test hold the
-    same (126 against 125 of 182 with 10; see ``benchmarks/RESULTS.md``)."""
+    step from the same states solved with 5 and converged, on states stepped at 10; 2-core CPU): under latent
+    actions 6.5 % of world-steps reach 5 and no joint velocity differs by more than 0.004 rad/s; under random
+    joint targets (σ 0.36) 10 % reach it, p99 0.13 and at most 0.46 rad/s on one DoF, the object under 1e-4 m/s.
+    Grasps in the lift test hold the same (126 against 125 of 182 with 10; see ``benchmarks/RESULTS.md``)."""
     ls_iterations: int = 5
     """Line-search iterations per solver iteration, at most (measured together with ``iterations``)."""
     cone: str = "pyramidal"

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from types import SimpleNamespace
 
 import pytest
@@ -9,7 +10,7 @@ import torch
 from rsl_rl.algorithms import PPO
 from tensordict import TensorDict
 
-from omnigrasp.rl._ppo import HostLightPPO, recurrent_minibatches
+from omnigrasp.rl._ppo import UPDATE_DIAGNOSTICS, HostLightPPO, ratio_statistics, recurrent_minibatches
 from omnigrasp.rl.train import PPOCfg
 
 ENVS, STEPS, ACTIONS = 8, 6, 3
@@ -56,10 +57,40 @@ def test_host_light_update_gives_rsl_rl_s_parameters_and_losses(rnn_type):
         torch.testing.assert_close(a, b, rtol=0, atol=1e-6)
     for a, b in zip(reference.critic.parameters(), host_light.critic.parameters(), strict=True):
         torch.testing.assert_close(a, b, rtol=0, atol=1e-6)
-    assert losses.keys() == light_losses.keys()
+    assert light_losses.keys() == {*losses, *UPDATE_DIAGNOSTICS}
     for k in losses:
         assert light_losses[k] == pytest.approx(losses[k], rel=1e-5, abs=1e-7)
     assert host_light.storage.step == 0  # the storage is cleared for the next rollout
+
+
+def test_ratio_statistics_by_hand():
+    log_ratio = torch.log(torch.tensor([1.0, 1.1, 0.7, 2.0]))
+    kl, clipped, error = ratio_statistics(log_ratio, clip=0.2)
+    # (r − 1) − log r per sample: 0, 0.1 − ln 1.1, −0.3 − ln 0.7, 1 − ln 2
+    expected_kl = (0.0 + (0.1 - math.log(1.1)) + (-0.3 - math.log(0.7)) + (1.0 - math.log(2.0))) / 4
+    assert float(kl) == pytest.approx(expected_kl, rel=1e-5)
+    assert float(clipped) == pytest.approx(0.5)  # 0.7 and 2.0 lie outside [0.8, 1.2]
+    assert float(error) == pytest.approx((0.0 + 0.1 + 0.3 + 1.0) / 4, rel=1e-5)
+
+
+@pytest.mark.parametrize("rnn_type", ["gru", None])
+def test_initial_ratio_error_is_zero_when_the_update_sees_the_rollout_s_policy(rnn_type):
+    """The first minibatch's ratio is 1 when the update replays the rollout's policy; recurrent states out of step
+    by one rollout step show in it."""
+    ppo = PPOCfg(num_steps_per_env=STEPS, minibatch_size=ENVS * STEPS // 4, num_learning_epochs=1,
+                 mlp_hidden_dims=(16, 16), rnn_type=rnn_type, rnn_hidden_dim=8)
+    alg = _filled_algorithm(ppo)
+    alg.__class__ = HostLightPPO
+    losses = alg.update()
+    assert losses["initial_ratio_error"] < 1e-5
+    assert 0.0 <= losses["clip_fraction"] <= 1.0 and losses["approx_kl"] >= 0.0
+    if rnn_type is not None:
+        shifted = _filled_algorithm(ppo)
+        shifted.__class__ = HostLightPPO
+        saved = shifted.storage.saved_hidden_state_a
+        with torch.inference_mode():  # the storage holds inference tensors, as OnPolicyRunner fills it
+            saved[0].copy_(torch.roll(saved[0], 1, dims=0))  # each step given the previous step's recurrent state
+        assert shifted.update()["initial_ratio_error"] > 1e-3
 
 
 def test_recurrent_minibatches_match_rsl_rl_s_generator():

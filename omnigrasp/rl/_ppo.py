@@ -11,6 +11,12 @@ are gathered once per update, and the losses are summed on the device and read o
 gradient clipping and the optimizer step are rsl-rl's, in the same order, so an update gives the same parameters
 (``tests/test_ppo_update.py``). What this update does not cover (RND, symmetry, the adaptive learning rate) runs
 rsl-rl's own.
+
+Besides rsl-rl's three losses the update reports how far the policy moved (:data:`UPDATE_DIAGNOSTICS`, summed on the
+device with the losses): the approximate KL divergence and the fraction of samples outside the clip range, over all
+minibatches, as rl_games and Stable-Baselines3 log them; and the mean |ratio − 1| of the first minibatch, before any
+optimizer step, where the ratio must be 1: a value away from 0 says the update does not see the policy the rollout
+ran (recurrent states out of step, or matmul precision that differs between the rollout's and the update's shapes).
 """
 
 from __future__ import annotations
@@ -23,10 +29,24 @@ from rsl_rl.storage import RolloutStorage
 from tensordict import TensorDict
 from torch import nn
 
+UPDATE_DIAGNOSTICS = ("approx_kl", "clip_fraction", "initial_ratio_error")
+"""What :meth:`HostLightPPO.update` reports besides rsl-rl's losses (``value``, ``surrogate``, ``entropy``)."""
+
+
+def ratio_statistics(log_ratio: torch.Tensor, clip: float) -> torch.Tensor:
+    """[3] of one minibatch's log π_new/π_old: the approximate KL divergence E[(r − 1) − log r] (Schulman's
+    unbiased, non-negative estimator), the fraction of samples with |r − 1| > ``clip``, and the mean |r − 1|."""
+    ratio = torch.exp(log_ratio)
+    return torch.stack([
+        ((ratio - 1.0) - log_ratio).mean(),
+        ((ratio - 1.0).abs() > clip).float().mean(),
+        (ratio - 1.0).abs().mean(),
+    ])
+
 
 class HostLightPPO(PPO):
     """:class:`rsl_rl.algorithms.PPO` with the update's host work cut: trajectories padded in one scatter, two host
-    syncs per update instead of about eight per minibatch."""
+    syncs per update instead of about eight per minibatch; its losses carry :data:`UPDATE_DIAGNOSTICS` too."""
 
     def update(self) -> dict[str, float]:
         if self.rnd or self.symmetry or (self.desired_kl is not None and self.schedule == "adaptive"):
@@ -37,7 +57,8 @@ class HostLightPPO(PPO):
             if recurrent
             else self.storage.mini_batch_generator(self.num_mini_batches, self.num_learning_epochs)
         )
-        sums = torch.zeros(3, device=self.device)  # value, surrogate, entropy
+        sums = torch.zeros(5, device=self.device)  # value, surrogate, entropy, approx KL, clip fraction
+        initial_ratio_error = None
         for batch in generator:
             if self.normalize_advantage_per_mini_batch:
                 with torch.no_grad():
@@ -50,7 +71,8 @@ class HostLightPPO(PPO):
                 actions_log_prob = self.actor.get_output_log_prob(batch.actions)
                 values = self.critic(batch.observations, masks=batch.masks, hidden_state=batch.hidden_states[1])
                 entropy = self.actor.output_entropy
-                ratio = torch.exp(actions_log_prob - torch.squeeze(batch.old_actions_log_prob))
+                log_ratio = actions_log_prob - torch.squeeze(batch.old_actions_log_prob)
+                ratio = torch.exp(log_ratio)
                 surrogate = -torch.squeeze(batch.advantages) * ratio
                 surrogate_clipped = -torch.squeeze(batch.advantages) * torch.clamp(
                     ratio, 1.0 - self.clip_param, 1.0 + self.clip_param
@@ -71,14 +93,21 @@ class HostLightPPO(PPO):
             nn.utils.clip_grad_norm_(self.actor.parameters(), self.max_grad_norm)
             nn.utils.clip_grad_norm_(self.critic.parameters(), self.max_grad_norm)
             self.optimizer.step()
-            sums += torch.stack([x.detach().float() for x in (value_loss, surrogate_loss, entropy.mean())])
+            with torch.no_grad():
+                kl, clip_fraction, ratio_error = ratio_statistics(log_ratio.float(), self.clip_param)
+                if initial_ratio_error is None:
+                    initial_ratio_error = ratio_error
+                sums += torch.stack([x.detach().float() for x in (value_loss, surrogate_loss, entropy.mean(), kl,
+                                                                  clip_fraction)])
 
         obs = self.storage.observations.flatten(0, 1)
         self.actor.update_normalization(obs)
         self.critic.update_normalization(obs)
-        value, surrogate, entropy = (sums / (self.num_learning_epochs * self.num_mini_batches)).tolist()
+        means = sums / (self.num_learning_epochs * self.num_mini_batches)
+        value, surrogate, entropy, kl, clip_fraction, ratio_error = torch.cat([means, initial_ratio_error[None]]).tolist()
         self.storage.clear()
-        return {"value": value, "surrogate": surrogate, "entropy": entropy}
+        return {"value": value, "surrogate": surrogate, "entropy": entropy,
+                **dict(zip(UPDATE_DIAGNOSTICS, (kl, clip_fraction, ratio_error), strict=True))}
 
 
 def trajectory_starts(dones: torch.Tensor) -> torch.Tensor:

@@ -29,6 +29,7 @@ import yaml
 
 from benchmarks.curve_log import on_ppo_iteration
 from benchmarks.physics import solver_load
+from omnigrasp.rl._ppo import UPDATE_DIAGNOSTICS
 from omnigrasp.rl.train import PPOCfg
 from omnigrasp.sim import SceneCfg
 
@@ -183,8 +184,8 @@ def bench_training(
     # warm-up: allocations, cuBLAS/cuDNN handles; compiled networks also meet the minibatch shapes that vary
     # (recurrent minibatches are padded to their longest trajectory) and recompile for dynamic shapes
     runner.learn(1 if compile_mode is None else 3)
-    split = []  # rsl-rl's own host-timed rollout and update times of each iteration
-    on_ppo_iteration(runner, lambda kw: split.append((kw["collect_time"], kw["learn_time"])))
+    split = []  # rsl-rl's own host-timed rollout and update times of each iteration, and its update's losses
+    on_ppo_iteration(runner, lambda kw: split.append((kw["collect_time"], kw["learn_time"], kw["loss_dict"])))
     torch.cuda.synchronize() if device.startswith("cuda") else None
     t = time.perf_counter()
     runner.learn(iterations)
@@ -204,8 +205,11 @@ def bench_training(
         "samples_per_s": samples / elapsed,
         "seconds_per_iteration": elapsed / iterations,
         # host clocks without a device sync between the two: GPU work of the rollout may spill into the update
-        "rollout_s_per_iteration": sum(c for c, _ in timed) / len(timed),
-        "update_s_per_iteration": sum(u for _, u in timed) / len(timed),
+        "rollout_s_per_iteration": sum(c for c, _, _ in timed) / len(timed),
+        "update_s_per_iteration": sum(u for _, u, _ in timed) / len(timed),
+        # per timed iteration, how far the update moved the policy and whether it replayed the rollout's policy
+        # (HostLightPPO's approx_kl, clip_fraction, initial_ratio_error; absent with rsl-rl's own update)
+        **{name: [losses[name] for _, _, losses in timed] for name in UPDATE_DIAGNOSTICS if name in timed[0][2]},
         "world_steps": num_envs * ppo.num_steps_per_env * (iterations + 1),
         # worlds that turned non-finite under PPO's first, near-random joint actions, warm-up iteration included
         "nonfinite_resets": env.scene.nonfinite_resets_total,

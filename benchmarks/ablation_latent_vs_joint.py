@@ -26,6 +26,7 @@ import torch
 import warp as wp
 
 from benchmarks.curve_log import Curve, extras_mean, on_ppo_iteration, ppo_state
+from benchmarks.env import ppo_overrides
 
 KEYS = {
     "reward": "/reward/total",
@@ -50,10 +51,8 @@ def train_mode(mode: str, args, objects, curve_path: Path) -> dict:
     scene = SceneCfg(on_overflow="raise" if args.strict_overflow else "warn")
     env_cfg = GraspEnvCfg(num_envs=args.envs, device=args.device, protocol=args.protocol, seed=args.seed, scene=scene)
     env = GraspEnv(env_cfg, objects=objects, action_decoder=decoder)
-    ppo = PPOCfg(num_steps_per_env=args.horizon, save_interval=10**9, logger="jsonl")
-    if args.small_net:
-        ppo = PPOCfg(num_steps_per_env=args.horizon, save_interval=10**9, logger="jsonl", mlp_hidden_dims=(256, 128, 64),
-                     rnn_hidden_dim=128)
+    net = {"mlp_hidden_dims": (256, 128, 64), "rnn_hidden_dim": 128} if args.small_net else {}
+    ppo = PPOCfg(num_steps_per_env=args.horizon, save_interval=10**9, logger="jsonl", **net, **args.ppo)
     torch.manual_seed(args.seed)
     checkpoint = Path(args.out) / mode / "model_last.pt"
     kept = read_records(curve_path)
@@ -170,8 +169,11 @@ def main() -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--resume", action="store_true",
                    help="continue each mode from DIR/<mode>/model_last.pt for another --minutes / 2")
+    p.add_argument("--ppo", default="", metavar="FIELD=VALUE[,FIELD=VALUE]",
+                   help="PPOCfg fields changed for every mode (e.g. schedule=adaptive,desired_kl=0.01; values in YAML)")
     p.add_argument("--out", default="runs/ablation_latent_vs_joint")
     args = p.parse_args()
+    args.ppo = ppo_overrides(args.ppo, "--ppo")  # a bad field fails before any build
     wp.config.quiet = True
     from omnigrasp.objects import load_objects
 
@@ -194,6 +196,7 @@ def main() -> None:
         "objects": [o.name for o in objects],
         "protocol": args.protocol,
         "minutes_per_mode": args.minutes / 2,
+        "ppo_overrides": args.ppo,
         "modes": {r["mode"]: {k: v for k, v in r.items() if k != "records"} for r in results},
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=2))

@@ -264,14 +264,15 @@ def update_profile(runner, top: int = 12) -> dict:
     }
 
 
-def _ppo_overrides(text: str) -> dict:
-    """``"a=1,b=true"`` as PPOCfg field overrides (values parsed as YAML); raises naming an unknown field."""
+def ppo_overrides(text: str, option: str = "--train-ppo") -> dict:
+    """``"a=1,b=true"`` as PPOCfg field overrides (values parsed as YAML); exits naming ``option`` and the item
+    that is not a PPOCfg field."""
     fields = {f.name for f in dataclasses.fields(PPOCfg)}
     out = {}
     for item in filter(None, (t.strip() for t in text.split(","))):
         key, sep, value = item.partition("=")
         if not sep or key not in fields:
-            raise SystemExit(f"--train-ppo {text!r}: {item!r} is not FIELD=VALUE with a PPOCfg field ({', '.join(sorted(fields))})")
+            raise SystemExit(f"{option} {text!r}: {item!r} is not FIELD=VALUE with a PPOCfg field ({', '.join(sorted(fields))})")
         out[key] = yaml.safe_load(value)
     return out
 
@@ -300,7 +301,7 @@ def main() -> None:
     p.add_argument("--profile", type=int, default=0, metavar="STEPS",
                    help="also time every kernel of STEPS physics steps on the env loop's final states (CUDA)")
     args = p.parse_args()
-    train_variants = [_ppo_overrides(v) for v in args.train_ppo or [""]]  # bad fields fail before any build
+    train_variants = [ppo_overrides(v) for v in args.train_ppo or [""]]  # bad fields fail before any build
     scene = SceneCfg(dense_mass_matrix=args.dense_mass_matrix, gather_factorisation=args.gather_factorisation,
                      iterations=args.iterations, ls_iterations=args.ls_iterations, substeps=args.substeps)
     from omnigrasp._warp import quiet_warp

@@ -93,6 +93,35 @@ def test_initial_ratio_error_is_zero_when_the_update_sees_the_rollout_s_policy(r
         assert shifted.update()["initial_ratio_error"] > 1e-3
 
 
+@pytest.mark.parametrize("desired_kl, factor", [(1e-20, 1 / 1.5), (1e3, 1.5)])
+def test_adaptive_schedule_steers_the_learning_rate_by_the_kl(desired_kl, factor):
+    """PPOCfg.schedule="adaptive": every minibatch whose KL from the rollout's policy lies above 2·desired_kl divides
+    the rate by 1.5, below desired_kl/2 multiplies it (bounds 1e-5, 1e-2). The first minibatch sees the rollout's
+    own policy (KL 0, or float noise of ~1e-14), so 7 or 8 of the 8 minibatches change it."""
+    ppo = PPOCfg(num_steps_per_env=STEPS, minibatch_size=ENVS * STEPS // 4, num_learning_epochs=2,
+                 mlp_hidden_dims=(16, 16), rnn_type="gru", rnn_hidden_dim=8, schedule="adaptive", desired_kl=desired_kl)
+    alg = _filled_algorithm(ppo)
+    alg.__class__ = HostLightPPO  # the adaptive schedule runs rsl-rl's update
+    assert alg.schedule == "adaptive" and alg.desired_kl == desired_kl
+    alg.update()
+    candidates = [min(1e-2, max(1e-5, 5e-4 * factor**n)) for n in (7, 8)]
+    assert any(alg.learning_rate == pytest.approx(c, rel=1e-6) for c in candidates), (alg.learning_rate, candidates)
+    assert all(g["lr"] == alg.learning_rate for g in alg.optimizer.param_groups)
+
+
+def test_fixed_schedule_keeps_the_learning_rate_and_bad_schedules_are_refused():
+    ppo = PPOCfg(num_steps_per_env=STEPS, minibatch_size=ENVS * STEPS // 4, num_learning_epochs=2,
+                 mlp_hidden_dims=(16, 16), rnn_type="gru", rnn_hidden_dim=8)
+    alg = _filled_algorithm(ppo)
+    alg.__class__ = HostLightPPO
+    alg.update()
+    assert alg.learning_rate == 5e-4
+    with pytest.raises(ValueError, match="schedule must be"):
+        PPOCfg(schedule="linear")
+    with pytest.raises(ValueError, match="desired_kl must be > 0"):
+        PPOCfg(desired_kl=0.0)
+
+
 def test_recurrent_minibatches_match_rsl_rl_s_generator():
     """Trajectories, masks, hidden states and per-world tensors of every minibatch, in rsl-rl's order."""
     alg = _filled_algorithm(PPOCfg(num_steps_per_env=STEPS, mlp_hidden_dims=(16,), rnn_type="lstm", rnn_hidden_dim=4))

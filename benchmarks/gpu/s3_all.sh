@@ -34,6 +34,7 @@
 # A longer arm over calls on the same warm machine: STAGES=5 MIN=15 MODES=latent, then the same with RESUME=1
 # (7.5 + 7.5 minutes of training; the curves come back after each call). A restart builds a fresh env (every
 # world starts an episode at once); one uninterrupted arm of 8 minutes in one call: STAGES=5 MIN=16 MODES=latent
+# PPOCfg fields changed for the arms: PPO=schedule=adaptive STAGES=5 MIN=16 MODES=latent
 # One call of ~8 minutes for stages 1, 2, 3 and 4 (4's CPU synthesis beside the timed stages, its lift after them):
 #   rm -f /tmp/timed.done; { STAGES=4 WORKERS=12 LIFT_AFTER=/tmp/timed.done bash benchmarks/gpu/s3_all.sh > $OUT/log4.txt 2>&1 & }
 #   STAGES=12T3 bash benchmarks/gpu/s3_all.sh 2>&1 | tee $OUT/log.txt; wait
@@ -124,7 +125,7 @@ stage5() {
   mkdir -p "$OUT/ablation"
   ( while sleep 15; do cp "$work/curves.jsonl" "$OUT/ablation/" 2>/dev/null; done ) & local copier=$!
   python -m benchmarks.ablation_latent_vs_joint --device cuda:0 --envs 4096 --objects 8 --minutes "${MIN:-6}" \
-    --modes "${MODES:-latent,joint}" ${PRIOR:+--prior $PRIOR} ${RESUME:+--resume} --out "$work" 2>&1 \
+    --modes "${MODES:-latent,joint}" ${PRIOR:+--prior $PRIOR} ${RESUME:+--resume} ${PPO:+--ppo $PPO} --out "$work" 2>&1 \
     | grep -E '^\{|Error|error' | tail -8
   kill "$copier" 2>/dev/null
   cp "$work/curves.jsonl" "$work/curves.png" "$work/summary.json" "$OUT/ablation/"

@@ -50,7 +50,8 @@ def _grasp(args) -> int:
     if args.substeps is not None:
         env.scene.substeps = args.substeps
     net = {"mlp_hidden_dims": (256, 128, 64), "rnn_hidden_dim": 128} if args.small_net else {}
-    ppo = PPOCfg(num_steps_per_env=args.horizon, save_interval=args.save_interval, tf32_matmul=not args.fp32_matmul, **net)
+    ppo = PPOCfg(num_steps_per_env=args.horizon, save_interval=args.save_interval, tf32_matmul=not args.fp32_matmul,
+                 schedule=args.schedule, desired_kl=args.desired_kl, **net)
     from ..rl.mining import MiningCfg
 
     cfg = TrainCfg(
@@ -95,6 +96,10 @@ def register(sub) -> None:
                         "grasp phase, so episodes do not end in lockstep)")
     g.add_argument("--fp32-matmul", action="store_true",
                    help="full-fp32 network matmuls on CUDA (default: TF32 tensor cores, PPOCfg.tf32_matmul)")
+    g.add_argument("--schedule", choices=["fixed", "adaptive"], default="fixed",
+                   help="learning rate: fixed (the paper's 5e-4) or adaptive, steered to --desired-kl per minibatch "
+                        "(rsl-rl's schedule; PPOCfg.schedule)")
+    g.add_argument("--desired-kl", type=float, default=0.01, help="KL divergence per minibatch for --schedule adaptive")
     g.add_argument("--seed", type=int, default=0)
     g.add_argument("--run-dir", default=None, help="run folder (default runs/grasp/<date_time>)")
     g.add_argument("--resume", default=None, help='checkpoint to resume from, or "auto" (latest in --run-dir)')

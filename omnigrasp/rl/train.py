@@ -28,7 +28,17 @@ class PPOCfg:
     num_steps_per_env: int = 32
     """Rollout horizon per iteration (ref impl 32)."""
     learning_rate: float = 5.0e-4
-    """Adam learning rate (fixed schedule)."""
+    """Adam learning rate: throughout with ``schedule="fixed"``, the start with ``"adaptive"``."""
+    schedule: str = "fixed"
+    """"fixed" (the paper's constant learning rate) or "adaptive": rsl-rl's KL-adaptive rate, divided by 1.5 after
+    a minibatch whose KL divergence from the rollout's policy exceeds 2·desired_kl and multiplied by 1.5 below
+    desired_kl/2 (bounds 1e-5, 1e-2), as legged_gym, Isaac Lab and mjlab train. With the fixed rate, a latent run at
+    4096 worlds (H200, 2026-12-21) saw the update's KL grow from 0.017 to 0.25 and the clip fraction from 15 % to
+    67 % in 120 iterations, and earlier runs collapsed at iterations 114–145 (benchmarks/RESULTS.md); whether the
+    adaptive rate prevents that is not yet measured on the GPU. "adaptive" runs rsl-rl's own update (its per-
+    minibatch KL check reads the device from the host), not :class:`omnigrasp.rl._ppo.HostLightPPO`'s."""
+    desired_kl: float = 0.01
+    """The KL divergence per minibatch that ``schedule="adaptive"`` steers the learning rate to."""
     gamma: float = 0.99
     lam: float = 0.95
     clip_param: float = 0.2
@@ -88,6 +98,12 @@ class PPOCfg:
     """Wrap the actor and critic in ``torch.compile`` with this mode ("default" or "max-autotune-no-cudagraphs";
     rsl-rl refuses the CUDA-graph modes), or None: eager. The first iterations pay for the compilation."""
 
+    def __post_init__(self):
+        if self.schedule not in ("fixed", "adaptive"):
+            raise ValueError(f'PPOCfg.schedule must be "fixed" or "adaptive", got {self.schedule!r}')
+        if not self.desired_kl > 0.0:
+            raise ValueError(f"PPOCfg.desired_kl must be > 0, got {self.desired_kl!r}")
+
     @classmethod
     def from_checkpoint(cls, ppo: dict):
         """The settings stored in a checkpoint's ``infos["omnigrasp"]["ppo"]`` (YAML lists back to tuples). A field
@@ -122,7 +138,8 @@ class PPOCfg:
             "algorithm": {
                 "class_name": "omnigrasp.rl._ppo:HostLightPPO" if self.host_light_update else "PPO",
                 "learning_rate": self.learning_rate,
-                "schedule": "fixed",
+                "schedule": self.schedule,
+                "desired_kl": self.desired_kl,
                 "gamma": self.gamma,
                 "lam": self.lam,
                 "clip_param": self.clip_param,

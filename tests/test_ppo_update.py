@@ -101,12 +101,32 @@ def test_adaptive_schedule_steers_the_learning_rate_by_the_kl(desired_kl, factor
     ppo = PPOCfg(num_steps_per_env=STEPS, minibatch_size=ENVS * STEPS // 4, num_learning_epochs=2,
                  mlp_hidden_dims=(16, 16), rnn_type="gru", rnn_hidden_dim=8, schedule="adaptive", desired_kl=desired_kl)
     alg = _filled_algorithm(ppo)
-    alg.__class__ = HostLightPPO  # the adaptive schedule runs rsl-rl's update
+    alg.__class__ = HostLightPPO
     assert alg.schedule == "adaptive" and alg.desired_kl == desired_kl
     alg.update()
     candidates = [min(1e-2, max(1e-5, 5e-4 * factor**n)) for n in (7, 8)]
     assert any(alg.learning_rate == pytest.approx(c, rel=1e-6) for c in candidates), (alg.learning_rate, candidates)
     assert all(g["lr"] == alg.learning_rate for g in alg.optimizer.param_groups)
+
+
+@pytest.mark.parametrize("rnn_type", ["gru", None])
+def test_host_light_adaptive_schedule_gives_rsl_rl_s_rates_and_parameters(rnn_type):
+    ppo = PPOCfg(num_steps_per_env=STEPS, minibatch_size=ENVS * STEPS // 4, num_learning_epochs=3,
+                 mlp_hidden_dims=(16, 16), rnn_type=rnn_type, rnn_hidden_dim=8, schedule="adaptive", desired_kl=2e-3)
+    reference, host_light = _filled_algorithm(ppo), _filled_algorithm(ppo)
+    host_light.__class__ = HostLightPPO
+    rates = {}
+    for name, alg in (("reference", reference), ("host_light", host_light)):
+        seen = []
+        step = alg.optimizer.step
+        alg.optimizer.step = lambda *a, _step=step, _seen=seen, _alg=alg: (_seen.append(_alg.learning_rate), _step(*a))[1]
+        torch.manual_seed(1)  # the plain minibatches are shuffled: both draw the same permutations
+        alg.update()
+        rates[name] = seen
+    assert rates["host_light"] == pytest.approx(rates["reference"], rel=1e-9)
+    assert len(set(rates["reference"])) > 2  # the rate moved, down and up, minibatch by minibatch
+    for a, b in zip(reference.actor.parameters(), host_light.actor.parameters(), strict=True):
+        torch.testing.assert_close(a, b, rtol=0, atol=1e-6)
 
 
 def test_fixed_schedule_keeps_the_learning_rate_and_bad_schedules_are_refused():

@@ -96,13 +96,15 @@ stageU() {
 stageS() {
   # the solver's iteration limit: training at 4096 worlds with 5 (the default) and 10, 3 timed iterations each.
   # On an H100, 2026-12-21: 41,517 and 42,080 samples/s with 5, 39,236 with 10, 40,884 with 7. The default limit
-  # also with full-fp32 matmuls: the update's initial |ratio - 1| with TF32 against without
+  # also with full-fp32 matmuls (the update's initial |ratio - 1| with TF32 against without) and with the adaptive
+  # learning rate (what its host read of the KL per minibatch costs)
   for it in 5 10; do
     python -m benchmarks.env --envs 64 --steps 5 --objects 16 --iterations $it --ls-iterations $it --train-envs 4096 \
       --train-iterations 3 --device cuda:0 --out "$OUT/env_S.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-600
   done
   python -m benchmarks.env --envs 64 --steps 5 --objects 16 --train-envs 4096 --train-iterations 3 \
-    --train-ppo tf32_matmul=false --device cuda:0 --out "$OUT/env_S.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-600
+    --train-ppo tf32_matmul=false --train-ppo schedule=adaptive --device cuda:0 --out "$OUT/env_S.jsonl" 2>&1 \
+    | grep -E '^\{|Error|error' | cut -c1-600
 }
 stageE() {
   # training states: the env loop's kernel profile (fallen humanoids, not the standing ones of stage 1), PPO

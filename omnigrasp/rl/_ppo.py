@@ -9,8 +9,8 @@ trajectory count turned into a slice bound and two boolean gathers of the hidden
 minibatch). Here the trajectories are padded in one scatter per tensor, the minibatches' bounds and hidden states
 are gathered once per update, and the losses are summed on the device and read once at the end. The loss, the
 gradient clipping and the optimizer step are rsl-rl's, in the same order, so an update gives the same parameters
-(``tests/test_ppo_update.py``). What this update does not cover (RND, symmetry, the adaptive learning rate) runs
-rsl-rl's own.
+(``tests/test_ppo_update.py``); so is the adaptive learning rate, which reads each minibatch's KL divergence (one
+host sync per minibatch). What this update does not cover (RND, symmetry) runs rsl-rl's own.
 
 Besides rsl-rl's three losses the update reports how far the policy moved (:data:`UPDATE_DIAGNOSTICS`, summed on the
 device with the losses): the approximate KL divergence and the fraction of samples outside the clip range, over all
@@ -46,11 +46,13 @@ def ratio_statistics(log_ratio: torch.Tensor, clip: float) -> torch.Tensor:
 
 class HostLightPPO(PPO):
     """:class:`rsl_rl.algorithms.PPO` with the update's host work cut: trajectories padded in one scatter, two host
-    syncs per update instead of about eight per minibatch; its losses carry :data:`UPDATE_DIAGNOSTICS` too."""
+    syncs per update instead of about eight per minibatch (one more per minibatch with the adaptive learning rate);
+    its losses carry :data:`UPDATE_DIAGNOSTICS` too."""
 
     def update(self) -> dict[str, float]:
-        if self.rnd or self.symmetry or (self.desired_kl is not None and self.schedule == "adaptive"):
+        if self.rnd or self.symmetry:
             return super().update()
+        adaptive = self.desired_kl is not None and self.schedule == "adaptive"
         recurrent = self.actor.is_recurrent or self.critic.is_recurrent
         generator = (
             recurrent_minibatches(self.storage, self.num_mini_batches, self.num_learning_epochs)
@@ -71,6 +73,8 @@ class HostLightPPO(PPO):
                 actions_log_prob = self.actor.get_output_log_prob(batch.actions)
                 values = self.critic(batch.observations, masks=batch.masks, hidden_state=batch.hidden_states[1])
                 entropy = self.actor.output_entropy
+                if adaptive:
+                    self._adapt_learning_rate(batch.old_distribution_params, self.actor.output_distribution_params)
                 log_ratio = actions_log_prob - torch.squeeze(batch.old_actions_log_prob)
                 ratio = torch.exp(log_ratio)
                 surrogate = -torch.squeeze(batch.advantages) * ratio
@@ -108,6 +112,25 @@ class HostLightPPO(PPO):
         self.storage.clear()
         return {"value": value, "surrogate": surrogate, "entropy": entropy,
                 **dict(zip(UPDATE_DIAGNOSTICS, (kl, clip_fraction, ratio_error), strict=True))}
+
+
+    def _adapt_learning_rate(self, old_params: tuple[torch.Tensor, ...], params: tuple[torch.Tensor, ...]) -> None:
+        """rsl-rl's adaptive schedule for one minibatch, before its step: the rate divided by 1.5 when the mean KL
+        divergence from the rollout's policy exceeds 2·desired_kl, multiplied by 1.5 below desired_kl/2 (bounds
+        1e-5, 1e-2). The KL's one read by the host is this update's only sync per minibatch. With several GPUs the
+        KL is averaged over them first, so every rank takes the same decision (rsl-rl broadcasts rank 0's)."""
+        with torch.no_grad():
+            kl_mean = torch.mean(self.actor.get_kl_divergence(old_params, params))
+            if self.is_multi_gpu:
+                torch.distributed.all_reduce(kl_mean, op=torch.distributed.ReduceOp.SUM)
+                kl_mean /= self.gpu_world_size
+            kl = float(kl_mean)
+        if kl > self.desired_kl * 2.0:
+            self.learning_rate = max(1e-5, self.learning_rate / 1.5)
+        elif kl < self.desired_kl / 2.0 and kl > 0.0:
+            self.learning_rate = min(1e-2, self.learning_rate * 1.5)
+        for group in self.optimizer.param_groups:
+            group["lr"] = self.learning_rate
 
 
 def trajectory_starts(dones: torch.Tensor) -> torch.Tensor:

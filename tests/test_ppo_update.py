@@ -140,6 +140,8 @@ def test_fixed_schedule_keeps_the_learning_rate_and_bad_schedules_are_refused():
         PPOCfg(schedule="linear")
     with pytest.raises(ValueError, match="desired_kl must be > 0"):
         PPOCfg(desired_kl=0.0)
+    with pytest.raises(ValueError, match="learning_rate must be > 0"):
+        PPOCfg(learning_rate=-5e-4)
 
 
 def test_recurrent_minibatches_match_rsl_rl_s_generator():

@@ -51,7 +51,7 @@ def _grasp(args) -> int:
         env.scene.substeps = args.substeps
     net = {"mlp_hidden_dims": (256, 128, 64), "rnn_hidden_dim": 128} if args.small_net else {}
     ppo = PPOCfg(num_steps_per_env=args.horizon, save_interval=args.save_interval, tf32_matmul=not args.fp32_matmul,
-                 schedule=args.schedule, desired_kl=args.desired_kl, **net)
+                 learning_rate=args.learning_rate, schedule=args.schedule, desired_kl=args.desired_kl, **net)
     from ..rl.mining import MiningCfg
 
     cfg = TrainCfg(
@@ -96,6 +96,8 @@ def register(sub) -> None:
                         "grasp phase, so episodes do not end in lockstep)")
     g.add_argument("--fp32-matmul", action="store_true",
                    help="full-fp32 network matmuls on CUDA (default: TF32 tensor cores, PPOCfg.tf32_matmul)")
+    g.add_argument("--learning-rate", type=float, default=5e-4,
+                   help="Adam learning rate (the paper's 5e-4; the reference implementation trains with 2e-5)")
     g.add_argument("--schedule", choices=["fixed", "adaptive"], default="fixed",
                    help="learning rate: fixed (the paper's 5e-4) or adaptive, steered to --desired-kl per minibatch "
                         "(rsl-rl's schedule; PPOCfg.schedule)")

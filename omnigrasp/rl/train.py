@@ -28,14 +28,16 @@ class PPOCfg:
     num_steps_per_env: int = 32
     """Rollout horizon per iteration (ref impl 32)."""
     learning_rate: float = 5.0e-4
-    """Adam learning rate: throughout with ``schedule="fixed"``, the start with ``"adaptive"``."""
+    """Adam learning rate: throughout with ``schedule="fixed"``, the start with ``"adaptive"``. 5e-4 is the paper's
+    (its table of hyper-parameters); the reference implementation's configs (``phc/data/cfg/learning/omnigrasp*.yaml``
+    of ZhengyiLuo/Omnigrasp) train with a constant 2e-5, 25 times lower."""
     schedule: str = "fixed"
     """"fixed" (the paper's constant learning rate) or "adaptive": rsl-rl's KL-adaptive rate, divided by 1.5 after
     a minibatch whose KL divergence from the rollout's policy exceeds 2·desired_kl and multiplied by 1.5 below
     desired_kl/2 (bounds 1e-5, 1e-2), as legged_gym, Isaac Lab and mjlab train. With the fixed rate, a latent run at
     4096 worlds (H200, 2026-12-21) saw the update's KL grow from 0.017 to 0.25 and the clip fraction from 15 % to
     67 % in 120 iterations, and earlier runs collapsed at iterations 114–145 (benchmarks/RESULTS.md); whether the
-    adaptive rate prevents that is not yet measured on the GPU. The KL check reads each minibatch's KL on the host
+    adaptive rate, or the reference implementation's rate of 2e-5, prevents that is not yet measured on the GPU. The KL check reads each minibatch's KL on the host
     (one sync per minibatch; its cost is not yet measured on the GPU)."""
     desired_kl: float = 0.01
     """The KL divergence per minibatch that ``schedule="adaptive"`` steers the learning rate to."""
@@ -101,6 +103,8 @@ class PPOCfg:
     def __post_init__(self):
         if self.schedule not in ("fixed", "adaptive"):
             raise ValueError(f'PPOCfg.schedule must be "fixed" or "adaptive", got {self.schedule!r}')
+        if not self.learning_rate > 0.0:
+            raise ValueError(f"PPOCfg.learning_rate must be > 0, got {self.learning_rate!r}")
         if not self.desired_kl > 0.0:
             raise ValueError(f"PPOCfg.desired_kl must be > 0, got {self.desired_kl!r}")
 

@@ -10,7 +10,13 @@ import torch
 from rsl_rl.algorithms import PPO
 from tensordict import TensorDict
 
-from omnigrasp.rl._ppo import UPDATE_DIAGNOSTICS, HostLightPPO, ratio_statistics, recurrent_minibatches
+from omnigrasp.rl._ppo import (
+    UPDATE_DIAGNOSTICS,
+    HostLightPPO,
+    bounds_loss,
+    ratio_statistics,
+    recurrent_minibatches,
+)
 from omnigrasp.rl.train import PPOCfg
 
 ENVS, STEPS, ACTIONS = 8, 6, 3
@@ -127,6 +133,35 @@ def test_host_light_adaptive_schedule_gives_rsl_rl_s_rates_and_parameters(rnn_ty
     assert len(set(rates["reference"])) > 2  # the rate moved, down and up, minibatch by minibatch
     for a, b in zip(reference.actor.parameters(), host_light.actor.parameters(), strict=True):
         torch.testing.assert_close(a, b, rtol=0, atol=1e-6)
+
+
+def test_bounds_loss_by_hand():
+    mean = torch.tensor([[0.5, -1.0, 1.1], [1.6, -2.1, 0.0]])
+    # only what lies beyond ±1.1 counts, squared: row 0 nothing; row 1 0.5² + 1.0²
+    torch.testing.assert_close(bounds_loss(mean), torch.tensor([0.0, 0.25 + 1.0]))
+
+
+def test_bounds_loss_coef_changes_the_update_only_for_means_beyond_the_bound():
+    def updated(coef: float, shift: float):
+        ppo = PPOCfg(num_steps_per_env=STEPS, minibatch_size=ENVS * STEPS // 4, num_learning_epochs=2,
+                     mlp_hidden_dims=(16, 16), rnn_type="gru", rnn_hidden_dim=8)
+        alg = _filled_algorithm(ppo)
+        alg.__class__ = HostLightPPO
+        alg.bounds_loss_coef = coef
+        with torch.no_grad():  # the last layer's bias moves every action mean by `shift`
+            list(alg.actor.mlp.parameters())[-1].add_(shift)
+        alg.update()
+        return torch.cat([p.detach().flatten() for p in alg.actor.parameters()])
+
+    inside = updated(0.0, 0.0)
+    torch.testing.assert_close(updated(10.0, 0.0), inside, rtol=0, atol=0)  # means within ±1.1: no penalty
+    beyond_plain, beyond_bounded = updated(0.0, 3.0), updated(10.0, 3.0)
+    assert (beyond_bounded - beyond_plain).abs().max() > 1e-4
+    assert HostLightPPO.bounds_loss_coef == 0.0
+    assert PPOCfg(bounds_loss_coef=10.0).runner_dict(8)["algorithm"]["bounds_loss_coef"] == 10.0
+    assert "bounds_loss_coef" not in PPOCfg().runner_dict(8)["algorithm"]  # rsl-rl's PPO takes no such argument
+    with pytest.raises(ValueError, match="needs host_light_update"):
+        PPOCfg(bounds_loss_coef=10.0, host_light_update=False)
 
 
 def test_fixed_schedule_keeps_the_learning_rate_and_bad_schedules_are_refused():

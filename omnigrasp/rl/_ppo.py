@@ -44,10 +44,25 @@ def ratio_statistics(log_ratio: torch.Tensor, clip: float) -> torch.Tensor:
     ])
 
 
+def bounds_loss(mean: torch.Tensor, soft_bound: float = 1.1) -> torch.Tensor:
+    """[...] per sample: Σ over the action dimensions of the squared excess of the action mean beyond ±soft_bound,
+    the reference implementation's penalty (rl_games' ``bounds_loss_coef``, with its soft bound of 1.1)."""
+    return (torch.clamp_min(mean - soft_bound, 0.0) ** 2 + torch.clamp_max(mean + soft_bound, 0.0) ** 2).sum(dim=-1)
+
+
 class HostLightPPO(PPO):
     """:class:`rsl_rl.algorithms.PPO` with the update's host work cut: trajectories padded in one scatter, two host
     syncs per update instead of about eight per minibatch (one more per minibatch with the adaptive learning rate);
     its losses carry :data:`UPDATE_DIAGNOSTICS` too."""
+
+    bounds_loss_coef: float = 0.0
+    """Weight of :func:`bounds_loss` on the action means in the loss (0: none, rsl-rl's loss)."""
+
+    def __init__(self, *args, bounds_loss_coef: float = 0.0, **kwargs):
+        super().__init__(*args, **kwargs)
+        if bounds_loss_coef and (self.rnd or self.symmetry):
+            raise ValueError("bounds_loss_coef is not supported with RND or symmetry (they run rsl-rl's update)")
+        self.bounds_loss_coef = float(bounds_loss_coef)
 
     def update(self) -> dict[str, float]:
         if self.rnd or self.symmetry:
@@ -90,6 +105,8 @@ class HostLightPPO(PPO):
                 else:
                     value_loss = (batch.returns - values).pow(2).mean()
                 loss = surrogate_loss + self.value_loss_coef * value_loss - self.entropy_coef * entropy.mean()
+                if self.bounds_loss_coef:
+                    loss = loss + self.bounds_loss_coef * bounds_loss(self.actor.output_mean).mean()
             self.optimizer.zero_grad()
             loss.backward()
             if self.is_multi_gpu:

@@ -51,6 +51,10 @@ class PPOCfg:
     entropy_coef: float = 0.0
     """0: σ is fixed, so entropy is constant."""
     max_grad_norm: float = 50.0
+    bounds_loss_coef: float = 0.0
+    """Weight of a penalty on action means beyond ±1.1 (:func:`omnigrasp.rl._ppo.bounds_loss`): 0, as the paper
+    states nothing of it; the reference implementation trains with 10 (rl_games' ``bounds_loss_coef``). Needs
+    ``host_light_update``."""
     init_std: float = 0.36
     """Fixed action standard deviation."""
     learn_std: bool = False
@@ -103,6 +107,9 @@ class PPOCfg:
     def __post_init__(self):
         if self.schedule not in ("fixed", "adaptive"):
             raise ValueError(f'PPOCfg.schedule must be "fixed" or "adaptive", got {self.schedule!r}')
+        if self.bounds_loss_coef < 0.0 or (self.bounds_loss_coef and not self.host_light_update):
+            raise ValueError(f"PPOCfg.bounds_loss_coef must be >= 0 and needs host_light_update=True (HostLightPPO "
+                             f"computes it), got {self.bounds_loss_coef!r} with host_light_update={self.host_light_update}")
         if not self.learning_rate > 0.0:
             raise ValueError(f"PPOCfg.learning_rate must be > 0, got {self.learning_rate!r}")
         if not self.desired_kl > 0.0:
@@ -154,6 +161,7 @@ class PPOCfg:
                 "max_grad_norm": self.max_grad_norm,
                 "use_clipped_value_loss": True,
                 "use_mixed_precision": self.mixed_precision,
+                **({"bounds_loss_coef": self.bounds_loss_coef} if self.bounds_loss_coef else {}),
             },
             "actor": {
                 **model(self.mlp_hidden_dims),

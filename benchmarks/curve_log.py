@@ -41,8 +41,9 @@ def extras_mean(ep_extras: list[dict], key: str) -> float | None:
 
 def ppo_state(kw: dict, storage=None, normalizer=None) -> dict:
     """The optimiser's state after one PPO iteration, from what rsl-rl's ``logger.log`` receives (``kw``): the
-    learning rate the adaptive schedule set, the policy's mean action std, the update's mean losses
-    (value, surrogate, entropy) and how far it moved the policy (``omnigrasp.rl._ppo.UPDATE_DIAGNOSTICS``). A curve that carries them shows why a run stalls or collapses. With the runner's
+    learning rate the adaptive schedule set, the policy's mean action std, the update's mean losses (value,
+    surrogate, entropy) and how far it moved the policy (``omnigrasp.rl._ppo.UPDATE_DIAGNOSTICS``). A curve that
+    carries them shows why a run stalls or collapses. With the runner's
     rollout ``storage`` (``runner.alg.storage``: cleared, not overwritten, by the update) also the iteration's
     extremes: the largest |reward|, |return| and |raw observation| of any world and step, which show whether an
     outlier (a world whose physics blew up, a reward term without bound) came before a collapse. With the actor's
@@ -51,8 +52,9 @@ def ppo_state(kw: dict, storage=None, normalizer=None) -> dict:
     state = {
         "learning_rate": float(kw["learning_rate"]),
         "action_std": float(torch.as_tensor(kw["action_std"]).float().mean()),
-        # rsl-rl's losses as name_loss; HostLightPPO's diagnostics (approx_kl, clip_fraction, initial_ratio_error) as named
-        **{name if name in UPDATE_DIAGNOSTICS else f"{name}_loss": float(value) for name, value in kw["loss_dict"].items()},
+        # rsl-rl's losses as <name>_loss; HostLightPPO's diagnostics under their own names
+        **{name if name in UPDATE_DIAGNOSTICS else f"{name}_loss": float(value)
+           for name, value in kw["loss_dict"].items()},
     }
     if storage is not None:
         state["reward_max_abs"] = float(storage.rewards.abs().max())

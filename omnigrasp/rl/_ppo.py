@@ -130,7 +130,6 @@ class HostLightPPO(PPO):
         return {"value": value, "surrogate": surrogate, "entropy": entropy,
                 **dict(zip(UPDATE_DIAGNOSTICS, (kl, clip_fraction, ratio_error), strict=True))}
 
-
     def _adapt_learning_rate(self, old_params: tuple[torch.Tensor, ...], params: tuple[torch.Tensor, ...]) -> None:
         """rsl-rl's adaptive schedule for one minibatch, before its step: the rate divided by 1.5 when the mean KL
         divergence from the rollout's policy exceeds 2·desired_kl, multiplied by 1.5 below desired_kl/2 (bounds

@@ -37,8 +37,9 @@ class PPOCfg:
     desired_kl/2 (bounds 1e-5, 1e-2), as legged_gym, Isaac Lab and mjlab train. With the fixed rate, a latent run at
     4096 worlds (H200, 2026-12-21) saw the update's KL grow from 0.017 to 0.25 and the clip fraction from 15 % to
     67 % in 120 iterations, and earlier runs collapsed at iterations 114–145 (benchmarks/RESULTS.md); whether the
-    adaptive rate, or the reference implementation's rate of 2e-5, prevents that is not yet measured on the GPU. The KL check reads each minibatch's KL on the host
-    (one sync per minibatch; its cost is not yet measured on the GPU)."""
+    adaptive rate, or the reference implementation's rate of 2e-5, prevents that is not yet measured on the GPU.
+    The adaptive rate reads each minibatch's KL on the host (one sync per minibatch; its cost is not yet measured
+    on the GPU)."""
     desired_kl: float = 0.01
     """The KL divergence per minibatch that ``schedule="adaptive"`` steers the learning rate to."""
     gamma: float = 0.99

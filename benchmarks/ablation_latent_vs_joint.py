@@ -132,18 +132,24 @@ def plot(results: list[dict], path: Path, title: str) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 4, figsize=(18, 3.8))
-    for ax, key, label in (
-        (axes[0], "reward", "mean step reward"),
-        (axes[1], "contact_rate", "hand-object contact (fraction of steps)"),
-        (axes[2], "succ_grasp", "Succ_grasp (finished episodes)"),
-        (axes[3], "succ_traj", "Succ_traj (finished episodes)"),
+    fig, axes = plt.subplots(2, 4, figsize=(18, 7.6))
+    for ax, key, label, log in (
+        (axes[0, 0], "reward", "mean step reward", False),
+        (axes[0, 1], "contact_rate", "hand-object contact (fraction of steps)", False),
+        (axes[0, 2], "succ_grasp", "Succ_grasp (finished episodes)", False),
+        (axes[0, 3], "succ_traj", "Succ_traj (finished episodes)", False),
+        # how far each update moved the policy (HostLightPPO's diagnostics) and the rate that moved it
+        (axes[1, 0], "approx_kl", "approx. KL per update", True),
+        (axes[1, 1], "clip_fraction", "fraction of samples outside the clip", False),
+        (axes[1, 2], "surrogate_loss", "surrogate loss", False),
+        (axes[1, 3], "learning_rate", "learning rate", True),
     ):
         for res in results:
             pts = [(r["wall_s"] / 60, r[key]) for r in res["records"] if r.get(key) is not None]
             ax.plot([p[0] for p in pts], [p[1] for p in pts], marker=".", label=f"{res['mode']} ({res['num_actions']}-d)")
         ax.set_xlabel("training wall time [min]")
         ax.set_title(label)
+        ax.set_yscale("log" if log else "linear")
         ax.grid(alpha=0.3)
         ax.legend()
     fig.suptitle(title)

@@ -35,7 +35,7 @@ class PPOCfg:
     """"fixed" (the paper's constant learning rate) or "adaptive": rsl-rl's KL-adaptive rate, divided by 1.5 after
     a minibatch whose KL divergence from the rollout's policy exceeds 2·desired_kl and multiplied by 1.5 below
     desired_kl/2 (bounds 1e-5, 1e-2), as legged_gym, Isaac Lab and mjlab train. With the fixed rate, a latent run at
-    4096 worlds (H200, 2026-12-21) saw the update's KL grow from 0.017 to 0.25 and the clip fraction from 15 % to
+    4096 worlds (H200, 2026-12-21) saw the update's KL grow from 0.02 to 0.25 and the clip fraction from 30 % to
     67 % in 120 iterations, and earlier runs collapsed at iterations 114–145 (benchmarks/RESULTS.md); whether the
     adaptive rate, or the reference implementation's rate of 2e-5, prevents that is not yet measured on the GPU.
     The adaptive rate reads each minibatch's KL on the host (one sync per minibatch; its cost is not yet measured

@@ -43,12 +43,12 @@ def ppo_state(kw: dict, storage=None, normalizer=None) -> dict:
     """The optimiser's state after one PPO iteration, from what rsl-rl's ``logger.log`` receives (``kw``): the
     learning rate the adaptive schedule set, the policy's mean action std, the update's mean losses (value,
     surrogate, entropy) and how far it moved the policy (``omnigrasp.rl._ppo.UPDATE_DIAGNOSTICS``). A curve that
-    carries them shows why a run stalls or collapses. With the runner's
-    rollout ``storage`` (``runner.alg.storage``: cleared, not overwritten, by the update) also the iteration's
-    extremes: the largest |reward|, |return| and |raw observation| of any world and step, which show whether an
-    outlier (a world whose physics blew up, a reward term without bound) came before a collapse. With the actor's
-    observation ``normalizer`` (``runner.alg.actor.obs_normalizer``) also the largest |normalised policy
-    observation| before any clip (``PPOCfg.obs_clip``): whether a long-silent dimension came in large."""
+    carries them shows why a run stalls or collapses. With the runner's rollout ``storage``
+    (``runner.alg.storage``: cleared, not overwritten, by the update) also the iteration's extremes: the largest
+    |reward|, |return| and |raw observation| of any world and step, which show whether an outlier (a world whose
+    physics blew up, a reward term without bound) came before a collapse. With the actor's observation
+    ``normalizer`` (``runner.alg.actor.obs_normalizer``) also the largest |normalised policy observation| before
+    any clip (``PPOCfg.obs_clip``): whether a long-silent dimension came in large."""
     state = {
         "learning_rate": float(kw["learning_rate"]),
         "action_std": float(torch.as_tensor(kw["action_std"]).float().mean()),

@@ -99,8 +99,9 @@ class PPOCfg:
     packed_rnn: bool = False
     """Run the recurrent layer of PPO's update over packed trajectories (:class:`omnigrasp.rl._rnn.PackedRNNModel`,
     cuDNN's variable-length path) instead of rsl-rl's zero-padded ones. At 4096 worlds the padding nearly doubles
-    the steps the GRU runs over. The outputs are rsl-rl's to float rounding; the speed is not measured on the GPU
-    yet, so it is off."""
+    the steps the GRU runs over. The outputs are rsl-rl's to float rounding. It is off: on an H200 (2026-12-21)
+    training ran at 31,249 samples/s with it against 36,746 without, cuDNN's variable-length path taking 2.00 s
+    per update against 1.39 s (benchmarks/RESULTS.md)."""
     torch_compile_mode: str | None = None
     """Wrap the actor and critic in ``torch.compile`` with this mode ("default" or "max-autotune-no-cudagraphs";
     rsl-rl refuses the CUDA-graph modes), or None: eager. The first iterations pay for the compilation."""

@@ -265,15 +265,20 @@ def update_profile(runner, top: int = 12) -> dict:
 
 
 def ppo_overrides(text: str, option: str = "--train-ppo") -> dict:
-    """``"a=1,b=true"`` as PPOCfg field overrides (values parsed as YAML); exits naming ``option`` and the item
-    that is not a PPOCfg field."""
-    fields = {f.name for f in dataclasses.fields(PPOCfg)}
+    """``"a=1,b=true"`` as PPOCfg field overrides (values parsed as YAML, a float field's value as a float: YAML
+    1.1 reads ``2e-5`` as text); exits naming ``option`` and the item that is not a PPOCfg field or value."""
+    defaults = {f.name: f.default for f in dataclasses.fields(PPOCfg)}
     out = {}
     for item in filter(None, (t.strip() for t in text.split(","))):
         key, sep, value = item.partition("=")
-        if not sep or key not in fields:
-            raise SystemExit(f"{option} {text!r}: {item!r} is not FIELD=VALUE with a PPOCfg field ({', '.join(sorted(fields))})")
+        if not sep or key not in defaults:
+            raise SystemExit(f"{option} {text!r}: {item!r} is not FIELD=VALUE with a PPOCfg field ({', '.join(sorted(defaults))})")
         out[key] = yaml.safe_load(value)
+        if isinstance(defaults[key], float) and out[key] is not None:
+            try:
+                out[key] = float(out[key])
+            except (TypeError, ValueError):
+                raise SystemExit(f"{option} {text!r}: {key} takes a number, got {value!r}") from None
     return out
 
 

@@ -68,3 +68,6 @@ def test_old_checkpoints_load_without_the_clip_and_new_configs_have_it():
     assert PPOCfg.from_checkpoint(old).obs_clip is None
     assert PPOCfg.from_checkpoint(old).mlp_hidden_dims == (64, 64)
     assert PPOCfg.from_checkpoint({**old, "obs_clip": 5.0}).obs_clip == 5.0
+    # the learning-rate schedule too: checkpoints written before PPOCfg.schedule trained with the fixed rate
+    assert PPOCfg().schedule == "adaptive" and PPOCfg.from_checkpoint(old).schedule == "fixed"
+    assert PPOCfg.from_checkpoint({**old, "schedule": "adaptive"}).schedule == "adaptive"

@@ -166,7 +166,7 @@ def test_bounds_loss_coef_changes_the_update_only_for_means_beyond_the_bound():
 
 def test_fixed_schedule_keeps_the_learning_rate_and_bad_schedules_are_refused():
     ppo = PPOCfg(num_steps_per_env=STEPS, minibatch_size=ENVS * STEPS // 4, num_learning_epochs=2,
-                 mlp_hidden_dims=(16, 16), rnn_type="gru", rnn_hidden_dim=8)
+                 mlp_hidden_dims=(16, 16), rnn_type="gru", rnn_hidden_dim=8, schedule="fixed")
     alg = _filled_algorithm(ppo)
     alg.__class__ = HostLightPPO
     alg.update()
@@ -255,3 +255,17 @@ def test_packed_rnn_selects_the_model():
     assert PPOCfg(packed_rnn=True).runner_dict(4)["actor"]["class_name"] == "omnigrasp.rl._rnn:PackedRNNModel"
     assert PPOCfg().runner_dict(4)["critic"]["class_name"] == "RNNModel"
     assert PPOCfg(rnn_type=None, packed_rnn=True).runner_dict(4)["actor"]["class_name"] == "MLPModel"
+
+
+def test_benchmark_ppo_overrides_read_numbers_as_their_fields_type():
+    """`--train-ppo` / `--ppo` values: YAML 1.1 reads ``2e-5`` as text; a float field takes it as a number."""
+    from benchmarks.env import ppo_overrides
+
+    assert ppo_overrides("learning_rate=2e-5,schedule=fixed,tf32_matmul=false") == {
+        "learning_rate": 2e-5, "schedule": "fixed", "tf32_matmul": False}
+    assert ppo_overrides("bounds_loss_coef=10")["bounds_loss_coef"] == 10.0
+    assert ppo_overrides("obs_clip=null")["obs_clip"] is None
+    with pytest.raises(SystemExit, match="learning_rate takes a number"):
+        ppo_overrides("learning_rate=fast")
+    with pytest.raises(SystemExit, match="'lr=1' is not FIELD=VALUE"):
+        ppo_overrides("lr=1", "--ppo")

@@ -17,7 +17,7 @@
 #   R the gather against MuJoCo-Warp's factorisation in ~4 min: physics, then env and training fp32/TF32 with it
 #   U PPO's update: HostLightPPO, with packed trajectories, with bf16 autocast too, and rsl-rl's PPO, at 4096
 #     worlds, in ~4 minutes
-#   S training at 4096 worlds with the constraint solver's iteration limit at 5 (the default) and 10, ~2 minutes
+#   S training at 4096 worlds at the defaults and with the paper's fixed learning rate, ~2 minutes
 #   E training states at 4096 worlds: the env's kernel profile, training with fp32 and TF32 matmuls, the env with
 #     the old solver limit of 10 iterations (issue 4)
 #   G the gather-form LDL factorisation (SceneCfg.gather_factorisation, the default) against MuJoCo-Warp's:
@@ -34,7 +34,7 @@
 # A longer arm over calls on the same warm machine: STAGES=5 MIN=15 MODES=latent, then the same with RESUME=1
 # (7.5 + 7.5 minutes of training; the curves come back after each call). A restart builds a fresh env (every
 # world starts an episode at once); one uninterrupted arm of 8 minutes in one call: STAGES=5 MIN=16 MODES=latent
-# PPOCfg fields changed for the arms: PPO=schedule=adaptive STAGES=5 MIN=16 MODES=latent
+# PPOCfg fields changed for the arms: PPO=schedule=fixed STAGES=5 MIN=16 MODES=latent
 # One call of ~8 minutes for stages 1, 2, 3 and 4 (4's CPU synthesis beside the timed stages, its lift after them):
 #   rm -f /tmp/timed.done; { STAGES=4 WORKERS=12 LIFT_AFTER=/tmp/timed.done bash benchmarks/gpu/s3_all.sh > $OUT/log4.txt 2>&1 & }
 #   STAGES=12T3 bash benchmarks/gpu/s3_all.sh 2>&1 | tee $OUT/log.txt; wait
@@ -94,17 +94,17 @@ stageU() {
     --train-ppo host_light_update=false --out "$OUT/env_U.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-400
 }
 stageS() {
-  # the solver's iteration limit: training at 4096 worlds with 5 (the default) and 10, 3 timed iterations each.
-  # On an H100, 2026-12-21: 41,517 and 42,080 samples/s with 5, 39,236 with 10, 40,884 with 7. The default limit
-  # also with full-fp32 matmuls (the update's initial |ratio - 1| with TF32 against without) and with the adaptive
-  # learning rate (what its host read of the KL per minibatch costs)
-  for it in 5 10; do
+  # training at 4096 worlds at the defaults (solver limit 5, the adaptive learning rate), then with the paper's fixed
+  # rate (what the adaptive rate's host read of the KL per minibatch costs), 3 timed iterations each; LIMITS="10"
+  # adds runs at those solver limits. On an H100, 2026-12-21 (fixed rate then): 41,517 and 42,080 samples/s with 5,
+  # 39,236 with 10, 40,884 with 7
+  python -m benchmarks.env --envs 64 --steps 5 --objects 16 --train-envs 4096 --train-iterations 3 \
+    --train-ppo schedule=adaptive --train-ppo schedule=fixed --device cuda:0 --out "$OUT/env_S.jsonl" 2>&1 \
+    | grep -E '^\{|Error|error' | cut -c1-600
+  for it in ${LIMITS:-}; do
     python -m benchmarks.env --envs 64 --steps 5 --objects 16 --iterations $it --ls-iterations $it --train-envs 4096 \
       --train-iterations 3 --device cuda:0 --out "$OUT/env_S.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-600
   done
-  python -m benchmarks.env --envs 64 --steps 5 --objects 16 --train-envs 4096 --train-iterations 3 \
-    --train-ppo tf32_matmul=false --train-ppo schedule=adaptive --device cuda:0 --out "$OUT/env_S.jsonl" 2>&1 \
-    | grep -E '^\{|Error|error' | cut -c1-600
 }
 stageE() {
   # training states: the env loop's kernel profile (fallen humanoids, not the standing ones of stage 1), PPO

@@ -98,11 +98,13 @@ def register(sub) -> None:
     g.add_argument("--fp32-matmul", action="store_true",
                    help="full-fp32 network matmuls on CUDA (default: TF32 tensor cores, PPOCfg.tf32_matmul)")
     g.add_argument("--learning-rate", type=float, default=5e-4,
-                   help="Adam learning rate (the paper's 5e-4; the reference implementation trains with 2e-5)")
-    g.add_argument("--schedule", choices=["fixed", "adaptive"], default="fixed",
-                   help="learning rate: fixed (the paper's 5e-4) or adaptive, steered to --desired-kl per minibatch "
-                        "(rsl-rl's schedule; PPOCfg.schedule)")
-    g.add_argument("--desired-kl", type=float, default=0.01, help="KL divergence per minibatch for --schedule adaptive")
+                   help="Adam learning rate, the start of --schedule adaptive (the paper's 5e-4; the reference "
+                        "implementation trains with a constant 2e-5)")
+    g.add_argument("--schedule", choices=["fixed", "adaptive"], default="adaptive",
+                   help="learning rate: adaptive (default), steered to --desired-kl per minibatch as rsl-rl does, or "
+                        "fixed (the paper's; collapsed in long runs, PPOCfg.schedule)")
+    g.add_argument("--desired-kl", type=float, default=0.01,
+                   help="KL divergence per minibatch for --schedule adaptive")
     g.add_argument("--bounds-loss-coef", type=float, default=0.0,
                    help="penalty on action means beyond ±1.1 (the reference implementation's 10; default 0, the paper's)")
     g.add_argument("--seed", type=int, default=0)

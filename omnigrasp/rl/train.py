@@ -31,15 +31,15 @@ class PPOCfg:
     """Adam learning rate: throughout with ``schedule="fixed"``, the start with ``"adaptive"``. 5e-4 is the paper's
     (its table of hyper-parameters); the reference implementation's configs (``phc/data/cfg/learning/omnigrasp*.yaml``
     of ZhengyiLuo/Omnigrasp) train with a constant 2e-5, 25 times lower."""
-    schedule: str = "fixed"
-    """"fixed" (the paper's constant learning rate) or "adaptive": rsl-rl's KL-adaptive rate, divided by 1.5 after
-    a minibatch whose KL divergence from the rollout's policy exceeds 2·desired_kl and multiplied by 1.5 below
-    desired_kl/2 (bounds 1e-5, 1e-2), as legged_gym, Isaac Lab and mjlab train. With the fixed rate, a latent run at
-    4096 worlds (H200, 2026-12-21) saw the update's KL grow from 0.02 to 0.25 and the clip fraction from 30 % to
-    67 % in 120 iterations, and earlier runs collapsed at iterations 114–145 (benchmarks/RESULTS.md); whether the
-    adaptive rate, or the reference implementation's rate of 2e-5, prevents that is not yet measured on the GPU.
-    The adaptive rate reads each minibatch's KL on the host (one sync per minibatch; its cost is not yet measured
-    on the GPU)."""
+    schedule: str = "adaptive"
+    """"adaptive" (the default): rsl-rl's KL-adaptive rate, starting at ``learning_rate``, divided by 1.5 after a
+    minibatch whose KL divergence from the rollout's policy exceeds 2·desired_kl and multiplied by 1.5 below
+    desired_kl/2 (bounds 1e-5, 1e-2), as legged_gym, Isaac Lab and mjlab train; or "fixed": the paper's constant
+    rate. With the fixed 5e-4, latent runs at 4096 worlds collapsed at iterations 114–145: the update's KL grew
+    from 0.02 to 0.25 and its clip fraction from 30 % to 67 %. With the adaptive rate (H200, 2026-12-22) the KL
+    stayed at 0.009–0.019 over 150 iterations, the rate settled at 1e-5–2e-5 (the reference implementation's
+    constant 2e-5), nothing collapsed, and hand contact rose faster (benchmarks/RESULTS.md). It reads each
+    minibatch's KL on the host (one sync per minibatch); per-iteration update times did not differ measurably."""
     desired_kl: float = 0.01
     """The KL divergence per minibatch that ``schedule="adaptive"`` steers the learning rate to."""
     gamma: float = 0.99
@@ -120,8 +120,9 @@ class PPOCfg:
     @classmethod
     def from_checkpoint(cls, ppo: dict):
         """The settings stored in a checkpoint's ``infos["omnigrasp"]["ppo"]`` (YAML lists back to tuples). A field
-        the checkpoint predates takes its default, except ``obs_clip``: None, as those networks were trained."""
-        return cls(**{"obs_clip": None, **{k: tuple(v) if isinstance(v, list) else v for k, v in ppo.items()}})
+        the checkpoint predates takes its default, except ``obs_clip`` (None) and ``schedule`` ("fixed"): as those
+        networks were trained."""
+        return cls(**{"obs_clip": None, "schedule": "fixed", **{k: tuple(v) if isinstance(v, list) else v for k, v in ppo.items()}})
 
     def runner_dict(self, num_envs: int) -> dict:
         """The nested dict rsl-rl 5.5 takes (the typed config stays on our side)."""

@@ -176,7 +176,7 @@ def main() -> None:
     p.add_argument("--resume", action="store_true",
                    help="continue each mode from DIR/<mode>/model_last.pt for another --minutes / 2")
     p.add_argument("--ppo", default="", metavar="FIELD=VALUE[,FIELD=VALUE]",
-                   help="PPOCfg fields changed for every mode (e.g. schedule=adaptive,desired_kl=0.01; values in YAML)")
+                   help="PPOCfg fields changed for every mode (e.g. schedule=fixed,learning_rate=2e-5; values in YAML)")
     p.add_argument("--out", default="runs/ablation_latent_vs_joint")
     args = p.parse_args()
     args.ppo = ppo_overrides(args.ppo, "--ppo")  # a bad field fails before any build

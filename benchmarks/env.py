@@ -201,7 +201,7 @@ def bench_training(
         "horizon": ppo.num_steps_per_env,
         "network": f"GRU {ppo.rnn_hidden_dim} + MLP {list(ppo.mlp_hidden_dims)}",
         **{k: getattr(ppo, k) for k in ("tf32_matmul", "mixed_precision", "host_light_update", "packed_rnn",
-                                         "torch_compile_mode")},
+                                         "torch_compile_mode", "schedule", "learning_rate")},
         "samples_per_s": samples / elapsed,
         "seconds_per_iteration": elapsed / iterations,
         # host clocks without a device sync between the two: GPU work of the rollout may spill into the update

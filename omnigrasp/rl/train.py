@@ -37,9 +37,10 @@ class PPOCfg:
     desired_kl/2 (bounds 1e-5, 1e-2), as legged_gym, Isaac Lab and mjlab train; or "fixed": the paper's constant
     rate. With the fixed 5e-4, three of four long latent runs at 4096 worlds collapsed (iterations 85–145): the
     update's KL grew from 0.02 to 0.25 and its clip fraction from 30 % to 67 %. With the adaptive rate (H200,
-    2026-12-22) the KL stayed at 0.008–0.021 (median 0.011) over 150 iterations, the rate settled at 1e-5–2e-5 (the reference implementation's
-    constant 2e-5), nothing collapsed, and hand contact rose faster (benchmarks/RESULTS.md). It reads each
-    minibatch's KL on the host (one sync per minibatch); per-iteration update times did not differ measurably."""
+    2026-12-22) the KL stayed at 0.008–0.021 (median 0.011) over 150 iterations, the rate settled at 1e-5–2e-5
+    (the reference implementation's constant 2e-5), nothing collapsed, and hand contact rose faster
+    (benchmarks/RESULTS.md). It reads each minibatch's KL on the host (one sync per minibatch); training at 4096
+    worlds ran 44,413 samples/s with it and 43,535 with the fixed rate in the same call."""
     desired_kl: float = 0.01
     """The KL divergence per minibatch that ``schedule="adaptive"`` steers the learning rate to."""
     gamma: float = 0.99

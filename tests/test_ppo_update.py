@@ -22,10 +22,11 @@ from omnigrasp.rl.train import PPOCfg
 ENVS, STEPS, ACTIONS = 8, 6, 3
 
 
-def _filled_algorithm(ppo: PPOCfg, seed: int = 0, models: PPOCfg | None = None) -> PPO:
+def _filled_algorithm(ppo: PPOCfg, seed: int = 0, models: PPOCfg | None = None, host_light: bool = False) -> PPO:
     """rsl-rl's PPO on small networks with a rollout of random observations, rewards and episode ends (several per
     world, so the recurrent minibatches hold more trajectories than worlds), returns computed. A first rollout is
-    dropped, so the worlds' first trajectories start mid-episode, from a recurrent state that is not zero."""
+    dropped, so the worlds' first trajectories start mid-episode, from a recurrent state that is not zero.
+    ``host_light``: built as HostLightPPO, with its own arguments (rsl-rl's PPO otherwise)."""
     torch.manual_seed(seed)
     obs = lambda: TensorDict({"policy": torch.randn(ENVS, 5), "critic": torch.randn(ENVS, 7)}, batch_size=[ENVS])  # noqa: E731
     cfg = ppo.runner_dict(ENVS)
@@ -33,7 +34,8 @@ def _filled_algorithm(ppo: PPOCfg, seed: int = 0, models: PPOCfg | None = None) 
         for key in ("actor", "critic"):
             cfg[key]["class_name"] = models.runner_dict(ENVS)[key]["class_name"]
     cfg["multi_gpu"] = None
-    cfg["algorithm"]["class_name"] = "PPO"
+    if not host_light:
+        cfg["algorithm"]["class_name"] = "PPO"
     alg = PPO.construct_algorithm(obs(), SimpleNamespace(num_envs=ENVS, num_actions=ACTIONS), cfg, "cpu")
     with torch.inference_mode():  # as OnPolicyRunner.learn collects
         for rollout in range(2):
@@ -269,3 +271,57 @@ def test_benchmark_ppo_overrides_read_numbers_as_their_fields_type():
         ppo_overrides("learning_rate=fast")
     with pytest.raises(SystemExit, match="'lr=1' is not FIELD=VALUE"):
         ppo_overrides("lr=1", "--ppo")
+
+
+def test_value_normalization_makes_the_critic_answer_in_return_units():
+    """The critic's output is inverse(head) = μ + (σ + eps)·head under the running statistics of the returns."""
+    ppo = PPOCfg(num_steps_per_env=STEPS, mlp_hidden_dims=(16,), rnn_type=None, value_normalization=True)
+    alg = _filled_algorithm(ppo, host_light=True)
+    norm = alg.value_normalizer
+    obs = TensorDict({"policy": torch.randn(ENVS, 5), "critic": torch.randn(ENVS, 7)}, batch_size=[ENVS])
+    with torch.no_grad():
+        norm._mean.fill_(0.0)
+        norm._std.fill_(1.0 - norm.eps)
+        head = alg.critic(obs)
+        norm._mean.fill_(2.0)
+        norm._std.fill_(3.0 - norm.eps)
+        torch.testing.assert_close(alg.critic(obs), 2.0 + 3.0 * head)
+    assert _filled_algorithm(PPOCfg(num_steps_per_env=STEPS, rnn_type=None), host_light=True).value_normalizer is None
+
+
+def test_value_normalization_loss_by_hand_and_checkpoint():
+    """One minibatch, one epoch: the statistics become the rollout's returns' mean and std, and the logged value loss
+    is rsl-rl's clipped loss between the critic head and the normalised returns, clamped to ±5."""
+    ppo = PPOCfg(num_steps_per_env=STEPS, minibatch_size=ENVS * STEPS, num_learning_epochs=1, mlp_hidden_dims=(16,),
+                 rnn_type=None, value_normalization=True)
+    alg = _filled_algorithm(ppo, host_light=True)
+    st = alg.storage
+    returns, old_values = st.returns.flatten(0, 1).clone(), st.values.flatten(0, 1).clone()
+    with torch.no_grad():  # the head before the step; the rollout's values are its output at the start statistics
+        values_now = alg.critic(st.observations.flatten(0, 1))
+    torch.testing.assert_close(old_values, values_now)
+    head = values_now / (1.0 + 1e-5)  # statistics at the start: mean 0, std 1
+    mean, std = returns.mean(), returns.std(unbiased=False)
+    assert alg.update()["value"] == pytest.approx(float(_clipped_value_loss(head, old_values, returns, mean, std)),
+                                                  rel=1e-4)
+    norm = alg.value_normalizer
+    assert float(norm._mean) == pytest.approx(float(mean), rel=1e-5)
+    assert float(norm._std) == pytest.approx(float(std), rel=1e-5)
+    other = _filled_algorithm(ppo, seed=1, host_light=True)  # a checkpoint carries the statistics
+    other.load(alg.save(), None, strict=True)
+    assert float(other.value_normalizer._mean) == float(norm._mean)
+
+
+def _clipped_value_loss(head, old_values, returns, mean, std, clip=0.2, bound=5.0):
+    scale = std + 1e-5
+    target = ((returns - mean) / scale).clamp(-bound, bound)
+    old = ((old_values - mean) / scale).clamp(-bound, bound)
+    clipped = old + (head - old).clamp(-clip, clip)
+    return torch.max((head - target) ** 2, (clipped - target) ** 2).mean()
+
+
+def test_value_normalization_needs_the_host_light_update():
+    assert PPOCfg(value_normalization=True).runner_dict(8)["algorithm"]["value_normalization"] is True
+    assert "value_normalization" not in PPOCfg().runner_dict(8)["algorithm"]  # rsl-rl's PPO takes no such argument
+    with pytest.raises(ValueError, match="value_normalization needs host_light_update"):
+        PPOCfg(value_normalization=True, host_light_update=False)

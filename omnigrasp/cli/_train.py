@@ -52,7 +52,7 @@ def _grasp(args) -> int:
     net = {"mlp_hidden_dims": (256, 128, 64), "rnn_hidden_dim": 128} if args.small_net else {}
     ppo = PPOCfg(num_steps_per_env=args.horizon, save_interval=args.save_interval, tf32_matmul=not args.fp32_matmul,
                  learning_rate=args.learning_rate, schedule=args.schedule, desired_kl=args.desired_kl,
-                 bounds_loss_coef=args.bounds_loss_coef, **net)
+                 bounds_loss_coef=args.bounds_loss_coef, value_normalization=args.value_normalization, **net)
     from ..rl.mining import MiningCfg
 
     cfg = TrainCfg(
@@ -107,6 +107,8 @@ def register(sub) -> None:
                    help="KL divergence per minibatch for --schedule adaptive")
     g.add_argument("--bounds-loss-coef", type=float, default=0.0,
                    help="penalty on action means beyond ±1.1 (the reference implementation's 10; default 0, the paper's)")
+    g.add_argument("--value-normalization", action="store_true",
+                   help="train the critic on normalised returns (the reference implementation's normalize_value)")
     g.add_argument("--seed", type=int, default=0)
     g.add_argument("--run-dir", default=None, help="run folder (default runs/grasp/<date_time>)")
     g.add_argument("--resume", default=None, help='checkpoint to resume from, or "auto" (latest in --run-dir)')

@@ -10,7 +10,9 @@ minibatch). Here the trajectories are padded in one scatter per tensor, the mini
 are gathered once per update, and the losses are summed on the device and read once at the end. The loss, the
 gradient clipping and the optimizer step are rsl-rl's, in the same order, so an update gives the same parameters
 (``tests/test_ppo_update.py``); so is the adaptive learning rate, which reads each minibatch's KL divergence (one
-host sync per minibatch). What this update does not cover (RND, symmetry) runs rsl-rl's own.
+host sync per minibatch). What this update does not cover (RND, symmetry) runs rsl-rl's own. Two terms of the
+reference implementation are switches here: the bounds penalty on action means (:func:`bounds_loss`) and the value
+loss on normalised returns (``value_normalization``, :func:`omnigrasp.rl._normalization.normalize_values`).
 
 Besides rsl-rl's three losses the update reports how far the policy moved (:data:`UPDATE_DIAGNOSTICS`, summed on the
 device with the losses): the approximate KL divergence and the fraction of samples outside the clip range, over all
@@ -28,6 +30,8 @@ from rsl_rl.algorithms import PPO
 from rsl_rl.storage import RolloutStorage
 from tensordict import TensorDict
 from torch import nn
+
+from ._normalization import ValueNormalization, normalize_values
 
 UPDATE_DIAGNOSTICS = ("approx_kl", "clip_fraction", "initial_ratio_error")
 """What :meth:`HostLightPPO.update` reports besides rsl-rl's losses (``value``, ``surrogate``, ``entropy``)."""
@@ -58,11 +62,19 @@ class HostLightPPO(PPO):
     bounds_loss_coef: float = 0.0
     """Weight of :func:`bounds_loss` on the action means in the loss (0: none, rsl-rl's loss)."""
 
-    def __init__(self, *args, bounds_loss_coef: float = 0.0, **kwargs):
+    def __init__(self, *args, bounds_loss_coef: float = 0.0, value_normalization: bool = False, **kwargs):
         super().__init__(*args, **kwargs)
-        if bounds_loss_coef and (self.rnd or self.symmetry):
-            raise ValueError("bounds_loss_coef is not supported with RND or symmetry (they run rsl-rl's update)")
+        if (bounds_loss_coef or value_normalization) and (self.rnd or self.symmetry):
+            raise ValueError("bounds_loss_coef and value_normalization are not supported with RND or symmetry (they "
+                             "run rsl-rl's update)")
         self.bounds_loss_coef = float(bounds_loss_coef)
+        if value_normalization:
+            normalize_values(self._raw_critic)
+
+    @property
+    def value_normalizer(self) -> ValueNormalization | None:
+        """The critic's running statistics of the value targets (``value_normalization=True``), or None."""
+        return getattr(self._raw_critic, "value_normalizer", None)
 
     def update(self) -> dict[str, float]:
         if self.rnd or self.symmetry:
@@ -75,6 +87,9 @@ class HostLightPPO(PPO):
             else self.storage.mini_batch_generator(self.num_mini_batches, self.num_learning_epochs)
         )
         sums = torch.zeros(5, device=self.device)  # value, surrogate, entropy, approx KL, clip fraction
+        value_norm = self.value_normalizer
+        if value_norm is not None:  # statistics of this rollout's returns first, as rl_games updates them
+            value_norm.update(self.storage.returns.flatten(0, 1))
         initial_ratio_error = None
         for batch in generator:
             if self.normalize_advantage_per_mini_batch:
@@ -97,13 +112,16 @@ class HostLightPPO(PPO):
                     ratio, 1.0 - self.clip_param, 1.0 + self.clip_param
                 )
                 surrogate_loss = torch.max(surrogate, surrogate_clipped).mean()
+                returns, old_values = batch.returns, batch.values
+                if value_norm is not None:  # the loss in normalised units: the head against clamped targets
+                    values, returns, old_values = value_norm.unclamped(values), value_norm(returns), value_norm(old_values)
                 if self.use_clipped_value_loss:
-                    value_clipped = batch.values + (values - batch.values).clamp(-self.clip_param, self.clip_param)
-                    value_losses = (values - batch.returns).pow(2)
-                    value_losses_clipped = (value_clipped - batch.returns).pow(2)
+                    value_clipped = old_values + (values - old_values).clamp(-self.clip_param, self.clip_param)
+                    value_losses = (values - returns).pow(2)
+                    value_losses_clipped = (value_clipped - returns).pow(2)
                     value_loss = torch.max(value_losses, value_losses_clipped).mean()
                 else:
-                    value_loss = (batch.returns - values).pow(2).mean()
+                    value_loss = (returns - values).pow(2).mean()
                 loss = surrogate_loss + self.value_loss_coef * value_loss - self.entropy_coef * entropy.mean()
                 if self.bounds_loss_coef:
                     loss = loss + self.bounds_loss_coef * bounds_loss(self.actor.output_mean).mean()

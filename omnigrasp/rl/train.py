@@ -57,6 +57,11 @@ class PPOCfg:
     """Weight of a penalty on action means beyond ±1.1 (:func:`omnigrasp.rl._ppo.bounds_loss`): 0, as the paper
     states nothing of it; the reference implementation trains with 10 (rl_games' ``bounds_loss_coef``). Needs
     ``host_light_update``."""
+    value_normalization: bool = False
+    """Train the critic on value targets normalised by their running mean and standard deviation and clamped to
+    ±5 (:func:`omnigrasp.rl._normalization.normalize_values`): the reference implementation's ``normalize_value``
+    (rl_games). Off, as the paper states nothing of it. The value loss is then logged in those units. Needs
+    ``host_light_update``."""
     init_std: float = 0.36
     """Fixed action standard deviation."""
     learn_std: bool = False
@@ -113,6 +118,9 @@ class PPOCfg:
         if self.bounds_loss_coef < 0.0 or (self.bounds_loss_coef and not self.host_light_update):
             raise ValueError(f"PPOCfg.bounds_loss_coef must be >= 0 and needs host_light_update=True (HostLightPPO "
                              f"computes it), got {self.bounds_loss_coef!r} with host_light_update={self.host_light_update}")
+        if self.value_normalization and not self.host_light_update:
+            raise ValueError("PPOCfg.value_normalization needs host_light_update=True (HostLightPPO computes the "
+                             "normalised value loss)")
         if not self.learning_rate > 0.0:
             raise ValueError(f"PPOCfg.learning_rate must be > 0, got {self.learning_rate!r}")
         if not self.desired_kl > 0.0:
@@ -166,6 +174,7 @@ class PPOCfg:
                 "use_clipped_value_loss": True,
                 "use_mixed_precision": self.mixed_precision,
                 **({"bounds_loss_coef": self.bounds_loss_coef} if self.bounds_loss_coef else {}),
+                **({"value_normalization": True} if self.value_normalization else {}),
             },
             "actor": {
                 **model(self.mlp_hidden_dims),

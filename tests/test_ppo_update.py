@@ -325,3 +325,14 @@ def test_value_normalization_needs_the_host_light_update():
     assert "value_normalization" not in PPOCfg().runner_dict(8)["algorithm"]  # rsl-rl's PPO takes no such argument
     with pytest.raises(ValueError, match="value_normalization needs host_light_update"):
         PPOCfg(value_normalization=True, host_light_update=False)
+
+
+def test_cli_defaults_are_ppo_cfg_s():
+    """`omnigrasp train grasp` spells PPOCfg's defaults out as literals: they must stay the same."""
+    from omnigrasp.cli import build_parser
+
+    a = build_parser().parse_args(["train", "grasp"])
+    cfg = PPOCfg()
+    assert (a.learning_rate, a.schedule, a.desired_kl, a.bounds_loss_coef, a.value_normalization) == (
+        cfg.learning_rate, cfg.schedule, cfg.desired_kl, cfg.bounds_loss_coef, cfg.value_normalization)
+    assert build_parser().parse_args(["train", "grasp", "--schedule", "fixed"]).schedule == "fixed"

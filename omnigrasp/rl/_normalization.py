@@ -62,7 +62,10 @@ class ValueNormalization(ClippedNormalization):
 def normalize_values(critic: torch.nn.Module) -> ValueNormalization:
     """Give ``critic`` (an rsl-rl model with a one-dimensional output) a :class:`ValueNormalization` as its
     ``value_normalizer`` and outputs in return units: ``inverse(head)`` on every forward pass. Its statistics are
-    updated by the caller (:meth:`EmpiricalNormalization.update`, synchronised across torchrun ranks)."""
+    updated by the caller (:meth:`EmpiricalNormalization.update`, synchronised across torchrun ranks). Two details
+    differ from rl_games: it updates the statistics on the rollout's values as well as its returns, and clamps the
+    head's output to ±5 before turning it into values; here the returns alone update them, and the output is not
+    clamped (the head learns targets within ±5)."""
     if getattr(critic, "value_normalizer", None) is not None:
         raise ValueError("the critic's values are normalised already")
     device = next(critic.parameters()).device

@@ -177,6 +177,7 @@ def test_train_two_iterations_checkpoint_resume_and_reload(env, tmp_path):
     ppo = ImitationPPOCfg(num_steps_per_env=4, mlp_hidden_dims=(32, 32), save_interval=1)
     cfg = ImitationTrainCfg(env=env.cfg, ppo=ppo, max_iterations=2, run_dir=str(tmp_path), bc_iterations=1)
     assert ImitationPPOCfg().init_std == 0.05 and ImitationPPOCfg().learning_rate == 2e-5  # paper values
+    assert ImitationPPOCfg().schedule == "fixed"  # constant, whatever the grasp policy's default
     _, run_dir = train_imitation(cfg, env=env)
     assert (run_dir / "config.yaml").is_file()
     assert latest_checkpoint(run_dir).name == "model_1.pt"

@@ -20,9 +20,11 @@ PHC_X_HIDDEN_DIMS = (2048, 1536, 1024, 1024, 512, 512)
 @dataclass(kw_only=True)
 class ImitationPPOCfg(PPOCfg):
     """PPO and network settings of PHC-X: the grasp policy's PPO with the paper's imitator values — an MLP
-    [2048, 1536, 1024, 1024, 512, 512] (no recurrent layer), fixed σ 0.05, lr 2e-5."""
+    [2048, 1536, 1024, 1024, 512, 512] (no recurrent layer), fixed σ 0.05, a constant lr 2e-5 (the grasp policy's
+    KL-adaptive default is not measured for the imitator)."""
 
     learning_rate: float = 2.0e-5
+    schedule: str = "fixed"
     init_std: float = 0.05
     rnn_type: str | None = None
     mlp_hidden_dims: tuple[int, ...] = PHC_X_HIDDEN_DIMS

@@ -200,7 +200,7 @@ def bench_training(
         "iterations": iterations,
         "horizon": ppo.num_steps_per_env,
         "network": f"GRU {ppo.rnn_hidden_dim} + MLP {list(ppo.mlp_hidden_dims)}",
-        **{k: getattr(ppo, k) for k in ("tf32_matmul", "mixed_precision", "host_light_update", "packed_rnn",
+        **{k: getattr(ppo, k) for k in ("tf32_matmul", "mixed_precision", "host_light_update", "recurrent_update",
                                          "torch_compile_mode", "schedule", "learning_rate")},
         "samples_per_s": samples / elapsed,
         "seconds_per_iteration": elapsed / iterations,
@@ -294,7 +294,7 @@ def main() -> None:
     p.add_argument("--dense-mass-matrix", action="store_true", help="factorise the mass matrix densely (tile Cholesky)")
     p.add_argument("--train-ppo", action="append", default=None, metavar="FIELD=VALUE[,FIELD=VALUE]",
                    help="time training once per use, with these PPOCfg fields changed (e.g. tf32_matmul=false or"
-                        " packed_rnn=true,mixed_precision=true; values in YAML); not given: the defaults")
+                        " recurrent_update=packed,mixed_precision=true; values in YAML); not given: the defaults")
     p.add_argument("--train-profile", action="store_true",
                    help="after the timed iterations, profile one more iteration's PPO update (torch profiler)")
     p.add_argument("--gather-factorisation", action=argparse.BooleanOptionalAction, default=SceneCfg.gather_factorisation,

@@ -235,7 +235,7 @@ def test_packed_rnn_update_gives_rsl_rl_s_parameters(rnn_type):
 
     ppo = PPOCfg(num_steps_per_env=STEPS, minibatch_size=ENVS * STEPS // 4, num_learning_epochs=2,
                  mlp_hidden_dims=(16, 16), rnn_type=rnn_type, rnn_hidden_dim=8)
-    packed_cfg = PPOCfg(rnn_type=rnn_type, packed_rnn=True)
+    packed_cfg = PPOCfg(rnn_type=rnn_type, recurrent_update="packed")
     reference, packed = _filled_algorithm(ppo), _filled_algorithm(ppo, models=packed_cfg)
     assert isinstance(packed.actor, PackedRNNModel) and isinstance(packed.critic, PackedRNNModel)
     assert torch.equal(reference.storage.actions, packed.storage.actions)  # the same rollout
@@ -253,10 +253,17 @@ def test_packed_rnn_update_gives_rsl_rl_s_parameters(rnn_type):
         torch.testing.assert_close(a, b, rtol=0, atol=1e-5)
 
 
-def test_packed_rnn_selects_the_model():
-    assert PPOCfg(packed_rnn=True).runner_dict(4)["actor"]["class_name"] == "omnigrasp.rl._rnn:PackedRNNModel"
-    assert PPOCfg().runner_dict(4)["critic"]["class_name"] == "RNNModel"
-    assert PPOCfg(rnn_type=None, packed_rnn=True).runner_dict(4)["actor"]["class_name"] == "MLPModel"
+def test_recurrent_update_selects_the_model():
+    assert PPOCfg().runner_dict(4)["critic"]["class_name"] == "omnigrasp.rl._rnn:IndexedRNNModel"
+    assert PPOCfg(recurrent_update="masked").runner_dict(4)["actor"]["class_name"] == "RNNModel"
+    packed = PPOCfg(recurrent_update="packed").runner_dict(4)
+    assert packed["actor"]["class_name"] == "omnigrasp.rl._rnn:PackedRNNModel"
+    assert PPOCfg(rnn_type=None, recurrent_update="packed").runner_dict(4)["actor"]["class_name"] == "MLPModel"
+    with pytest.raises(ValueError, match="recurrent_update must be one of"):
+        PPOCfg(recurrent_update="padded")
+    # checkpoints written with the former flag
+    assert PPOCfg.from_checkpoint({"packed_rnn": True}).recurrent_update == "packed"
+    assert PPOCfg.from_checkpoint({"packed_rnn": False}).recurrent_update == "indexed"
 
 
 def test_benchmark_ppo_overrides_read_numbers_as_their_fields_type():
@@ -336,3 +343,49 @@ def test_cli_defaults_are_ppo_cfg_s():
     assert (a.learning_rate, a.schedule, a.desired_kl, a.bounds_loss_coef, a.value_normalization) == (
         cfg.learning_rate, cfg.schedule, cfg.desired_kl, cfg.bounds_loss_coef, cfg.value_normalization)
     assert build_parser().parse_args(["train", "grasp", "--schedule", "fixed"]).schedule == "fixed"
+
+
+def test_unpad_indices_give_rsl_rl_s_unpadded_steps():
+    """Every minibatch's valid steps gathered at :func:`unpad_indices` equal rsl-rl's boolean unpadding of its
+    padded trajectories, for worlds with several episode ends, none, and one at the last step."""
+    from rsl_rl.utils import unpad_trajectories
+
+    from omnigrasp.rl._ppo import pad_trajectories, trajectory_layout, trajectory_starts, unpad_indices
+    from omnigrasp.rl._rnn import unpad_by_index
+
+    torch.manual_seed(4)
+    dones = (torch.rand(STEPS, ENVS, 1) < 0.35).float()
+    dones[:, 0] = 0
+    dones[-1, 1] = 1
+    x = torch.randn(STEPS, ENVS, 3)
+    layout = trajectory_layout(dones)
+    padded, masks, count = pad_trajectories(x, dones, layout)
+    batches, envs = 4, ENVS // 4
+    per_batch = trajectory_starts(dones).sum(dim=0).view(batches, envs).sum(dim=1)
+    bounds = [0, *torch.cumsum(per_batch, 0).tolist()]
+    assert bounds[-1] == count > ENVS
+    for i, index in enumerate(unpad_indices(layout, STEPS, envs, bounds)):
+        a, b = bounds[i], bounds[i + 1]
+        expected = unpad_trajectories(padded[:, a:b], masks[:, a:b])
+        assert index.dtype == torch.int64 and index.shape == (STEPS, envs)
+        assert torch.equal(unpad_by_index(padded[:, a:b], index), expected)
+        assert torch.equal(expected, x[:, i * envs:(i + 1) * envs])  # and both are the rollout's own steps
+
+
+@pytest.mark.parametrize("recurrent_update", ["indexed", "masked"])
+def test_host_light_update_applies_no_boolean_mask_per_minibatch(recurrent_update):
+    """With IndexedRNNModel the update's only boolean gathers (a host sync each on the GPU) are the two of the
+    first hidden states, once per update; rsl-rl's RNNModel unpads with a boolean mask in every forward and backward
+    pass of the actor and the critic."""
+    from torch.profiler import ProfilerActivity, profile
+
+    epochs, minibatches = 2, 4
+    ppo = PPOCfg(num_steps_per_env=STEPS, minibatch_size=ENVS * STEPS // minibatches, num_learning_epochs=epochs,
+                 mlp_hidden_dims=(16,), rnn_hidden_dim=8, recurrent_update=recurrent_update)
+    alg = _filled_algorithm(ppo, host_light=True)
+    indexed = recurrent_update == "indexed"
+    assert getattr(alg.actor, "unpads_by_index", False) == indexed
+    with profile(activities=[ProfilerActivity.CPU]) as prof:
+        alg.update()
+    nonzero = sum(e.count for e in prof.key_averages() if e.key == "aten::nonzero")
+    assert nonzero == (2 if indexed else 2 + 4 * epochs * minibatches)

@@ -85,22 +85,23 @@ stageQ() {
 }
 stageU() {
   # PPO's update in ~5 minutes at 4096 worlds, 3 timed iterations each (stage Q profiles one): HostLightPPO
-  # (the default), with the GRU over packed trajectories (PPOCfg.packed_rnn), with that and bf16 autocast
-  # (PPOCfg.mixed_precision), then rsl-rl's PPO (a tiny env benchmark first: 64 worlds, 5 steps). On two H200s,
-  # 2026-12-21: HostLightPPO 39,796 and 36,746 against rsl-rl's 35,962 and 35,064 samples/s; packed 31,249.
+  # (the default), with the GRU over packed trajectories (PPOCfg.recurrent_update=packed), with that and bf16
+  # autocast (PPOCfg.mixed_precision), then rsl-rl's PPO (a tiny env benchmark first: 64 worlds, 5 steps). On two
+  # H200s, 2026-12-21: HostLightPPO 39,796 and 36,746 against rsl-rl's 35,962 and 35,064 samples/s; packed 31,249.
   # (--train-ppo torch_compile_mode=default times the networks under torch.compile: slower on the H100.)
   python -m benchmarks.env --envs 64 --steps 5 --objects 16 --train-envs 4096 --train-iterations 3 --device cuda:0 \
-    --train-ppo "" --train-ppo packed_rnn=true --train-ppo packed_rnn=true,mixed_precision=true \
+    --train-ppo "" --train-ppo recurrent_update=packed --train-ppo recurrent_update=packed,mixed_precision=true \
     --train-ppo host_light_update=false --out "$OUT/env_U.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-400
 }
 stageS() {
-  # training at 4096 worlds at the defaults (solver limit 5, the adaptive learning rate), then with the paper's fixed
-  # rate (what the adaptive rate's host read of the KL per minibatch costs), 3 timed iterations each; LIMITS="10"
-  # adds runs at those solver limits. On an H100, 2026-12-21 (fixed rate then): 41,517 and 42,080 samples/s with 5,
-  # 39,236 with 10, 40,884 with 7
-  python -m benchmarks.env --envs 64 --steps 5 --objects 16 --train-envs 4096 --train-iterations 3 \
-    --train-ppo schedule=adaptive --train-ppo schedule=fixed --device cuda:0 --out "$OUT/env_S.jsonl" 2>&1 \
-    | grep -E '^\{|Error|error' | cut -c1-600
+  # training at 4096 worlds at the defaults (solver limit 5, the adaptive learning rate, the recurrent update's
+  # padding dropped by index), against rsl-rl's boolean unpadding (recurrent_update=masked: what the index saves)
+  # and the paper's fixed rate (what the adaptive rate's host read of the KL per minibatch costs), ${SITER:-3} timed
+  # iterations each, then one profiled update each; LIMITS="10" adds runs at those solver limits. On an H100,
+  # 2026-12-23 (before the indexed unpadding): 39,659-39,927 samples/s adaptive, 39,247-40,467 fixed
+  python -m benchmarks.env --envs 64 --steps 5 --objects 16 --train-envs 4096 --train-iterations "${SITER:-3}" \
+    --train-ppo "" --train-ppo recurrent_update=masked --train-ppo schedule=fixed --train-profile --device cuda:0 \
+    --out "$OUT/env_S.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-600
   for it in ${LIMITS:-}; do
     python -m benchmarks.env --envs 64 --steps 5 --objects 16 --iterations $it --ls-iterations $it --train-envs 4096 \
       --train-iterations 3 --device cuda:0 --out "$OUT/env_S.jsonl" 2>&1 | grep -E '^\{|Error|error' | cut -c1-600

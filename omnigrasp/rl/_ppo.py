@@ -6,8 +6,11 @@ came from padding the rollout into trajectories (``split_and_pad_trajectories``:
 trajectory, ~7,800 trajectories per observation group); and the update synchronised the host with the device
 about eight times per minibatch (the logged losses' ``.item()``, and in the recurrent minibatch generator a
 trajectory count turned into a slice bound and two boolean gathers of the hidden states, recomputed for every
-minibatch). Here the trajectories are padded in one scatter per tensor, the minibatches' bounds and hidden states
-are gathered once per update, and the losses are summed on the device and read once at the end. The loss, the
+minibatch); the recurrent models' boolean unpadding of the trajectories synchronised four times more per minibatch
+(a forward and a backward pass each of the actor and the critic). Here the trajectories are padded in one scatter
+per tensor, the minibatches' bounds and hidden states are gathered once per update, the recurrent models
+(:class:`omnigrasp.rl._rnn.IndexedRNNModel`) drop the padding at indices computed once per update
+(:func:`unpad_indices`), and the losses are summed on the device and read once at the end. The loss, the
 gradient clipping and the optimizer step are rsl-rl's, in the same order, so an update gives the same parameters
 (``tests/test_ppo_update.py``); so is the adaptive learning rate, which reads each minibatch's KL divergence (one
 host sync per minibatch). What this update does not cover (RND, symmetry) runs rsl-rl's own. Two terms of the
@@ -23,6 +26,7 @@ ran (recurrent states out of step, or matmul precision that differs between the 
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Generator
 
 import torch
@@ -81,8 +85,9 @@ class HostLightPPO(PPO):
             return super().update()
         adaptive = self.desired_kl is not None and self.schedule == "adaptive"
         recurrent = self.actor.is_recurrent or self.critic.is_recurrent
+        by_index = all(getattr(m, "unpads_by_index", False) for m in (self.actor, self.critic))
         generator = (
-            recurrent_minibatches(self.storage, self.num_mini_batches, self.num_learning_epochs)
+            recurrent_minibatches(self.storage, self.num_mini_batches, self.num_learning_epochs, by_index)
             if recurrent
             else self.storage.mini_batch_generator(self.num_mini_batches, self.num_learning_epochs)
         )
@@ -176,20 +181,27 @@ def trajectory_starts(dones: torch.Tensor) -> torch.Tensor:
     return starts
 
 
-def pad_trajectories(
-    tensor: torch.Tensor | TensorDict, dones: torch.Tensor
-) -> tuple[torch.Tensor | TensorDict, torch.Tensor, int]:
-    """``rsl_rl.utils.split_and_pad_trajectories`` in one scatter per tensor instead of one copy per trajectory:
-    the rollout [T, E, ...] cut at the episode ends into trajectories, ordered world by world, then in time, each
-    zero-padded to T steps: [T, trajectories, ...], with the mask of the valid steps [T, trajectories] and the
-    number of trajectories (the one host sync: it sizes the result)."""
-    steps, envs = dones.shape[:2]
+def trajectory_layout(dones: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, int]:
+    """Where each step of the rollout [T, E] goes when it is cut at the episode ends into trajectories, ordered
+    world by world, then in time: per step, world by world then in time ([E·T]), its place in its trajectory and
+    its trajectory; and the number of trajectories (the one host sync: it sizes the padded tensors)."""
     flat_starts = trajectory_starts(dones).transpose(1, 0).reshape(-1)  # world by world, then in time
     trajectory = torch.cumsum(flat_starts, 0) - 1  # [E·T] the trajectory of each step
     index = torch.arange(flat_starts.numel(), device=dones.device)
     first = torch.cummax(torch.where(flat_starts, index, torch.zeros_like(index)), 0).values
-    step = index - first  # [E·T] the step's place in its trajectory
-    count = int(trajectory[-1]) + 1
+    return index - first, trajectory, int(trajectory[-1]) + 1
+
+
+def pad_trajectories(
+    tensor: torch.Tensor | TensorDict, dones: torch.Tensor,
+    layout: tuple[torch.Tensor, torch.Tensor, int] | None = None,
+) -> tuple[torch.Tensor | TensorDict, torch.Tensor, int]:
+    """``rsl_rl.utils.split_and_pad_trajectories`` in one scatter per tensor instead of one copy per trajectory:
+    the rollout [T, E, ...] cut at the episode ends into trajectories (``layout``, :func:`trajectory_layout` of
+    ``dones`` when None), each zero-padded to T steps: [T, trajectories, ...], with the mask of the valid steps
+    [T, trajectories] and the number of trajectories."""
+    steps, envs = dones.shape[:2]
+    step, trajectory, count = layout or trajectory_layout(dones)
     masks = torch.zeros(steps, count, dtype=torch.bool, device=dones.device)
     masks[step, trajectory] = True
 
@@ -206,18 +218,21 @@ def pad_trajectories(
 
 
 def recurrent_minibatches(
-    storage: RolloutStorage, num_mini_batches: int, num_epochs: int
+    storage: RolloutStorage, num_mini_batches: int, num_epochs: int, unpad_index: bool = False
 ) -> Generator[RolloutStorage.Batch, None, None]:
     """The minibatches of ``RolloutStorage.recurrent_mini_batch_generator`` (the same trajectories, hidden states
     and masks, in the same order), with the trajectories padded by :func:`pad_trajectories` and their bounds and
     hidden states gathered once for all minibatches instead of once per minibatch, so no minibatch waits on the
-    device."""
-    padded_obs, masks, _ = pad_trajectories(storage.observations, storage.dones)
+    device. ``unpad_index``: each batch's ``masks`` are the valid steps of its padded trajectories as indices
+    (:func:`unpad_indices`, for :class:`omnigrasp.rl._rnn.IndexedRNNModel`) instead of rsl-rl's boolean mask."""
+    layout = trajectory_layout(storage.dones)
+    padded_obs, masks, _ = pad_trajectories(storage.observations, storage.dones, layout)
     envs = storage.num_envs // num_mini_batches
     starts = trajectory_starts(storage.dones)
     per_batch = starts[:, : envs * num_mini_batches].sum(dim=0).view(num_mini_batches, envs).sum(dim=1)
     bounds = [0, *torch.cumsum(per_batch, 0).tolist()]
     starts_by_env = starts.permute(1, 0)
+    indices = unpad_indices(layout, storage.num_transitions_per_env, envs, bounds) if unpad_index else None
 
     def first_steps(saved: list[torch.Tensor] | None):
         """Each trajectory's hidden state at its first step, [layers, trajectories, H] (a GRU's alone, an LSTM's
@@ -246,5 +261,20 @@ def recurrent_minibatches(
                 old_actions_log_prob=storage.actions_log_prob[:, start:stop],
                 old_distribution_params=tuple(p[:, start:stop] for p in storage.distribution_params),
                 hidden_states=(take(hidden_a, a, b), take(hidden_c, a, b)),
-                masks=masks[:, a:b],
+                masks=masks[:, a:b] if indices is None else indices[i],
             )
+
+
+def unpad_indices(
+    layout: tuple[torch.Tensor, torch.Tensor, int], steps: int, envs: int, bounds: list[int]
+) -> list[torch.Tensor]:
+    """Per minibatch (``envs`` worlds each, trajectories ``bounds[i]:bounds[i + 1]``), [T, envs] int64: where each
+    of its steps lies in its padded trajectories [T, trajectories] flattened, so that gathering those places gives
+    ``rsl_rl.utils.unpad_trajectories``' [T, envs] (:func:`omnigrasp.rl._rnn.unpad_by_index`). A boolean mask
+    gives the same steps, but applying one needs its count of true entries on the host: a sync in every forward
+    and backward pass."""
+    step, trajectory, _ = layout
+    step, trajectory = step.view(-1, steps).T, trajectory.view(-1, steps).T  # [T, E]
+    return [step[:, i * envs:(i + 1) * envs] * (b - a) + (trajectory[:, i * envs:(i + 1) * envs] - a)
+            for i, (a, b) in enumerate(itertools.pairwise(bounds))]
+

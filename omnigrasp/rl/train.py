@@ -19,6 +19,13 @@ from ._normalization import clip_normalized_observations
 from .grasp_env import GraspEnv, GraspEnvCfg
 from .mining import HardNegativeMiner, MiningCfg, failures_from_summary
 
+RECURRENT_MODELS = {
+    "indexed": "omnigrasp.rl._rnn:IndexedRNNModel",
+    "masked": "RNNModel",
+    "packed": "omnigrasp.rl._rnn:PackedRNNModel",
+}
+"""rsl-rl model class of each ``PPOCfg.recurrent_update``."""
+
 
 @dataclass(kw_only=True)
 class PPOCfg:
@@ -98,16 +105,21 @@ class PPOCfg:
     faster with it on an H200 (benchmarks/RESULTS.md)."""
     host_light_update: bool = True
     """Run PPO's update as :class:`omnigrasp.rl._ppo.HostLightPPO`: rsl-rl's loss and optimizer steps on the same
-    minibatches, with far less host work (the trajectories padded in one scatter instead of one copy each; two host
-    syncs per update instead of about eight per minibatch). At 4096 worlds on an H200 it cut an update's aten ops
+    minibatches, with far less host work (the trajectories padded in one scatter instead of one copy each; with
+    ``recurrent_update="indexed"`` two host syncs per update, plus one per minibatch with the adaptive learning
+    rate, where rsl-rl's update made 1,073 at 4096 worlds). At 4096 worlds on an H200 it cut an update's aten ops
     from 161,533 to 49,332 and made training 1.11× as fast (benchmarks/RESULTS.md). False: rsl-rl's ``PPO``. Both
     give the same parameters (``tests/test_ppo_update.py``)."""
-    packed_rnn: bool = False
-    """Run the recurrent layer of PPO's update over packed trajectories (:class:`omnigrasp.rl._rnn.PackedRNNModel`,
-    cuDNN's variable-length path) instead of rsl-rl's zero-padded ones. At 4096 worlds the padding nearly doubles
-    the steps the GRU runs over. The outputs are rsl-rl's to float rounding. It is off: on an H200 (2026-12-21)
-    training ran at 31,249 samples/s with it against 36,746 without, cuDNN's variable-length path taking 2.00 s
-    per update against 1.39 s (benchmarks/RESULTS.md)."""
+    recurrent_update: str = "indexed"
+    """How PPO's update runs the recurrent layer over the rollout, cut into trajectories and zero-padded to the
+    horizon: "indexed" (the default, :class:`omnigrasp.rl._rnn.IndexedRNNModel`): over the padded trajectories,
+    the padding dropped at indices HostLightPPO computes once per update; "masked": rsl-rl's ``RNNModel``, the
+    padding dropped with a boolean mask, which syncs the host in every forward and backward pass (four times per
+    minibatch); "packed" (:class:`omnigrasp.rl._rnn.PackedRNNModel`): over packed trajectories (cuDNN's
+    variable-length path), which skips the padded steps. All three give rsl-rl's outputs, "packed" to float
+    rounding. "packed" is slower: on an H200 (2026-12-21) training ran at 31,249 samples/s with it against 36,746
+    masked, its update taking 2.00 s against 1.39 s (benchmarks/RESULTS.md). "indexed" needs
+    ``host_light_update`` to pass it indices; rsl-rl's ``PPO`` passes masks, which it applies as "masked"."""
     torch_compile_mode: str | None = None
     """Wrap the actor and critic in ``torch.compile`` with this mode ("default" or "max-autotune-no-cudagraphs";
     rsl-rl refuses the CUDA-graph modes), or None: eager. The first iterations pay for the compilation."""
@@ -121,6 +133,9 @@ class PPOCfg:
         if self.value_normalization and not self.host_light_update:
             raise ValueError("PPOCfg.value_normalization needs host_light_update=True (HostLightPPO computes the "
                              "normalised value loss)")
+        if self.recurrent_update not in RECURRENT_MODELS:
+            raise ValueError(f"PPOCfg.recurrent_update must be one of {sorted(RECURRENT_MODELS)}, got "
+                             f"{self.recurrent_update!r}")
         if not self.learning_rate > 0.0:
             raise ValueError(f"PPOCfg.learning_rate must be > 0, got {self.learning_rate!r}")
         if not self.desired_kl > 0.0:
@@ -130,7 +145,10 @@ class PPOCfg:
     def from_checkpoint(cls, ppo: dict):
         """The settings stored in a checkpoint's ``infos["omnigrasp"]["ppo"]`` (YAML lists back to tuples). A field
         the checkpoint predates takes its default, except ``obs_clip`` (None) and ``schedule`` ("fixed"): as those
-        networks were trained."""
+        networks were trained. The former ``packed_rnn`` flag becomes ``recurrent_update``."""
+        ppo = dict(ppo)
+        if ppo.pop("packed_rnn", False):
+            ppo.setdefault("recurrent_update", "packed")
         return cls(**{"obs_clip": None, "schedule": "fixed", **{k: tuple(v) if isinstance(v, list) else v for k, v in ppo.items()}})
 
     def runner_dict(self, num_envs: int) -> dict:
@@ -140,7 +158,7 @@ class PPOCfg:
         def model(hidden: tuple[int, ...]) -> dict:
             m = {
                 "class_name": "MLPModel" if self.rnn_type is None
-                else "omnigrasp.rl._rnn:PackedRNNModel" if self.packed_rnn else "RNNModel",
+                else RECURRENT_MODELS[self.recurrent_update],
                 "hidden_dims": list(hidden),
                 "activation": self.activation,
                 "obs_normalization": self.obs_normalization,

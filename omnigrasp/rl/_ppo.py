@@ -277,4 +277,3 @@ def unpad_indices(
     step, trajectory = step.view(-1, steps).T, trajectory.view(-1, steps).T  # [T, E]
     return [step[:, i * envs:(i + 1) * envs] * (b - a) + (trajectory[:, i * envs:(i + 1) * envs] - a)
             for i, (a, b) in enumerate(itertools.pairwise(bounds))]
-

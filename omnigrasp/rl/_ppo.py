@@ -59,9 +59,11 @@ def bounds_loss(mean: torch.Tensor, soft_bound: float = 1.1) -> torch.Tensor:
 
 
 class HostLightPPO(PPO):
-    """:class:`rsl_rl.algorithms.PPO` with the update's host work cut: trajectories padded in one scatter, two host
-    syncs per update instead of about eight per minibatch (one more per minibatch with the adaptive learning rate);
-    its losses carry :data:`UPDATE_DIAGNOSTICS` too."""
+    """:class:`rsl_rl.algorithms.PPO` with the update's host work cut: trajectories padded in one scatter, and with
+    :class:`omnigrasp.rl._rnn.IndexedRNNModel` networks five host syncs per update for a GRU (the trajectory count,
+    the minibatches' bounds, the two networks' first hidden states, the losses' read) instead of about twelve per
+    minibatch, plus one per minibatch with the adaptive learning rate; its losses carry :data:`UPDATE_DIAGNOSTICS`
+    too."""
 
     bounds_loss_coef: float = 0.0
     """Weight of :func:`bounds_loss` on the action means in the loss (0: none, rsl-rl's loss)."""

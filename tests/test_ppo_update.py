@@ -346,30 +346,24 @@ def test_cli_defaults_are_ppo_cfg_s():
 
 
 def test_unpad_indices_give_rsl_rl_s_unpadded_steps():
-    """Every minibatch's valid steps gathered at :func:`unpad_indices` equal rsl-rl's boolean unpadding of its
-    padded trajectories, for worlds with several episode ends, none, and one at the last step."""
+    """Every minibatch's valid steps gathered at its indices (``recurrent_minibatches(..., unpad_index=True)``)
+    equal rsl-rl's boolean unpadding of the same padded trajectories, and both are the rollout's own steps."""
     from rsl_rl.utils import unpad_trajectories
 
-    from omnigrasp.rl._ppo import pad_trajectories, trajectory_layout, trajectory_starts, unpad_indices
     from omnigrasp.rl._rnn import unpad_by_index
 
-    torch.manual_seed(4)
-    dones = (torch.rand(STEPS, ENVS, 1) < 0.35).float()
-    dones[:, 0] = 0
-    dones[-1, 1] = 1
-    x = torch.randn(STEPS, ENVS, 3)
-    layout = trajectory_layout(dones)
-    padded, masks, count = pad_trajectories(x, dones, layout)
-    batches, envs = 4, ENVS // 4
-    per_batch = trajectory_starts(dones).sum(dim=0).view(batches, envs).sum(dim=1)
-    bounds = [0, *torch.cumsum(per_batch, 0).tolist()]
-    assert bounds[-1] == count > ENVS
-    for i, index in enumerate(unpad_indices(layout, STEPS, envs, bounds)):
-        a, b = bounds[i], bounds[i + 1]
-        expected = unpad_trajectories(padded[:, a:b], masks[:, a:b])
-        assert index.dtype == torch.int64 and index.shape == (STEPS, envs)
-        assert torch.equal(unpad_by_index(padded[:, a:b], index), expected)
-        assert torch.equal(expected, x[:, i * envs:(i + 1) * envs])  # and both are the rollout's own steps
+    alg = _filled_algorithm(PPOCfg(num_steps_per_env=STEPS, mlp_hidden_dims=(16,), rnn_hidden_dim=4))
+    masked = list(recurrent_minibatches(alg.storage, 4, 1))
+    indexed = list(recurrent_minibatches(alg.storage, 4, 1, unpad_index=True))
+    assert sum(b.masks.shape[1] for b in masked) > ENVS  # episodes ended: more trajectories than worlds
+    envs = ENVS // 4
+    for i, (m, x) in enumerate(zip(masked, indexed, strict=True)):
+        assert x.masks.dtype == torch.int64 and x.masks.shape == (STEPS, envs)
+        padded = m.observations["policy"]
+        assert torch.equal(x.observations["policy"], padded)
+        expected = unpad_trajectories(padded, m.masks)
+        assert torch.equal(unpad_by_index(padded, x.masks), expected)
+        assert torch.equal(expected, alg.storage.observations["policy"][:, i * envs:(i + 1) * envs])
 
 
 @pytest.mark.parametrize("recurrent_update", ["indexed", "masked"])

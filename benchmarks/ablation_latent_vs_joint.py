@@ -25,8 +25,8 @@ from pathlib import Path
 import torch
 import warp as wp
 
-from benchmarks.curve_log import Curve, extras_mean, on_ppo_iteration, ppo_state
 from benchmarks.env import ppo_overrides
+from omnigrasp.rl.curves import Curve, extras_mean, on_ppo_iteration, ppo_state
 
 KEYS = {
     "reward": "/reward/total",

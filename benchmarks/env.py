@@ -27,9 +27,10 @@ import torch
 import warp as wp
 import yaml
 
-from benchmarks.curve_log import on_ppo_iteration
 from benchmarks.physics import solver_load
 from omnigrasp.rl._ppo import UPDATE_DIAGNOSTICS
+from omnigrasp.rl.curves import on_ppo_iteration
+from omnigrasp.rl.grasp_env import GraspEnvCfg
 from omnigrasp.rl.train import PPOCfg
 from omnigrasp.sim import SceneCfg
 
@@ -305,10 +306,16 @@ def main() -> None:
     p.add_argument("--ls-iterations", type=int, default=SceneCfg.ls_iterations, help="line-search iterations")
     p.add_argument("--profile", type=int, default=0, metavar="STEPS",
                    help="also time every kernel of STEPS physics steps on the env loop's final states (CUDA)")
+    task_scene = GraspEnvCfg().scene
+    p.add_argument("--cone", choices=("elliptic", "pyramidal"), default=task_scene.cone,
+                   help="friction cone (default: the grasp env's)")
+    p.add_argument("--impratio", type=float, default=task_scene.impratio,
+                   help="frictional-to-normal impedance ratio (default: the grasp env's)")
     args = p.parse_args()
     train_variants = [ppo_overrides(v) for v in args.train_ppo or [""]]  # bad fields fail before any build
     scene = SceneCfg(dense_mass_matrix=args.dense_mass_matrix, gather_factorisation=args.gather_factorisation,
-                     iterations=args.iterations, ls_iterations=args.ls_iterations, substeps=args.substeps)
+                     iterations=args.iterations, ls_iterations=args.ls_iterations, substeps=args.substeps,
+                     cone=args.cone, impratio=args.impratio)
     from omnigrasp._warp import quiet_warp
 
     quiet_warp()
@@ -322,7 +329,7 @@ def main() -> None:
                 f.write(line + "\n")
 
     for n in args.envs:
-        emit({"bench": "env", **bench_env(n, args.steps, args.device, objects, scene, args.profile if n == args.envs[0] else 0)})
+        emit({"bench": "env", "cone": args.cone, "impratio": args.impratio, **bench_env(n, args.steps, args.device, objects, scene, args.profile if n == args.envs[0] else 0)})
     for overrides in train_variants if args.train_envs else []:
         emit({"bench": "train", "dense_mass_matrix": args.dense_mass_matrix, "ppo_overrides": overrides,
               "gather_factorisation": args.gather_factorisation,

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import torch
 
-from benchmarks.curve_log import Curve, extras_mean, on_ppo_iteration, ppo_state
+from omnigrasp.rl.curves import Curve, extras_mean, on_ppo_iteration, ppo_state
 
 CURVE_KEYS = ("/reward/total", "/metrics/succ_grasp", "/metrics/succ_traj", "/task/contact_rate", "/metrics/episodes",
               "/health/max_body_speed", "/health/max_abs_reward")

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import torch
 
-from benchmarks.curve_log import Curve, extras_mean, on_ppo_iteration, ppo_state
+from omnigrasp.rl.curves import Curve, extras_mean, on_ppo_iteration, ppo_state
 
 
 def imitation_stage(

@@ -20,8 +20,8 @@ from pathlib import Path
 import torch
 import warp as wp
 
-from benchmarks.curve_log import Curve
 from benchmarks.prior_common import imitation_stage, plot_curves, shortest_clips
+from omnigrasp.rl.curves import Curve
 
 
 def run(args) -> dict:

@@ -27,8 +27,8 @@ from pathlib import Path
 import torch
 import warp as wp
 
-from benchmarks.curve_log import Curve
 from benchmarks.prior_common import imitation_stage, shortest_clips
+from omnigrasp.rl.curves import Curve
 
 
 def _dims(text: str) -> tuple[int, ...]:

@@ -16,6 +16,7 @@ from omnigrasp.rl import (
     pregrasp_reward,
     pregrasp_used_mask,
     ref_impl_reward_cfg,
+    paper_reward_cfg,
 )
 from omnigrasp.rotations import quat_from_yaw
 
@@ -56,20 +57,31 @@ def test_pregrasp_distance_and_approach():
 
 def test_pregrasp_reward():
     rot = T([[ID, ID]])
-    # d = (0.01 + 0.02) / 2 = 0.015 → e^{−1.5} = 0.22313016; θ̄ = 0.02 rad → e^{−2} = 0.13533528
-    # 0.9·0.22313016 + 0.1·0.13533528 = 0.20081715 + 0.01353353 = 0.21435068
+    # reference form (the authors' code): mean over bodies of mean₃(Δ²) = (1e-4/3 + 4e-4/3) / 2 = 8.3333e-5
+    # → e^{−100·8.3333e-5} = 0.99170129; θ² = 4e-4 → e^{−10·4e-4} = 0.99600799
+    # 0.9·0.99170129 + 0.1·0.99600799 = 0.89253116 + 0.09960080 = 0.99213196
     r = pregrasp_reward(CLOSE_NOW, rot, PRE_POS, PRE_ROT, BOTH)
-    assert r.item() == pytest.approx(0.21435068, abs=1e-6)
-    # body 1 unused: d = 0.01 → e^{−1} = 0.36787944; θ̄ = 0.02 → 0.13533528
-    # 0.9·0.36787944 + 0.1·0.13533528 = 0.33109150 + 0.01353353 = 0.34462503
+    assert r.item() == pytest.approx(0.99213196, abs=1e-6)
+    # body 1 unused: mean₃(Δ²) = 1e-4/3 → e^{−0.0033333} = 0.99667222 → 0.89700500 + 0.09960080 = 0.99660579
     r = pregrasp_reward(CLOSE_NOW, rot, PRE_POS, PRE_ROT, T([[True, False]]))
+    assert r.item() == pytest.approx(0.99660579, abs=1e-6)
+    # 5 cm off along x on both bodies: 0.9·e^{−100·0.0025/3} = 0.9·0.92004441 = 0.82803997 (paper form: 0.9·e^{−5} = 0.00606415)
+    off5 = PRE_POS + T([0.05, 0.0, 0.0])
+    assert pregrasp_reward(off5, PRE_ROT, PRE_POS, PRE_ROT, BOTH).item() == pytest.approx(0.82803997 + 0.1, abs=1e-6)
+    paper = paper_reward_cfg()
+    assert pregrasp_reward(off5, PRE_ROT, PRE_POS, PRE_ROT, BOTH, cfg=paper).item() == pytest.approx(0.00606415 + 0.1, abs=1e-6)
+    # paper form on the close hands: d = (0.01 + 0.02) / 2 = 0.015 → e^{−1.5} = 0.22313016; θ̄ = 0.02 rad → e^{−2} = 0.13533528
+    # 0.9·0.22313016 + 0.1·0.13533528 = 0.20081715 + 0.01353353 = 0.21435068
+    assert pregrasp_reward(CLOSE_NOW, rot, PRE_POS, PRE_ROT, BOTH, cfg=paper).item() == pytest.approx(0.21435068, abs=1e-6)
+    # body 1 unused: d = 0.01 → e^{−1} = 0.36787944 → 0.33109150 + 0.01353353 = 0.34462503
+    r = pregrasp_reward(CLOSE_NOW, rot, PRE_POS, PRE_ROT, T([[True, False]]), cfg=paper)
     assert r.item() == pytest.approx(0.34462503, abs=1e-6)
     # exact pre-grasp: 0.9 + 0.1 = 1; no used body: no guidance (0)
-    assert pregrasp_reward(PRE_POS, PRE_ROT, PRE_POS, PRE_ROT, BOTH).item() == pytest.approx(1.0, abs=1e-6)
-    assert pregrasp_reward(PRE_POS, PRE_ROT, PRE_POS, PRE_ROT, T([[False, False]])).item() == 0.0
-    # q and −q are the same rotation: distance 0
-    neg = -PRE_ROT
-    assert pregrasp_reward(PRE_POS, neg, PRE_POS, PRE_ROT, BOTH).item() == pytest.approx(1.0, abs=1e-6)
+    for cfg in (None, paper):
+        assert pregrasp_reward(PRE_POS, PRE_ROT, PRE_POS, PRE_ROT, BOTH, cfg=cfg).item() == pytest.approx(1.0, abs=1e-6)
+        assert pregrasp_reward(PRE_POS, PRE_ROT, PRE_POS, PRE_ROT, T([[False, False]]), cfg=cfg).item() == 0.0
+        # q and −q are the same rotation: distance 0
+        assert pregrasp_reward(PRE_POS, -PRE_ROT, PRE_POS, PRE_ROT, BOTH, cfg=cfg).item() == pytest.approx(1.0, abs=1e-6)
 
 
 def test_pregrasp_used_mask():
@@ -97,17 +109,34 @@ def object_state():
     return obj_pos, obj_rot, obj_v, obj_w, ref_pos, ref_rot, ref_v, ref_w
 
 
+def far_object_state():
+    """Object 7.5 cm off the reference, 0.5 rad off in yaw, 1 m/s and 2 rad/s off."""
+    ref_pos, ref_rot = T([[0.5, 0.0, 1.0]]), T([ID])
+    ref_v, ref_w = T([[0.0, 0.0, 0.0]]), T([[0.0, 0.0, 0.0]])
+    obj_pos, obj_rot = T([[0.575, 0.0, 1.0]]), T([yaw(0.5)])
+    obj_v, obj_w = T([[0.0, 1.0, 0.0]]), T([[0.0, 0.0, 2.0]])
+    return obj_pos, obj_rot, obj_v, obj_w, ref_pos, ref_rot, ref_v, ref_w
+
+
 def test_object_following_reward():
     s = object_state()
-    # e^{−100·0.01} = 0.36787944, e^{−100·0.01} = 0.36787944, e^{−5·0.1} = 0.60653066, e^{−5·0.2} = 0.36787944
+    # reference form: e^{−100·1e-4/3} = 0.99667222, e^{−10·0.01²} = 0.99900050, e^{−0.1·0.01/3} = 0.99966672,
+    # e^{−0.1·0.04/3} = 0.99866756: 0.49833611 + 0.29970015 + 0.04998334 + 0.04993338 + 0.1 = 0.99795297
+    assert object_following_reward(*s, T([True])).item() == pytest.approx(0.99795297, abs=1e-6)
+    # 7.5 cm / 0.5 rad / 1 m/s / 2 rad/s off: e^{−100·0.005625/3} = 0.82902912, e^{−10·0.25} = 0.08208500,
+    # e^{−0.1/3} = 0.96721610, e^{−0.4/3} = 0.87517332: 0.41451456 + 0.02462550 + 0.04836081 + 0.04375867 + 0.1 = 0.63125953
+    assert object_following_reward(*far_object_state(), T([True])).item() == pytest.approx(0.63125953, abs=1e-6)
+    # paper form: e^{−100·0.01} = 0.36787944, e^{−100·0.01} = 0.36787944, e^{−5·0.1} = 0.60653066, e^{−5·0.2} = 0.36787944
     # 0.5·0.36787944 + 0.3·0.36787944 + 0.05·0.60653066 + 0.05·0.36787944 + 0.1
     # = 0.18393972 + 0.11036383 + 0.03032653 + 0.01839397 + 0.1 = 0.44302405
-    assert object_following_reward(*s, T([True])).item() == pytest.approx(0.44302405, abs=1e-6)
-    # no hand contact: 0
-    assert object_following_reward(*s, T([False])).item() == 0.0
-    # perfect tracking with contact: 0.5 + 0.3 + 0.05 + 0.05 + 0.1 = 1.0
-    ref = s[4:]
-    assert object_following_reward(*ref, *ref, T([True])).item() == pytest.approx(1.0, abs=1e-6)
+    paper = paper_reward_cfg()
+    assert object_following_reward(*s, T([True]), cfg=paper).item() == pytest.approx(0.44302405, abs=1e-6)
+    for cfg in (None, paper):
+        # no hand contact: 0
+        assert object_following_reward(*s, T([False]), cfg=cfg).item() == 0.0
+        # perfect tracking with contact: 0.5 + 0.3 + 0.05 + 0.05 + 0.1 = 1.0
+        ref = s[4:]
+        assert object_following_reward(*ref, *ref, T([True]), cfg=cfg).item() == pytest.approx(1.0, abs=1e-6)
 
 
 def test_power_penalty():
@@ -150,7 +179,7 @@ def test_grasp_reward_stepwise_switch():
         "torques": tau,
         "joint_vel": qd,
     }
-    r = grasp_reward(**args)  # paper: λ = 1.5 s = step 45, no power penalty
+    r = grasp_reward(**args, cfg=paper_reward_cfg())  # paper: λ = 1.5 s = step 45, no power penalty
     assert tuple(r.terms) == REWARD_TERMS
     assert r.phase.tolist() == [0, 1, 2, 2]
     expected = {
@@ -171,17 +200,20 @@ def test_grasp_reward_stepwise_switch():
         assert r.terms[name].tolist() == pytest.approx(values, abs=1e-6), name
     assert r.total.tolist() == pytest.approx([0.125, 0.21435068, 0.44302405, 0.0], abs=1e-6)
 
-    # ref impl: λ = 1 s (step 30), progress clamped, power penalty −0.0035 in every phase
-    r = grasp_reward(**args, cfg=ref_impl_reward_cfg())
+    # the default (the authors' code): λ = 1 s (step 30), progress clamped to [0, 0.1] → (0.1 + 0.05) / 2 = 0.075,
+    # squared errors (the values of test_pregrasp_reward and test_object_following_reward)
+    r = grasp_reward(**args)
     assert r.phase.tolist() == [0, 1, 2, 2]
-    assert r.terms["approach"][0].item() == pytest.approx(0.075, abs=1e-6)
+    assert r.total.tolist() == pytest.approx([0.075, 0.99213196, 0.99795297, 0.0], abs=1e-6)
+    # with the authors' power penalty, −0.0035 in every phase
+    r = grasp_reward(**args, cfg=ref_impl_reward_cfg())
     assert r.terms["power"].tolist() == pytest.approx([-0.0035] * 4, abs=1e-7)
-    assert r.total.tolist() == pytest.approx([0.0715, 0.21085068, 0.43952405, -0.0035], abs=1e-6)
-    # step 29 is still before the ref impl's λ; step 30 is not
-    r = grasp_reward(**{**args, "step": T([29, 29, 30, 30])}, cfg=ref_impl_reward_cfg())
+    assert r.total.tolist() == pytest.approx([0.0715, 0.98863196, 0.99445297, -0.0035], abs=1e-6)
+    # step 29 is still before the default λ; step 30 is not
+    r = grasp_reward(**{**args, "step": T([29, 29, 30, 30])})
     assert r.phase.tolist() == [0, 1, 2, 2]
     # the paper's λ: step 44 is still grasping
-    r = grasp_reward(**{**args, "step": T([44, 44, 44, 44])})
+    r = grasp_reward(**{**args, "step": T([44, 44, 44, 44])}, cfg=paper_reward_cfg())
     assert r.phase.tolist() == [0, 1, 1, 0]
 
 
@@ -216,5 +248,9 @@ def test_grasp_reward_checks_inputs():
         grasp_reward(**common, cfg=RewardCfg(power_coef=0.001))
     with pytest.raises(ValueError, match=r"pregrasp_used has shape \(1, 3\), expected \(1, 2\)"):
         grasp_reward(**{**common, "pregrasp_used": T([[True, True, True]])})
-    assert RewardCfg().grasp_frame == 45 and ref_impl_reward_cfg().grasp_frame == 30
+    assert RewardCfg().grasp_frame == 30 and paper_reward_cfg().grasp_frame == 45
     assert math.isclose(RewardCfg().w_hp + RewardCfg().w_hr, 1.0)
+    with pytest.raises(ValueError, match="RewardCfg.form must be one of"):
+        RewardCfg(form="l2")
+    with pytest.raises(ValueError, match="approach_clamp"):
+        RewardCfg(approach_clamp=(0.1, 0.0))

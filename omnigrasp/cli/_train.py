@@ -34,10 +34,13 @@ def _grasp(args) -> int:
         if args.device.startswith("cuda"):
             args.device = f"cuda:{os.environ['LOCAL_RANK']}"
         args.seed += rank
+    from ..rl.actions import JointActionCfg
     from ..rl.grasp_env import GraspEnvCfg
+    from ..rl.start_states import StartCfg
     from ..rl.train import PPOCfg, TrainCfg, train_grasp
 
     quiet_warp()
+    anneal = None if args.pregrasp_share_end is None else args.anneal_iterations * args.horizon
     env = GraspEnvCfg(
         num_envs=args.envs,
         device=args.device,
@@ -46,13 +49,17 @@ def _grasp(args) -> int:
         split=args.split,
         max_objects=args.max_objects,
         protocol=args.protocol,
+        action=JointActionCfg(mode=args.joint_actions),
+        start=StartCfg(pregrasp_share=args.pregrasp_share, pregrasp_share_end=args.pregrasp_share_end,
+                       anneal_steps=anneal or 0),
     )
     if args.substeps is not None:
         env.scene.substeps = args.substeps
-    net = {"mlp_hidden_dims": (256, 128, 64), "rnn_hidden_dim": 128} if args.small_net else {}
+    net = {"mlp_hidden_dims": (128, 64), "critic_hidden_dims": (128, 64)} if args.small_net else {}
     ppo = PPOCfg(num_steps_per_env=args.horizon, save_interval=args.save_interval, tf32_matmul=not args.fp32_matmul,
                  learning_rate=args.learning_rate, schedule=args.schedule, desired_kl=args.desired_kl,
-                 bounds_loss_coef=args.bounds_loss_coef, value_normalization=args.value_normalization, **net)
+                 bounds_loss_coef=args.bounds_loss_coef, value_normalization=args.value_normalization,
+                 logger=args.logger, **net)
     from ..rl.mining import MiningCfg
 
     cfg = TrainCfg(
@@ -61,6 +68,9 @@ def _grasp(args) -> int:
         action=args.action,
         prior=args.prior,
         stagger_episodes=not args.no_stagger,
+        max_minutes=args.minutes,
+        compact_checkpoint=args.compact_checkpoint,
+        keep_checkpoints=args.keep_checkpoints,
     )
     _, run_dir = train_grasp(cfg)
     print(f"run directory: {run_dir}")
@@ -71,9 +81,28 @@ def register(sub) -> None:
     p = sub.add_parser("train", help="train a policy", description="Train a policy with PPO (rsl-rl).")
     tasks = p.add_subparsers(dest="task", metavar="TASK", required=True)
     g = tasks.add_parser("grasp", help="grasp objects and carry them along trajectories")
-    g.add_argument("--action", choices=["latent", "joint"], default="latent",
-                   help="latent (default): the motion prior's 48-d space, the paper's method; joint: PPO on the 153 PD "
-                        "targets (the paper's PPO baseline)")
+    g.add_argument("--action", choices=["joint", "latent"], default="joint",
+                   help="joint (default): PPO on the 153 PD targets (the paper's PPO baseline), as --joint-actions says; "
+                        "latent: the motion prior's 48-d space, the paper's method (the shipped prior does not steer yet)")
+    g.add_argument("--joint-actions", choices=["delta", "absolute"], default="delta",
+                   help="delta (default): each action moves the PD targets a little from where they are, a zero "
+                        "action holds the pose; absolute: target = scale·action (the reference implementation)")
+    g.add_argument("--pregrasp-share", type=float, default=0.5,
+                   help="share of training episodes that start with the hands at their pre-grasp (the rest start "
+                        "standing; evaluation always starts standing)")
+    g.add_argument("--pregrasp-share-end", type=float, default=0.0,
+                   help="the share reached after --anneal-iterations, linearly (equal to --pregrasp-share: constant)")
+    g.add_argument("--anneal-iterations", type=int, default=600,
+                   help="PPO iterations over which the pre-grasp share goes from --pregrasp-share to --pregrasp-share-end")
+    g.add_argument("--minutes", type=float, default=None,
+                   help="stop after this many minutes of training, with a checkpoint written (default: no limit)")
+    g.add_argument("--compact-checkpoint", metavar="FILE", default=None,
+                   help="also keep the whole training state in FILE after every 10 iterations (bf16 optimizer "
+                        "moments; resume from it with --resume FILE)")
+    g.add_argument("--keep-checkpoints", type=int, default=3,
+                   help="full checkpoints kept in the run folder (older ones are deleted; 0: keep all)")
+    g.add_argument("--logger", choices=["tensorboard", "jsonl"], default="tensorboard",
+                   help="rsl-rl's scalar log (curves.jsonl in the run folder is written either way)")
     g.add_argument("--prior", metavar="FILE", default=None,
                    help="motion prior file for --action latent (default: the shipped assets/priors/pulsex_small.pt, a 4-minute GPU prior)")
     g.add_argument("--envs", type=int, default=4096, help="parallel worlds")

@@ -73,6 +73,19 @@ class PreGraspBank:
         self.valid = torch.from_numpy(valid).to(self.device)
         self.scores = torch.from_numpy(scores).to(self.device)
 
+    def place(
+        self, object_ids: torch.Tensor, grasp_ids: torch.Tensor, object_pos: torch.Tensor, object_rot: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Given grasps (``grasp_ids`` [N] into each object's list) placed at the objects' poses [N, 3], [N, 4].
+
+        Returns:
+            world-frame hand body positions [N, 32, 3], rotations [N, 32, 4] and the used-hands mask [N, 2].
+        """
+        poses = self.poses[object_ids, grasp_ids]  # [N, 32, 7]
+        q = object_rot[:, None, :].expand(*poses.shape[:2], 4)
+        pos = object_pos[:, None, :] + quat_apply(q, poses[..., :3])
+        return pos, quat_mul(q, poses[..., 3:]), self.hands[object_ids, grasp_ids]
+
     def choose(
         self, object_ids: torch.Tensor, object_pos: torch.Tensor, object_rot: torch.Tensor, root_pos: torch.Tensor,
         generator: torch.Generator | None = None,

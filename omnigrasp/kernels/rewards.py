@@ -3,6 +3,9 @@ and the stepwise combination.
 
 Rotation distance everywhere: the angle [rad] of the relative rotation q̂ ⊗ q⁻¹, in [0, π], computed as
 2·atan2(‖v‖, |w|) of that quaternion (accurate for small angles, unlike 2·acos(|w|)).
+
+Two error forms (``squared``): 0, the paper's text, e^{−k·‖Δ‖} and e^{−k·θ}; 1, the authors' code,
+e^{−k·mean₃(Δ²)} (the squared error averaged over x, y, z) and e^{−k·θ²}.
 """
 
 import warp as wp
@@ -50,6 +53,7 @@ def compute_hand_terms_kernel(
     used: wp.array2d[wp.bool],
     k_hp: float,
     k_hr: float,
+    squared: int,
     clamp_progress: int,
     progress_min: float,
     progress_max: float,
@@ -59,23 +63,32 @@ def compute_hand_terms_kernel(
     r_hp: wp.array[wp.float32],
     r_hr: wp.array[wp.float32],
 ):
-    """Mean distance of the used hand bodies to the pre-grasp, approach progress and the pre-grasp exps."""
+    """Mean distance of the used hand bodies to the pre-grasp, approach progress and the pre-grasp exps (of the
+    mean error over the used bodies, in the ``squared`` form)."""
     w = wp.tid()
     n = wp.int32(0)
     dist = wp.float32(0.0)
+    pos_err = wp.float32(0.0)
     progress = wp.float32(0.0)
-    angle = wp.float32(0.0)
+    rot_err = wp.float32(0.0)
     for h in range(hand_pos.shape[1]):
         if used[w, h]:
             n += 1
-            cur = wp.length(pregrasp_pos[w, h] - hand_pos[w, h])
+            delta = pregrasp_pos[w, h] - hand_pos[w, h]
+            cur = wp.length(delta)
             prev = wp.length(pregrasp_pos[w, h] - hand_pos_prev[w, h])
             p = prev - cur
             if clamp_progress != 0:
                 p = wp.clamp(p, progress_min, progress_max)
             dist += cur
             progress += p
-            angle += rotation_angle(pregrasp_rot[w, h], hand_rot[w, h])
+            angle = rotation_angle(pregrasp_rot[w, h], hand_rot[w, h])
+            if squared != 0:
+                pos_err += wp.dot(delta, delta) / 3.0
+                rot_err += angle * angle
+            else:
+                pos_err += cur
+                rot_err += angle
     if n == 0:
         # no pre-grasp hand body: no guidance, and never "close"
         hand_dist[w] = 1.0e30
@@ -86,8 +99,8 @@ def compute_hand_terms_kernel(
     inv = 1.0 / float(n)
     hand_dist[w] = dist * inv
     approach[w] = progress * inv
-    r_hp[w] = wp.exp(-k_hp * dist * inv)
-    r_hr[w] = wp.exp(-k_hr * angle * inv)
+    r_hp[w] = wp.exp(-k_hp * pos_err * inv)
+    r_hr[w] = wp.exp(-k_hr * rot_err * inv)
 
 
 @wp.kernel(enable_backward=False)
@@ -104,18 +117,30 @@ def compute_object_terms_kernel(
     k_or: float,
     k_ov: float,
     k_oav: float,
+    squared: int,
     # output
     r_op: wp.array[wp.float32],
     r_or: wp.array[wp.float32],
     r_ov: wp.array[wp.float32],
     r_oav: wp.array[wp.float32],
 ):
-    """Object-following exps e^{−k‖Δ‖} of position, rotation, linear and angular velocity."""
+    """Object-following exps of position, rotation, linear and angular velocity errors (e^{−k·‖Δ‖}, or
+    e^{−k·mean₃(Δ²)} and e^{−k·θ²} in the ``squared`` form)."""
     w = wp.tid()
-    r_op[w] = wp.exp(-k_op * wp.length(ref_pos[w] - obj_pos[w]))
-    r_or[w] = wp.exp(-k_or * rotation_angle(ref_rot[w], obj_rot[w]))
-    r_ov[w] = wp.exp(-k_ov * wp.length(ref_lin_vel[w] - obj_lin_vel[w]))
-    r_oav[w] = wp.exp(-k_oav * wp.length(ref_ang_vel[w] - obj_ang_vel[w]))
+    dp = ref_pos[w] - obj_pos[w]
+    dv = ref_lin_vel[w] - obj_lin_vel[w]
+    dw = ref_ang_vel[w] - obj_ang_vel[w]
+    angle = rotation_angle(ref_rot[w], obj_rot[w])
+    if squared != 0:
+        r_op[w] = wp.exp(-k_op * wp.dot(dp, dp) / 3.0)
+        r_or[w] = wp.exp(-k_or * angle * angle)
+        r_ov[w] = wp.exp(-k_ov * wp.dot(dv, dv) / 3.0)
+        r_oav[w] = wp.exp(-k_oav * wp.dot(dw, dw) / 3.0)
+    else:
+        r_op[w] = wp.exp(-k_op * wp.length(dp))
+        r_or[w] = wp.exp(-k_or * angle)
+        r_ov[w] = wp.exp(-k_ov * wp.length(dv))
+        r_oav[w] = wp.exp(-k_oav * wp.length(dw))
 
 
 @wp.kernel(enable_backward=False)

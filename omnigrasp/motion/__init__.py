@@ -7,6 +7,7 @@ batched motion library on the device.
   stepping, walking and carrying motion with grasp-synergy hands, by seeded code on the CPU.
 * :class:`MotionLib` holds clips as flat tensors and samples reference frames for thousands of worlds.
 * :func:`check_motion_lib` measures a library against physical plausibility criteria.
+* :class:`ReachSolver` puts the standing humanoid's wrists at given 6-D poses (trunk and arms by inverse kinematics).
 """
 
 from ._amass import (
@@ -26,6 +27,7 @@ from ._geometry import BodyGeometry, segment_distance
 from ._ik import MatrixKinematics
 from ._motion_lib import MotionFrame, MotionLib
 from ._procedural import MOTION_KINDS, ProceduralMotionCfg, generate_procedural_motions, generator_fingerprint
+from ._reach import ReachSolver, relaxed_standing_pose
 from ._synergies import (
     FINGER_TEMPLATES,
     GRASP_SYNERGIES,
@@ -51,6 +53,7 @@ __all__ = [
     "MotionLib",
     "PlausibilityReport",
     "ProceduralMotionCfg",
+    "ReachSolver",
     "RetargetReport",
     "check_motion_lib",
     "generate_procedural_motions",
@@ -60,6 +63,7 @@ __all__ = [
     "mirror_angles",
     "read_amass_folder",
     "read_amass_npz",
+    "relaxed_standing_pose",
     "resample_clip",
     "segment_distance",
     "smplx_to_humanoid",

@@ -15,7 +15,7 @@ Prior file (``format`` ``"omnigrasp.pulsex_prior"``, ``version`` 1), a dict:
 * ``decoder``: state dict of an MLP (s_n, z) → a [action_dim], same layout, input s_n then z;
 * ``training``: what produced the file (free-form JSON-like record).
 
-The action a is in the normalised space that :class:`~omnigrasp.rl.grasp_env.PDActionMap` maps to PD targets.
+The action a is in the normalised space that :class:`~omnigrasp.rl.actions.PDActionMap` maps to PD targets.
 """
 
 from __future__ import annotations

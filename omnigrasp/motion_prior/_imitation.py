@@ -28,6 +28,7 @@ class ImitationPPOCfg(PPOCfg):
     init_std: float = 0.05
     rnn_type: str | None = None
     mlp_hidden_dims: tuple[int, ...] = PHC_X_HIDDEN_DIMS
+    critic_hidden_dims: tuple[int, ...] | None = None
 
 
 @dataclass(kw_only=True)

@@ -13,12 +13,14 @@ from .metrics import (
     aggregate_by_object,
 )
 from .rewards import (
+    REWARD_FORMS,
     REWARD_TERMS,
     GraspReward,
     RewardCfg,
     approach_reward,
     grasp_reward,
     object_following_reward,
+    paper_reward_cfg,
     power_penalty,
     pregrasp_distance,
     pregrasp_reward,
@@ -42,6 +44,7 @@ from .trajectories import (
 
 __all__ = [
     "METRIC_NAMES",
+    "REWARD_FORMS",
     "REWARD_TERMS",
     "EpisodeMetrics",
     "GivenTrajectory",
@@ -61,6 +64,7 @@ __all__ = [
     "grasp_reward",
     "load_trajectory_npz",
     "object_following_reward",
+    "paper_reward_cfg",
     "power_penalty",
     "pregrasp_distance",
     "pregrasp_reward",

@@ -25,5 +25,9 @@ class JsonlLogWriter(LogWriter):
             self._file.flush()
             self._pending = 0
 
+    def flush(self) -> None:
+        self._file.flush()
+        self._pending = 0
+
     def stop(self) -> None:
         self._file.close()

@@ -7,7 +7,7 @@ device work without host synchronisation; only the periodic log emission reads d
 
 from __future__ import annotations
 
-import math
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -21,11 +21,15 @@ from ..objects._asset import ObjectAsset
 from ..rotations import quat_from_yaw
 from ..sim import Scene, SceneCfg
 from ._vec_env import VecEnvBase
+from .actions import DeltaActionMap, JointActionCfg, PDActionMap
 from .contact_sensor import ContactCfg, HandContactSensor
 from .metrics import METRIC_NAMES, EpisodeMetrics, MetricsAggregator, MetricsCfg
 from .observations import ObsLayout, compute_policy_obs, heading_frame_vectors
 from .rewards import RewardCfg, grasp_reward, pregrasp_used_mask
+from .start_states import StartCfg, build_start_bank, plain_start_pose
 from .trajectories import TrajectoryCfg, TrajectoryGenerator
+
+__all__ = ["GraspEnv", "GraspEnvCfg", "PDActionMap", "eval_grasp_env_cfg"]
 
 
 @dataclass(kw_only=True)
@@ -38,10 +42,15 @@ class GraspEnvCfg:
     """Torch / Warp device."""
     seed: int = 0
     """Seed of start states, trajectories and pre-grasp choices."""
-    scene: SceneCfg = field(default_factory=lambda: SceneCfg(on_overflow="warn"))
+    scene: SceneCfg = field(default_factory=lambda: SceneCfg(on_overflow="warn", cone="elliptic", impratio=10.0))
     """Physics settings (its num_worlds / device are overridden by the two fields above). Buffer overflows
     are logged (and counted in ``extras["log"]["/health/overflow_worlds"]``) rather than raised, so a rare
-    tangled humanoid does not end a long training run."""
+    tangled humanoid does not end a long training run. Contacts: elliptic friction cones with impedance ratio
+    10, the lift test's (``LiftTestCfg``), under which its grasps were found to hold (docs/grasping.md)."""
+    action: JointActionCfg = field(default_factory=JointActionCfg)
+    """Joint-space actions (used when no latent ``action_decoder`` is given)."""
+    start: StartCfg = field(default_factory=StartCfg)
+    """How episodes start (plain standing start, share of pre-grasp starts)."""
     objects: str = "procedural"
     """Object set name (see ``omnigrasp objects list``)."""
     split: str = "train"
@@ -77,31 +86,29 @@ class GraspEnvCfg:
             return self.trajectory.lift_episode_length_s
         return self.trajectory.episode_length_s
 
+    def check_timeline(self) -> None:
+        """Raise unless the episode's clock is consistent: one policy rate (scene, reward and trajectory agree),
+        and the grasp phase ends (λ) no later than the reference starts moving, which is no later than the table
+        leaves."""
+        dt = self.scene.policy_dt
+        for name, value in (("RewardCfg.policy_dt", self.reward.policy_dt), ("1 / TrajectoryCfg.fps", 1.0 / self.trajectory.fps)):
+            if abs(value - dt) > 1e-9:
+                raise ValueError(f"{name} = {value:.6f} s differs from SceneCfg.policy_dt = {dt:.6f} s: the policy rate "
+                                 "must be the same everywhere")
+        lam, still = self.reward.grasp_time_s, self.trajectory.still_time_s
+        if lam > still + 1e-9:
+            raise ValueError(f"RewardCfg.grasp_time_s (λ = {lam} s) is after the reference starts moving "
+                             f"(TrajectoryCfg.still_time_s = {still} s): the object would be asked to move before the "
+                             "grasp is rewarded. Set λ <= still_time_s (the authors' code: λ 1.0 s, still 1.25 s)")
+        table = self.table_remove_time_s
+        if table is not None and still > table + 1e-9:
+            raise ValueError(f"TrajectoryCfg.still_time_s = {still} s is after the table leaves "
+                             f"(GraspEnvCfg.table_remove_time_s = {table} s): set still_time_s <= table_remove_time_s")
+
 
 def eval_grasp_env_cfg(**overrides) -> GraspEnvCfg:
     """Evaluation setting: the object may stray 0.25 m before the episode ends (SPEC §9)."""
     return GraspEnvCfg(**{"terminate_distance": 0.25, **overrides})
-
-
-class PDActionMap:
-    """Actions in [−1, 1] → PD targets: target = offset + scale·a per hinge (the ref impl's mapping).
-
-    Per 3-DoF joint, scale = min(1.2·max|limit| over its three hinges, π) and offset = 0; targets are
-    clipped to the hinge limits.
-    """
-
-    def __init__(self, limits: np.ndarray, device):
-        lim = np.abs(limits).max(axis=1).reshape(-1, 3).max(axis=1)
-        scale = np.minimum(1.2 * lim, math.pi).repeat(3)
-        self.scale = torch.tensor(scale, dtype=torch.float32, device=device)
-        self.lower = torch.tensor(limits[:, 0], dtype=torch.float32, device=device)
-        self.upper = torch.tensor(limits[:, 1], dtype=torch.float32, device=device)
-
-    def __call__(self, actions: torch.Tensor) -> torch.Tensor:
-        return torch.clamp(actions * self.scale, self.lower, self.upper)
-
-    def inverse(self, targets: torch.Tensor) -> torch.Tensor:
-        return targets / self.scale
 
 
 class GraspEnv(VecEnvBase):
@@ -123,6 +130,7 @@ class GraspEnv(VecEnvBase):
         self.cfg = cfg = cfg or GraspEnvCfg()
         if cfg.protocol not in ("generated", "lift", "given"):
             raise ValueError(f"protocol must be 'generated', 'lift' or 'given', got {cfg.protocol!r}")
+        cfg.check_timeline()
         self.num_envs = n = cfg.num_envs
         self.device = torch.device(cfg.device)
         self.objects = list(objects) if objects is not None else _load_objects(cfg)
@@ -132,9 +140,15 @@ class GraspEnv(VecEnvBase):
         self.scene = Scene(scene_cfg, objects=self.objects, object_ids=object_ids)
         self.spec = self.scene.spec
         self.sensor = HandContactSensor(self.scene, cfg.contact)
-        self.layout = ObsLayout()
-        self.action_map = PDActionMap(self.spec.dof_limits(), self.device)
         self.action_decoder = action_decoder
+        self.delta_actions = action_decoder is None and cfg.action.mode == "delta"
+        """Whether actions move the PD targets (``JointActionCfg.mode="delta"``); then the policy observes the
+        targets' offsets from the joint angles."""
+        self.layout = ObsLayout(pd_offsets=self.spec.dof_count if self.delta_actions else 0)
+        if self.delta_actions:
+            self.action_map = DeltaActionMap(self.spec, cfg.action, self.device)
+        else:
+            self.action_map = PDActionMap(self.spec.dof_limits(), self.device)
         self.num_actions = self.spec.dof_count if action_decoder is None else action_decoder.latent_dim
         self.max_episode_length = round(cfg.episode_length_s / scene_cfg.policy_dt)
         self._rng = torch.Generator(device=self.device)
@@ -158,10 +172,37 @@ class GraspEnv(VecEnvBase):
         self._kd = torch.tensor(kd, dtype=torch.float32, device=dev)
         if pregrasps is None:
             # synthesised, lift-validated pre-grasps from the cache (omnigrasp objects pregrasp SET) where they
-            # exist, the geometric palm-above-top generator elsewhere
+            # exist, the geometric palm-above-top generator elsewhere, said loudly
             self.synthesized_pregrasps = attach_pregrasps(self.objects, spec=self.spec)
+            missing = [a.name for a in self.objects if not a.meta.get("pregrasps")]
+            if missing:
+                warnings.warn(
+                    f"{len(missing)} of {len(self.objects)} objects have no synthesised pre-grasps (e.g. "
+                    f"{', '.join(missing[:4])}): their reward aims at untested geometric ones (palm above the top). "
+                    f"Build them first: `omnigrasp objects pregrasp {cfg.objects}` (or omnigrasp.grasps.build_pregrasps)",
+                    stacklevel=2,
+                )
             pregrasps = [a.meta.get("pregrasps") or geometric_pregrasps(a, self.spec) for a in self.objects]
-        self.pregrasp_bank = PreGraspBank(list(pregrasps), dev)
+        self.pregrasps = [list(g) for g in pregrasps]
+        """Each object's pre-grasps (canonical frame), as the reward draws them."""
+        self.pregrasp_bank = PreGraspBank(self.pregrasps, dev)
+        sc = scene_cfg
+        table_x = (sc.table_xy[0] - sc.table_half_extents[0], sc.table_xy[0] + sc.table_half_extents[0])
+        self.start_bank = build_start_bank(
+            self.pregrasps, spec=self.spec, cfg=cfg.start, root_pos=self.scene.default_joint_q[0, :3].cpu(),
+            object_xy=sc.object_xy, object_rest_height=torch.tensor([o.rest_height for o in self.objects]),
+            table_top=sc.table_top, table_x_range=table_x, xy_range=cfg.object_xy_range, z_range=cfg.object_z_range,
+            random_yaw=cfg.random_yaw, seed=cfg.seed, device=dev, hand_slot_bodies=hand_slot_bodies(self.spec),
+        )  # fmt: skip
+        """Start candidates per object: object poses with a pre-grasp the humanoid reaches (:mod:`.start_states`)."""
+        self._plain_q = plain_start_pose(self.spec, cfg.start.pose).to(dev)
+        self.schedule_steps = 0
+        """Policy steps per world taken so far (also across resumes: the trainer restores it); it drives the
+        annealed share of pre-grasp starts (``StartCfg.share_at``)."""
+        self.pregrasp_start = torch.zeros(n, dtype=torch.bool, device=dev)
+        """Which worlds' running episodes started at their pre-grasp [N]."""
+        self.start_candidate = torch.zeros(n, dtype=torch.long, device=dev)
+        """Each world's start candidate of the running episode (index into ``start_bank``'s entries of its object)."""
         traj_cfg = cfg.trajectory
         if cfg.protocol == "lift":
             traj_cfg = TrajectoryCfg(**{**traj_cfg.__dict__, "episode_length_s": cfg.episode_length_s})
@@ -177,7 +218,8 @@ class GraspEnv(VecEnvBase):
             self._given = load_trajectory_npz(cfg.given_trajectory, fps=traj_cfg.fps)
         self.metrics = EpisodeMetrics(n, cfg=cfg.metrics, device=dev)
         self.per_object = MetricsAggregator(len(self.objects), device=dev)
-        self._log_window = MetricsAggregator(1, device=dev)
+        self._log_window = MetricsAggregator(2, device=dev)
+        """Episodes finished since the last log emission, by start (0 plain, 1 at the pre-grasp)."""
 
         # per-world buffers (allocated once)
         self._episode_length = torch.zeros(n, dtype=torch.long, device=dev)
@@ -204,9 +246,14 @@ class GraspEnv(VecEnvBase):
     def step(self, actions: torch.Tensor) -> tuple[TensorDict, torch.Tensor, torch.Tensor, dict]:
         scene = self.scene
         if self.action_decoder is not None:
-            actions = self.action_decoder(self._obs["policy"], actions)
-        scene.pd_targets.copy_(self.action_map(actions))
+            targets = self.action_map(self.action_decoder(self._obs["policy"], actions))
+        elif self.delta_actions:
+            targets = self.action_map(actions, scene.pd_targets)
+        else:
+            targets = self.action_map(actions)
+        scene.pd_targets.copy_(targets)
         scene.simulate()
+        self.schedule_steps += 1
         self.sensor.update()
         self._episode_length += 1
         step = self._episode_length
@@ -261,12 +308,13 @@ class GraspEnv(VecEnvBase):
         self.last_episode_metrics = finished
         """Metrics of the episodes that ended in the last step ({name: [N]}, NaN elsewhere)."""
         self.per_object.add(finished, done, self.world_object)
-        self._log_window.add(finished, done, torch.zeros_like(self.world_object))
+        self._log_window.add(finished, done, self.pregrasp_start.long())
         self.episodes_finished += done.sum()
 
         log = {f"/reward/{k}": v.mean() for k, v in reward.terms.items()}
         log["/reward/total"] = reward.total.mean()
         log["/task/contact_rate"] = contact.float().mean()
+        log["/task/pregrasp_start_share"] = self.pregrasp_start.float().mean()
         log["/task/object_error_m"] = (obj_pos - ref.positions).norm(dim=-1).mean()
         # outliers a mean hides: a world whose physics blew up while staying finite, a reward term without bound
         log["/health/max_body_speed"] = scene.body_qd[..., :3].norm(dim=-1).amax()
@@ -278,10 +326,15 @@ class GraspEnv(VecEnvBase):
             scene.last_health = None
         self._steps_since_log += 1
         if self._steps_since_log >= self.cfg.log_interval:
-            overall = self._log_window.summary().overall
+            window = self._log_window.summary()
+            overall = window.overall
             for name in METRIC_NAMES:
                 log[f"/metrics/{name}"] = torch.nan_to_num(overall[name].mean, nan=0.0)
             log["/metrics/episodes"] = overall["succ_traj"].count.float()
+            for start, suffix in ((0, "plain_start"), (1, "pregrasp_start")):
+                for name in ("succ_grasp", "succ_traj"):
+                    log[f"/metrics/{name}_{suffix}"] = torch.nan_to_num(window.per_object[name].mean[start], nan=0.0)
+                log[f"/metrics/episodes_{suffix}"] = window.per_object["succ_traj"].count[start].float()
             self._log_window.clear()
             self._steps_since_log = 0
 
@@ -293,31 +346,36 @@ class GraspEnv(VecEnvBase):
     # ------------------------------------------------------------------------------------------
     # episodes
     def reset_worlds(self, mask: torch.Tensor) -> None:
-        """Start new episodes in the masked worlds (device work only): humanoid standing, object on the
-        table with random yaw and offsets, a new reference trajectory and a new pre-grasp."""
+        """Start new episodes in the masked worlds (device work only): one start candidate of the world's object
+        (object pose on the table, the reachable pre-grasp the reward aims at), the humanoid standing in the plain
+        start pose or, for ``StartCfg.share_at`` of the episodes, reaching its pre-grasp; a new reference."""
         cfg, scene, dev, n = self.cfg, self.scene, self.device, self.num_envs
         m = mask[:, None]
-        u = lambda *shape: torch.rand(*shape, generator=self._rng, device=dev)  # noqa: E731
-        zoff = cfg.object_z_range[0] + (cfg.object_z_range[1] - cfg.object_z_range[0]) * u(n)
-        xy = (2 * u(n, 2) - 1) * cfg.object_xy_range
-        yaw = 2 * math.pi * u(n) if cfg.random_yaw else torch.zeros(n, device=dev)
+        bank, o = self.start_bank, self.world_object
+        cand = bank.draw(o, generator=self._rng)
+        self.start_candidate.copy_(torch.where(mask, cand, self.start_candidate))
+        offset, yaw = bank.offset[o, cand], bank.yaw[o, cand]
         sc = scene.cfg
         table = torch.zeros(n, 7, device=dev)
         table[:, 0], table[:, 1] = sc.table_xy
-        table[:, 2] = sc.table_half_extents[2] + zoff
+        table[:, 2] = sc.table_half_extents[2] + offset[:, 2]
         table[:, 6] = 1.0
         self._table_pose.copy_(torch.where(m, table, self._table_pose))
-        rest = self._rest_height
         obj = torch.zeros(n, 7, device=dev)
-        obj[:, 0] = sc.object_xy[0] + xy[:, 0]
-        obj[:, 1] = sc.object_xy[1] + xy[:, 1]
-        obj[:, 2] = sc.table_top + zoff + rest
+        obj[:, 0] = sc.object_xy[0] + offset[:, 0]
+        obj[:, 1] = sc.object_xy[1] + offset[:, 1]
+        obj[:, 2] = sc.table_top + offset[:, 2] + self._rest_height
         obj[:, 3:] = quat_from_yaw(yaw)
         self._start_object_pose.copy_(torch.where(m, obj, self._start_object_pose))
+        share = cfg.start.share_at(self.schedule_steps)
+        reach = (torch.rand(n, generator=self._rng, device=dev) < share) & bank.valid[o, cand]
+        self.pregrasp_start.copy_(torch.where(mask, reach, self.pregrasp_start))
+        dof_q = torch.where(reach[:, None], bank.reach_q[o, cand], self._plain_q.expand(n, -1))
         q = scene.default_joint_q.clone()
+        q[:, scene.dof_q_slice] = dof_q
         q[:, scene.object_q_slice] = obj
         scene.reset_worlds(mask, joint_q=q)
-        scene.pd_targets.copy_(torch.where(m, scene.default_joint_q[:, scene.dof_q_slice], scene.pd_targets))
+        scene.pd_targets.copy_(torch.where(m, dof_q, scene.pd_targets))
         scene.set_table_poses(mask, self._table_pose)
         self.table_present |= mask
 
@@ -327,9 +385,7 @@ class GraspEnv(VecEnvBase):
             self.trajectories.reset_lift(obj, mask)
         else:
             self._reset_given(obj, mask)
-        pos, rot, hands = self.pregrasp_bank.choose(
-            self.world_object, obj[:, :3], obj[:, 3:], scene.body_pos[:, 0], generator=self._rng
-        )
+        pos, rot, hands = self.pregrasp_bank.place(o, bank.grasp[o, cand], obj[:, :3], obj[:, 3:])
         self.pregrasp_pos.copy_(torch.where(m[..., None], pos, self.pregrasp_pos))
         self.pregrasp_rot.copy_(torch.where(m[..., None], rot, self.pregrasp_rot))
         self.pregrasp_hands.copy_(torch.where(m, hands, self.pregrasp_hands))
@@ -403,6 +459,7 @@ class GraspEnv(VecEnvBase):
             frame=self._frame,
             fingertips=self._fingertips,
             bps=self.bps,
+            pd_offsets=scene.pd_targets - scene.joint_q if self.delta_actions else None,
             device=scene.device,
         )
         if self.cfg.obs_noise > 0:

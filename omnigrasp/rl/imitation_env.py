@@ -38,7 +38,7 @@ from ..kernels.observations import compute_proprioception_kernel
 from ..rotations import quat_apply, quat_conjugate, quat_mul, quat_to_axis_angle
 from ..sim import Scene, SceneCfg
 from ._vec_env import VecEnvBase
-from .grasp_env import PDActionMap
+from .actions import PDActionMap
 from .observations import ObsLayout
 
 __all__ = [

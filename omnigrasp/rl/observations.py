@@ -31,6 +31,8 @@ class ObsLayout:
     """Future frames are every ``frame_stride`` policy steps (30 Hz / 2 = 15 Hz)."""
     fingertips: int = 10
     bps: int = 512
+    pd_offsets: int = 0
+    """PD target minus joint angle per DoF (153 with delta joint actions, whose targets are state; else 0)."""
 
     @property
     def proprio(self) -> int:
@@ -64,7 +66,7 @@ class ObsLayout:
 
     @property
     def policy(self) -> int:
-        return self.self_obs + self.goal
+        return self.self_obs + self.goal + self.pd_offsets
 
     def describe(self) -> dict[str, int]:
         return {
@@ -73,6 +75,7 @@ class ObsLayout:
             "future_reference_differences": self.future,
             "object_state_and_fingertip_vectors": self.object,
             "bps_shape_code": self.bps,
+            **({"pd_target_offsets": self.pd_offsets} if self.pd_offsets else {}),
             "policy_total": self.policy,
         }
 
@@ -91,6 +94,7 @@ def compute_policy_obs(
     frame: torch.Tensor,
     fingertips: wp.array,
     bps: torch.Tensor,
+    pd_offsets: torch.Tensor | None = None,
     device,
 ) -> torch.Tensor:
     """The policy observation [N, layout.policy] as a fresh tensor.
@@ -102,6 +106,7 @@ def compute_policy_obs(
         ref_*: dense reference [N, T, 3|4] and velocities; frame: [N] int32 current step index.
         fingertips: Warp int32 indices of the fingertip bodies.
         bps: [N, 512] shape codes.
+        pd_offsets: [N, layout.pd_offsets] PD targets minus joint angles [rad], appended last (None when 0).
     """
     n = bps.shape[0]
     dev = bps.device
@@ -147,7 +152,12 @@ def compute_policy_obs(
         outputs=[wp.from_torch(obj)],
         device=device,
     )
-    return torch.cat([proprio, contact, future, obj, bps], dim=-1)
+    parts = [proprio, contact, future, obj, bps]
+    if layout.pd_offsets:
+        if pd_offsets is None or pd_offsets.shape != (n, layout.pd_offsets):
+            raise ValueError(f"ObsLayout.pd_offsets is {layout.pd_offsets}: pass pd_offsets [{n}, {layout.pd_offsets}]")
+        parts.append(pd_offsets.to(torch.float32))
+    return torch.cat(parts, dim=-1)
 
 
 def heading_frame_vectors(root_rot: torch.Tensor, vectors: torch.Tensor) -> torch.Tensor:

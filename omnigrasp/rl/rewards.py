@@ -3,20 +3,32 @@
 All inputs are explicit tensors (K worlds, H hand bodies), float32 unless noted; every function
 returns per-world tensors [K]. Quaternions are xyzw.
 
+Two forms of the error terms (``RewardCfg.form``):
+
+* ``"reference"`` (the default): what the authors' code computes (ZhengyiLuo/Omnigrasp,
+  ``compute_pregrasp_reward_time`` and ``compute_grab_reward`` of ``humanoid_omnigrasp.py``) and what
+  produced the paper's results: every position error as e^{−k·mean₃(Δ²)}, the squared error averaged over
+  x, y, z (and over the used hand bodies), every angle as e^{−k·θ²}, with k 100 / 10 / 0.1 / 0.1 for
+  position, rotation, linear and angular velocity. 5 cm off the pre-grasp pays 0.9·e^{−0.083} = 0.83.
+* ``"paper"`` (:func:`paper_reward_cfg`): the paper's text, e^{−k·‖Δ‖} and e^{−k·θ} with k 100 / 100 / 5 / 5,
+  which pays 0.9·e^{−5} = 0.006 at 5 cm: zero unless the hand is within about a centimetre.
+
 Definitions (documented choices where the paper leaves room):
 
 * Hand–pre-grasp distance d_t = mean over the *used* hand bodies b of ‖p̂_pre,b − p_b,t‖ (the ref impl
   averages over the pre-grasp's hand bodies too). A body the grasp does not use (the paper's indicator
   1{‖p̂_pre − p̂_obj‖ ≤ 0.2}, see :func:`pregrasp_used_mask`) is left out of every hand term; a world
   with no used body gets no pre-grasp guidance (approach and pre-grasp terms 0, phase "approach").
-* Approach: r = d_{t−1} − d_t, i.e. the mean over used bodies of the per-body progress
-  ‖p̂_pre − p_{t−1}‖ − ‖p̂_pre − p_t‖ (ref impl: each body's progress clamped to [0, 0.1] first).
-* Pre-grasp: w_hp·e^{−k_hp·d_t} + w_hr·e^{−k_hr·θ̄_t}, θ̄_t the mean over used bodies of the rotation
-  distance between the pre-grasp and the hand body rotation.
+* Approach: r = the mean over used bodies of the per-body progress ‖p̂_pre − p_{t−1}‖ − ‖p̂_pre − p_t‖,
+  each clamped to [0, 0.1] m first (ref impl; the paper's text: unclamped, ``approach_clamp=None``).
+* Pre-grasp: w_hp·e^{−k_hp·ē_pos} + w_hr·e^{−k_hr·ē_rot}, ē the mean error over the used bodies (mean₃(Δ²)
+  and θ² in the reference form, ‖Δ‖ and θ in the paper's).
 * Rotation distance: the angle of the relative rotation q̂ ⊗ q⁻¹, in [0, π] rad.
 * Switch: step < λ·fps and d_t > 0.2 m → approach; step < λ·fps and d_t ≤ 0.2 m → pre-grasp; else
-  object following (0.5·e^{−100‖Δp‖} + 0.3·e^{−100‖Δθ‖} + 0.05·e^{−5‖Δv‖} + 0.05·e^{−5‖Δω‖})·1{C}
-  + 0.1·1{C}, C = the hands touch the object.
+  object following (w_op·r_pos + w_or·r_rot + w_ov·r_vel + w_oav·r_ang_vel)·1{C} + w_contact·1{C},
+  C = the hands touch the object; weights 0.5 / 0.3 / 0.05 / 0.05 and 0.1.
+* λ = 1.0 s (ref impl: grasp start frame 30 at 30 Hz), before the reference starts moving (1.25 s) and the
+  table leaves (1.5 s); the paper's text says 1.5 s.
 * Power penalty (ref impl, off by default): clamp(−0.0005·Σ|τ·q̇|, −1, 1), added in every phase.
 """
 
@@ -38,12 +50,14 @@ from ..kernels.rewards import (
 from .trajectories import warp_device
 
 __all__ = [
+    "REWARD_FORMS",
     "REWARD_TERMS",
     "GraspReward",
     "RewardCfg",
     "approach_reward",
     "grasp_reward",
     "object_following_reward",
+    "paper_reward_cfg",
     "power_penalty",
     "pregrasp_distance",
     "pregrasp_reward",
@@ -68,12 +82,20 @@ PHASE_NAMES = ("approach", "pregrasp", "follow")
 """Meaning of :attr:`GraspReward.phase` values 0, 1, 2."""
 
 
+REWARD_FORMS = ("reference", "paper")
+"""Values of :attr:`RewardCfg.form`."""
+
+
 @dataclass(kw_only=True)
 class RewardCfg:
-    """Weights and gates of the stepwise reward; the defaults are the paper's (SPEC §7)."""
+    """Weights and gates of the stepwise reward; the defaults are the authors' code (SPEC §7), the paper's text is
+    :func:`paper_reward_cfg`."""
 
-    grasp_time_s: float = 1.5
-    """λ [s]: before it, approach / pre-grasp rewards; from it on, object following (ref impl: 1.0)."""
+    form: str = "reference"
+    """"reference": squared errors averaged over the axes (and hand bodies), squared angles (the authors' code);
+    "paper": e^{−k·‖Δ‖} and e^{−k·θ} (the paper's text)."""
+    grasp_time_s: float = 1.0
+    """λ [s]: before it, approach / pre-grasp rewards; from it on, object following (paper's text: 1.5)."""
     policy_dt: float = 1.0 / 30.0
     """Policy step [s]; λ becomes the step index round(λ / policy_dt)."""
     close_distance: float = 0.2
@@ -83,11 +105,11 @@ class RewardCfg:
     w_hr: float = 0.1
     """Weight of the pre-grasp hand rotation term."""
     k_hp: float = 100.0
-    """Scale of the pre-grasp position exp [1/m]."""
-    k_hr: float = 100.0
-    """Scale of the pre-grasp rotation exp [1/rad]."""
-    approach_clamp: tuple[float, float] | None = None
-    """None: raw progress (paper). (lo, hi) [m]: clamp each body's progress per step (ref impl (0, 0.1))."""
+    """Scale of the pre-grasp position exp [1/m²] (paper form: [1/m])."""
+    k_hr: float = 10.0
+    """Scale of the pre-grasp rotation exp [1/rad²] (paper form: [1/rad])."""
+    approach_clamp: tuple[float, float] | None = (0.0, 0.1)
+    """(lo, hi) [m]: each body's approach progress per step is clamped to it (ref impl); None: raw progress."""
     w_op: float = 0.5
     """Weight of the object position term."""
     w_or: float = 0.3
@@ -99,22 +121,36 @@ class RewardCfg:
     w_contact: float = 0.1
     """Reward for hand–object contact during following."""
     k_op: float = 100.0
-    """Scale of the object position exp [1/m]."""
-    k_or: float = 100.0
-    """Scale of the object rotation exp [1/rad]."""
-    k_ov: float = 5.0
-    """Scale of the object linear velocity exp [s/m]."""
-    k_oav: float = 5.0
-    """Scale of the object angular velocity exp [s/rad]."""
+    """Scale of the object position exp [1/m²] (paper form: [1/m])."""
+    k_or: float = 10.0
+    """Scale of the object rotation exp [1/rad²] (paper form: [1/rad])."""
+    k_ov: float = 0.1
+    """Scale of the object linear velocity exp [s²/m²] (paper form: [s/m])."""
+    k_oav: float = 0.1
+    """Scale of the object angular velocity exp [s²/rad²] (paper form: [s/rad])."""
     power_coef: float = 0.0
-    """Power penalty coefficient [1/W]; 0 turns it off (paper), ref impl 0.0005."""
+    """Power penalty coefficient [1/W]; 0 turns it off, ref impl 0.0005."""
     power_limit: float = 1.0
     """The power penalty is clamped to [−power_limit, power_limit]."""
+
+    def __post_init__(self):
+        if self.form not in REWARD_FORMS:
+            raise ValueError(f"RewardCfg.form must be one of {REWARD_FORMS}, got {self.form!r}")
+        if self.approach_clamp is not None:
+            lo, hi = self.approach_clamp
+            if not lo <= hi:
+                raise ValueError(f"RewardCfg.approach_clamp must be (lo, hi) with lo <= hi [m], got {self.approach_clamp!r}")
+            self.approach_clamp = (float(lo), float(hi))  # a YAML list reads back as a tuple
 
     @property
     def grasp_frame(self) -> int:
         """λ as a policy step index."""
         return round(self.grasp_time_s / self.policy_dt)
+
+    @property
+    def squared(self) -> bool:
+        """Whether errors enter the exps squared (the reference form)."""
+        return self.form == "reference"
 
     def weights(self) -> RewardWeights:
         """The kernel's struct of weights and gates."""
@@ -127,9 +163,17 @@ class RewardCfg:
         return w
 
 
+def paper_reward_cfg(**overrides) -> RewardCfg:
+    """The paper's text: e^{−k·‖Δ‖} with k 100 / 100 / 5 / 5, λ = 1.5 s, unclamped approach progress."""
+    return RewardCfg(**{
+        "form": "paper", "grasp_time_s": 1.5, "k_hp": 100.0, "k_hr": 100.0, "approach_clamp": None,
+        "k_op": 100.0, "k_or": 100.0, "k_ov": 5.0, "k_oav": 5.0, **overrides,
+    })  # fmt: skip
+
+
 def ref_impl_reward_cfg(**overrides) -> RewardCfg:
-    """The authors' Isaac Gym settings: λ = 1 s, approach progress clamped to [0, 0.1], power penalty on."""
-    return RewardCfg(**{"grasp_time_s": 1.0, "approach_clamp": (0.0, 0.1), "power_coef": 0.0005, **overrides})
+    """The authors' settings with their extra term: the default reward plus the power penalty (0.0005)."""
+    return RewardCfg(**{"power_coef": 0.0005, **overrides})
 
 
 @dataclass
@@ -157,9 +201,9 @@ def _bool(name: str, t: torch.Tensor, shape: tuple, device) -> torch.Tensor:
 
 
 def _hand_terms(
-    hand_pos, hand_pos_prev, hand_rot, pregrasp_pos, pregrasp_rot, used, *, k_hp, k_hr, clamp
+    hand_pos, hand_pos_prev, hand_rot, pregrasp_pos, pregrasp_rot, used, *, k_hp, k_hr, squared, clamp
 ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
-    """(d_t, approach progress, e^{−k_hp·d_t}, e^{−k_hr·θ̄_t}), each [K]."""
+    """(d_t, approach progress, e^{−k_hp·ē_pos}, e^{−k_hr·ē_rot}), each [K] (ē as :func:`pregrasp_reward`)."""
     device = hand_pos.device
     k, h = hand_pos.shape[:2]
     v3, q4 = (k, h, 3), (k, h, 4)
@@ -188,6 +232,7 @@ def _hand_terms(
             wp.from_torch(used),
             float(k_hp),
             float(k_hr),
+            int(squared),
             int(clamp is not None),
             float(lo),
             float(hi),
@@ -245,7 +290,9 @@ def pregrasp_used_mask(
 def pregrasp_distance(hand_pos: torch.Tensor, pregrasp_pos: torch.Tensor, pregrasp_used: torch.Tensor) -> torch.Tensor:
     """d_t [K]: mean distance [m] of the used hand bodies [K, H, 3] to their pre-grasp positions
     (1e30 for a world with no used body)."""
-    return _hand_terms(hand_pos, None, None, pregrasp_pos, None, pregrasp_used, k_hp=0.0, k_hr=0.0, clamp=None)[0]
+    return _hand_terms(
+        hand_pos, None, None, pregrasp_pos, None, pregrasp_used, k_hp=0.0, k_hr=0.0, squared=False, clamp=None
+    )[0]
 
 
 def approach_reward(
@@ -264,7 +311,7 @@ def approach_reward(
         clamp: None (paper) or (lo, hi) applied to each body's progress (ref impl (0, 0.1)).
     """
     return _hand_terms(
-        hand_pos, hand_pos_prev, None, pregrasp_pos, None, pregrasp_used, k_hp=0.0, k_hr=0.0, clamp=clamp
+        hand_pos, hand_pos_prev, None, pregrasp_pos, None, pregrasp_used, k_hp=0.0, k_hr=0.0, squared=False, clamp=clamp
     )[1]
 
 
@@ -275,21 +322,22 @@ def pregrasp_reward(
     pregrasp_rot: torch.Tensor,
     pregrasp_used: torch.Tensor,
     *,
-    w_hp: float = 0.9,
-    w_hr: float = 0.1,
-    k_hp: float = 100.0,
-    k_hr: float = 100.0,
+    cfg: RewardCfg | None = None,
 ) -> torch.Tensor:
-    """Pre-grasp reward [K]: w_hp·e^{−k_hp·d_t} + w_hr·e^{−k_hr·θ̄_t} over the used hand bodies.
+    """Pre-grasp reward [K]: w_hp·e^{−k_hp·ē_pos} + w_hr·e^{−k_hr·ē_rot}, ē the mean error over the used hand
+    bodies: mean₃(Δ²) [m²] and θ² [rad²] in the reference form, ‖Δ‖ [m] and θ [rad] in the paper's.
 
     Args:
         hand_pos: [K, H, 3]; hand_rot: [K, H, 4] xyzw. pregrasp_pos / pregrasp_rot: the same shapes.
         pregrasp_used: [K, H] bool.
+        cfg: weights, scales and form (the default :class:`RewardCfg` when None).
     """
+    cfg = cfg if cfg is not None else RewardCfg()
     _, _, r_hp, r_hr = _hand_terms(
-        hand_pos, None, hand_rot, pregrasp_pos, pregrasp_rot, pregrasp_used, k_hp=k_hp, k_hr=k_hr, clamp=None
-    )
-    return w_hp * r_hp + w_hr * r_hr
+        hand_pos, None, hand_rot, pregrasp_pos, pregrasp_rot, pregrasp_used,
+        k_hp=cfg.k_hp, k_hr=cfg.k_hr, squared=cfg.squared, clamp=None,
+    )  # fmt: skip
+    return cfg.w_hp * r_hp + cfg.w_hr * r_hr
 
 
 def _object_terms(
@@ -315,7 +363,10 @@ def _object_terms(
     wp.launch(
         compute_object_terms_kernel,
         dim=k,
-        inputs=[*(wp.from_torch(a, dtype=d) for a, d in zip(args, dtypes)), cfg.k_op, cfg.k_or, cfg.k_ov, cfg.k_oav],
+        inputs=[
+            *(wp.from_torch(a, dtype=d) for a, d in zip(args, dtypes)),
+            cfg.k_op, cfg.k_or, cfg.k_ov, cfg.k_oav, int(cfg.squared),
+        ],
         outputs=[wp.from_torch(o) for o in out],
         device=wd,
     )
@@ -335,8 +386,8 @@ def object_following_reward(
     *,
     cfg: RewardCfg | None = None,
 ) -> torch.Tensor:
-    """Object-following reward [K]: (w_op·e^{−k_op‖Δp‖} + w_or·e^{−k_or‖Δθ‖} + w_ov·e^{−k_ov‖Δv‖} +
-    w_oav·e^{−k_oav‖Δω‖})·1{C} + w_contact·1{C}.
+    """Object-following reward [K]: (w_op·r_pos + w_or·r_rot + w_ov·r_vel + w_oav·r_ang_vel)·1{C} + w_contact·1{C},
+    r = e^{−k·mean₃(Δ²)} (e^{−k·θ²} for the rotation) in the reference form, e^{−k·‖Δ‖} in the paper's.
 
     Args:
         obj_*: the object's position [K, 3], xyzw rotation [K, 4], linear [K, 3] and angular [K, 3]
@@ -412,7 +463,7 @@ def grasp_reward(
     k = obj_pos.shape[0]
     hand = _hand_terms(
         hand_pos, hand_pos_prev, hand_rot, pregrasp_pos, pregrasp_rot, pregrasp_used,
-        k_hp=cfg.k_hp, k_hr=cfg.k_hr, clamp=cfg.approach_clamp,
+        k_hp=cfg.k_hp, k_hr=cfg.k_hr, squared=cfg.squared, clamp=cfg.approach_clamp,
     )  # fmt: skip
     obj = _object_terms(obj_pos, obj_rot, obj_lin_vel, obj_ang_vel, ref_pos, ref_rot, ref_lin_vel, ref_ang_vel, cfg)
     if cfg.power_coef != 0.0:

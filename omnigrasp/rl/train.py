@@ -72,19 +72,18 @@ class PPOCfg:
     init_std: float = 0.36
     """Fixed action standard deviation."""
     learn_std: bool = False
-    rnn_type: str | None = "gru"
-    """Recurrent layer before the MLP ("gru", "lstm"), or None for a plain MLP policy."""
+    rnn_type: str | None = None
+    """Recurrent layer before the MLP ("gru", "lstm", as the paper's GRU 512), or None: a plain MLP (the default).
+    With delta joint actions the policy observes its PD targets (``ObsLayout.pd_offsets``), so its observation
+    is the task's state; the MLP also keeps the whole training state under 16 MiB (:func:`compact_checkpoint`)."""
     rnn_hidden_dim: int = 512
     rnn_input_align: int = 8
     """With ``recurrent_update="indexed"``: the RNN's input is widened with zeros to a multiple of this (1: not
-    widened), so that the GPU runs its input projection on aligned GEMM kernels; the 1,719 policy and 1,758 critic
-    inputs otherwise take cuBLAS's one-element-at-a-time kernels (:class:`omnigrasp.rl._rnn.IndexedRNNModel`). The
-    network computes the same function and takes the same updates. On an H100 at 4096 worlds (2026-12-23) it cut
-    the update from 1.27 to 1.09 s, and training ran 42,680 samples/s against 39,876 unwidened
-    (benchmarks/RESULTS.md). Checkpoints written before this field load with 1."""
-    mlp_hidden_dims: tuple[int, ...] = (2048, 1024, 512)
+    widened), so that the GPU runs its input projection on aligned GEMM kernels (docs/training.md). The network
+    computes the same function and takes the same updates. Checkpoints written before this field load with 1."""
+    mlp_hidden_dims: tuple[int, ...] = (512, 256, 128)
     """Actor MLP hidden layers."""
-    critic_hidden_dims: tuple[int, ...] | None = None
+    critic_hidden_dims: tuple[int, ...] | None = (256, 256, 128)
     """Critic MLP hidden layers (None: the actor's)."""
     activation: str = "swish"
     """SiLU (= swish), as the ref impl."""
@@ -240,6 +239,16 @@ class TrainCfg:
     """Delay each world's first episode by a random part of the time before the table leaves
     (``GraspEnv.stagger_episodes``), so the worlds' episodes do not start and end in lockstep; again after
     every mining rebuild."""
+    max_minutes: float | None = None
+    """Stop after this much training wall-clock [min] (checked every ``chunk_iterations``), e.g. to end inside a
+    time-limited job with a checkpoint written; None: run all ``max_iterations``."""
+    chunk_iterations: int = 10
+    """Iterations between wall-clock checks, ``compact_checkpoint`` writes and old-checkpoint pruning."""
+    compact_checkpoint: str | None = None
+    """Also keep the whole training state here after every chunk, compact (:func:`compact_checkpoint`: fp32
+    networks, bf16 optimizer moments), replaced in place: what a later run resumes from, on another machine."""
+    keep_checkpoints: int = 3
+    """Full checkpoints (model_<it>.pt) kept in the run folder; older ones are deleted (0: keep all)."""
 
 
 def action_decoder_for(action: str, prior: str | None, device):
@@ -302,17 +311,53 @@ def check_prior_of_checkpoint(checkpoint: str | Path, decoder, cfg: dict | None 
 
 class Runner(OnPolicyRunner):
     """rsl-rl's runner with atomic, self-describing checkpoints: written to a temporary file, then renamed,
-    with the run's configuration under ``infos["omnigrasp"]`` so a checkpoint loads on its own."""
+    with the run's configuration under ``infos["omnigrasp"]`` and its progress under ``infos["progress"]``
+    (samples, wall-clock and env steps over all resumes) so a checkpoint loads and resumes on its own."""
 
     omnigrasp_cfg: dict | None = None
+    progress: dict | None = None
+    """Totals over the run and all its resumes: ``samples``, ``wall_s``, ``env_steps`` (per world); kept up to date by
+    :func:`record_training_curve` and restored on resume."""
 
     def __init__(self, env, train_cfg: dict, log_dir: str | None = None, device: str = "cpu") -> None:
         if str(device).startswith("cuda"):  # TF32 or full fp32 matmuls, as the config asks (PPOCfg.tf32_matmul)
             torch.set_float32_matmul_precision("high" if train_cfg.get("tf32_matmul", PPOCfg.tf32_matmul) else "highest")
         super().__init__(env, train_cfg, log_dir=log_dir, device=device)
+        self._keep_one_log_writer()
         if train_cfg.get("obs_clip") is not None:  # PPOCfg.obs_clip
             clip_normalized_observations(self.alg, train_cfg["obs_clip"])
             self.alg.compile(train_cfg.get("torch_compile_mode"))  # rewrap the models, now with the clipped normaliser
+
+    def _keep_one_log_writer(self) -> None:
+        """One log writer for the runner's life: rsl-rl's ``learn()`` opens a writer when it starts and stops it when
+        it ends, which would open a new TensorBoard event file (and store the code state again) at every chunk of
+        iterations that ``train_grasp`` runs. The writer is opened on the first call and flushed after each;
+        :meth:`close_logs` stops it."""
+        logger = self.logger
+        opened = logger.init_logging_writer
+        self._stop_writer = logger.stop_logging_writer
+
+        def init_once() -> None:
+            if getattr(logger, "writer", None) is None:
+                opened()
+
+        def flush() -> None:
+            writer = getattr(logger, "writer", None)
+            flush_writer = getattr(writer, "flush", None)
+            if flush_writer is not None:
+                flush_writer()
+
+        logger.init_logging_writer = init_once
+        logger.stop_logging_writer = flush
+
+    def close_logs(self) -> None:
+        """Stop the log writer (its files closed); a later ``learn()`` opens a new one."""
+        if getattr(self.logger, "writer", None) is not None:
+            self._stop_writer()
+            close = getattr(self.logger.writer, "close", None)
+            if close is not None:
+                close()
+            self.logger.writer = None
 
     def _configure_multi_gpu(self) -> None:
         """rsl-rl's torchrun setup (NCCL, one GPU per rank), plus CPU ranks over gloo for tests and laptops."""
@@ -333,7 +378,7 @@ class Runner(OnPolicyRunner):
         super()._configure_multi_gpu()
 
     def save(self, path: str, infos: dict | None = None) -> None:
-        infos = {**(infos or {}), "omnigrasp": self.omnigrasp_cfg}
+        infos = {**(infos or {}), "omnigrasp": self.omnigrasp_cfg, "progress": dict(self.progress or {})}
         tmp = f"{path}.tmp"
         super().save(tmp, infos)
         os.replace(tmp, path)
@@ -361,7 +406,10 @@ def load_runner(checkpoint: str | Path, env: GraspEnv) -> Runner:
         raise ValueError(f"{path} holds no omnigrasp config (infos['omnigrasp']); was it written by omnigrasp train?")
     ppo = PPOCfg.from_checkpoint(cfg["ppo"])
     runner = Runner(env, ppo.runner_dict(env.num_envs), log_dir=None, device=str(env.device))
-    runner.load(str(path), map_location=str(env.device))
+    data = torch.load(path, map_location="cpu", weights_only=False, mmap=True)
+    # a policy file (policy_checkpoint) holds the actor alone
+    what = None if "critic_state_dict" in data else {"actor": True, "iteration": True}
+    runner.load(str(path), load_cfg=what, map_location=str(env.device))
     return runner
 
 
@@ -391,6 +439,51 @@ def export_policy(
         export(str(path.parent), filename=path.name)
         written.append(path)
     return written
+
+
+def compact_checkpoint(source: str | Path, target: str | Path) -> Path:
+    """Write ``source``'s whole training state to ``target`` with the optimizer's moments in bf16 (the networks,
+    normalisers, counters and infos unchanged): about half the size, and it resumes as the original does (torch's
+    optimizer casts its state back to the parameters' fp32 on load). Written atomically; returns ``target``."""
+    data = torch.load(Path(source), map_location="cpu", weights_only=False)
+    opt = data.get("optimizer_state_dict")
+    if opt is not None:
+        for state in opt["state"].values():
+            for key, value in state.items():
+                if torch.is_tensor(value) and value.is_floating_point() and value.numel() > 1:
+                    state[key] = value.to(torch.bfloat16)
+    return _save_atomic(data, target)
+
+
+def policy_checkpoint(source: str | Path, target: str | Path) -> Path:
+    """Write what playing and evaluating need of ``source`` to ``target``: the actor (with its observation
+    normaliser), the iteration and the infos, without the critic and the optimizer. ``eval``, ``play``, the demo and
+    :func:`load_policy` read it; it cannot be resumed. Written atomically; returns ``target``."""
+    data = torch.load(Path(source), map_location="cpu", weights_only=False)
+    keep = {k: data[k] for k in ("actor_state_dict", "iter", "infos") if k in data}
+    return _save_atomic(keep, target)
+
+
+def _save_atomic(data: dict, target: str | Path) -> Path:
+    target = Path(target)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    tmp = target.with_name(target.name + ".tmp")
+    torch.save(data, tmp)
+    os.replace(tmp, target)
+    return target
+
+
+def prune_checkpoints(run_dir: str | Path, keep: int) -> list[Path]:
+    """Delete all but the ``keep`` latest ``model_<it>.pt`` of ``run_dir`` (``keep`` 0: none); returns the deleted."""
+    if keep <= 0:
+        return []
+    found = sorted(
+        (int(m.group(1)), p) for p in Path(run_dir).glob("model_*.pt") if (m := re.fullmatch(r"model_(\d+)\.pt", p.name))
+    )
+    gone = [p for _, p in found[:-keep]]
+    for p in gone:
+        p.unlink(missing_ok=True)
+    return gone
 
 
 def latest_checkpoint(run_dir: str | Path) -> Path | None:
@@ -464,6 +557,11 @@ def _check_action_space(cfg: TrainCfg, env: GraspEnv) -> None:
 def train_grasp(cfg: TrainCfg, *, env: GraspEnv | None = None) -> tuple[Runner, Path]:
     """Train (or resume) a grasp policy; returns the runner and the run directory.
 
+    Writes the run folder's ``config.yaml``, ``curves.jsonl`` (one record per iteration, with samples and wall-clock
+    over all resumes: :func:`omnigrasp.rl.curves.record_training_curve`), rsl-rl's logs and checkpoints (the latest
+    ``TrainCfg.keep_checkpoints`` kept), and ``TrainCfg.compact_checkpoint`` after every chunk of iterations. A
+    resume continues the iteration count, the curves' totals and the env's start-state schedule.
+
     Under torchrun (``WORLD_SIZE`` > 1) every rank runs its own env on its own device (``cuda:<LOCAL_RANK>``,
     seed + rank); rsl-rl averages the gradients, and rank 0 alone logs and writes checkpoints.
     """
@@ -486,32 +584,61 @@ def train_grasp(cfg: TrainCfg, *, env: GraspEnv | None = None) -> tuple[Runner, 
         runner.omnigrasp_cfg["prior_fingerprint"] = env.action_decoder.fingerprint
     if resume is not None:
         check_prior_of_checkpoint(resume, env.action_decoder, resume_cfg)
-        runner.load(str(resume))
+        infos = runner.load(str(resume)) or {}
+        runner.progress = dict(infos.get("progress") or {})
+        env.schedule_steps = int(runner.progress.get("env_steps", 0))
         runner.current_learning_iteration += 1  # the checkpoint's iteration is done
-        print(f"resumed from {resume} at iteration {runner.current_learning_iteration}")
-    if cfg.mining.interval <= 0:
-        runner.learn(cfg.max_iterations)
-        return runner, run_dir
-    miner = HardNegativeMiner(len(env.objects), cfg.mining)
-    done = 0
-    with (run_dir / "mining.jsonl").open("a") as log:
+        print(f"resumed from {resume} at iteration {runner.current_learning_iteration} "
+              f"({runner.progress.get('samples', 0):,} samples so far); --max-iterations counts from here")
+    if rank == 0:
+        from .curves import record_training_curve
+
+        record_training_curve(runner, run_dir / "curves.jsonl", env_getter=lambda: runner.env)
+    miner = HardNegativeMiner(len(env.objects), cfg.mining) if cfg.mining.interval > 0 else None
+    start = time.perf_counter()
+    done, since_mining = 0, 0
+    log = (run_dir / "mining.jsonl").open("a") if miner is not None and rank == 0 else None
+    try:
         while done < cfg.max_iterations:
-            chunk = min(cfg.mining.interval, cfg.max_iterations - done)
+            chunk = min(cfg.chunk_iterations, cfg.max_iterations - done)
+            if miner is not None:
+                chunk = min(chunk, cfg.mining.interval - since_mining)
             runner.learn(chunk)
             runner.current_learning_iteration += 1  # learn() leaves it at its last, finished iteration
             done += chunk
-            if done >= cfg.max_iterations:
+            since_mining += chunk
+            if rank == 0:
+                _after_chunk(runner, run_dir, cfg)
+            out_of_time = cfg.max_minutes is not None and time.perf_counter() - start >= 60.0 * cfg.max_minutes
+            if done >= cfg.max_iterations or out_of_time:
                 break
-            runner.env, record = remine(runner.env, miner, cfg.mining.failure_metric)
-            if cfg.stagger_episodes:
-                runner.env.stagger_episodes()
-            with torch.inference_mode():  # the hidden states were made in the rollout's inference mode
-                every = torch.ones(runner.env.num_envs, dtype=torch.bool, device=runner.env.device)
-                runner.alg.actor.reset(every)
-                runner.alg.critic.reset(every)
-            log.write(yaml.safe_dump({"iteration": runner.current_learning_iteration, **record}, default_flow_style=True))
-            log.flush()
+            if miner is not None and since_mining >= cfg.mining.interval:
+                since_mining = 0
+                runner.env, record = remine(runner.env, miner, cfg.mining.failure_metric)
+                if cfg.stagger_episodes:
+                    runner.env.stagger_episodes()
+                with torch.inference_mode():  # the hidden states were made in the rollout's inference mode
+                    every = torch.ones(runner.env.num_envs, dtype=torch.bool, device=runner.env.device)
+                    runner.alg.actor.reset(every)
+                    runner.alg.critic.reset(every)
+                if log is not None:
+                    log.write(yaml.safe_dump({"iteration": runner.current_learning_iteration, **record},
+                                             default_flow_style=True))
+                    log.flush()
+    finally:
+        if log is not None:
+            log.close()
+        runner.close_logs()
+    runner.current_learning_iteration -= 1  # the last finished iteration, as rsl-rl's learn() leaves it
     return runner, run_dir
+
+
+def _after_chunk(runner: Runner, run_dir: Path, cfg: TrainCfg) -> None:
+    """Between chunks of iterations: the compact training state, and only the latest full checkpoints kept."""
+    latest = latest_checkpoint(run_dir)
+    if cfg.compact_checkpoint is not None and latest is not None:
+        compact_checkpoint(latest, cfg.compact_checkpoint)
+    prune_checkpoints(run_dir, cfg.keep_checkpoints)
 
 
 def remine(env: GraspEnv, miner: HardNegativeMiner, metric: str = "succ_grasp") -> tuple[GraspEnv, dict]:

@@ -1,5 +1,5 @@
-"""Per-iteration learning curves of the benchmark scripts: JSONL records flushed as they come, and a hook that
-turns each PPO iteration of an rsl-rl runner into a record."""
+"""Per-iteration learning curves: JSONL records flushed as they come, and a hook that turns each PPO iteration of
+an rsl-rl runner into a record (used by ``train_grasp`` and by the benchmark scripts)."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ from pathlib import Path
 import torch
 from rsl_rl.modules import EmpiricalNormalization
 
-from omnigrasp.rl._ppo import UPDATE_DIAGNOSTICS
+from ._ppo import UPDATE_DIAGNOSTICS
 
 
 class Curve:
@@ -80,3 +80,46 @@ def on_ppo_iteration(runner, callback: Callable[[dict], None]) -> None:
         original(**kw)
 
     runner.logger.log = log
+
+
+TRAINING_CURVE_KEYS = (
+    "/reward/total", "/reward/approach", "/reward/pregrasp_pos", "/reward/object_pos", "/reward/contact",
+    "/metrics/succ_grasp", "/metrics/succ_traj", "/metrics/ttr", "/metrics/episodes", "/task/contact_rate",
+    "/metrics/succ_grasp_plain_start", "/metrics/succ_traj_plain_start", "/metrics/episodes_plain_start",
+    "/metrics/succ_grasp_pregrasp_start", "/metrics/succ_traj_pregrasp_start", "/metrics/episodes_pregrasp_start",
+    "/task/object_error_m", "/task/pregrasp_start_share", "/health/max_body_speed",
+)  # fmt: skip
+"""Episode extras each row of :func:`record_training_curve` carries (their mean over the iteration)."""
+
+
+def record_training_curve(runner, path: str | Path, *, env_getter: Callable[[], object]) -> Curve:
+    """Append one record per PPO iteration of ``runner`` to the JSONL file ``path``: the iteration, the samples and
+    training wall-clock [s] over the run and its resumes (``runner.progress``, which this also keeps up to date,
+    together with the env's ``schedule_steps``), the iteration's mean episode reward, the task's extras
+    (:data:`TRAINING_CURVE_KEYS`) and the optimiser's state (:func:`ppo_state`). ``env_getter`` returns the env
+    being trained (it changes when mining rebuilds it)."""
+    curve = Curve(path)
+    progress = runner.progress if runner.progress is not None else {}
+    runner.progress = progress
+    for key in ("samples", "wall_s", "env_steps"):
+        progress.setdefault(key, 0)
+
+    def record(kw: dict) -> None:
+        env = env_getter()
+        steps = runner.cfg["num_steps_per_env"]
+        progress["samples"] += steps * env.num_envs * max(1, getattr(runner, "gpu_world_size", 1))
+        progress["wall_s"] += kw["collect_time"] + kw["learn_time"]
+        progress["env_steps"] = int(getattr(env, "schedule_steps", progress["env_steps"] + steps))
+        rewards = runner.logger.rewbuffer
+        curve.add({
+            "iteration": int(kw["it"]),
+            "samples": int(progress["samples"]),
+            "wall_s": round(float(progress["wall_s"]), 2),
+            "iteration_s": round(kw["collect_time"] + kw["learn_time"], 3),
+            "mean_episode_reward": sum(rewards) / len(rewards) if rewards else None,
+            **{key: extras_mean(runner.logger.ep_extras, key) for key in TRAINING_CURVE_KEYS},
+            **ppo_state(kw),
+        })  # fmt: skip
+
+    on_ppo_iteration(runner, record)
+    return curve

@@ -1,0 +1,56 @@
+"""Keep what a device call of ``train_grasp.sh`` brought back: the training state replaces the repository's
+(``checkpoints/<run>/state.pt``, one file rewritten in place), the call's curve records are appended to
+``checkpoints/<run>/curves.jsonl`` (those past the last iteration already kept), and one line per call goes to
+``checkpoints/<run>/calls.jsonl`` (device, commit, date, iterations, samples).
+
+    python benchmarks/gpu/keep_training_state.py /work/.device/<call folder> --run grasp_lift8
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import time
+from pathlib import Path
+
+
+def keep(files: Path, run: str, root: Path = Path("checkpoints")) -> dict:
+    folder = root / run
+    folder.mkdir(parents=True, exist_ok=True)
+    curves = folder / "curves.jsonl"
+    kept = [json.loads(line) for line in curves.read_text().splitlines()] if curves.is_file() else []
+    last = kept[-1]["iteration"] if kept else -1
+    new = [json.loads(line) for line in (files / "curves.jsonl").read_text().splitlines() if line.strip()]
+    new = [r for r in new if r["iteration"] > last]
+    with curves.open("a") as f:
+        for r in new:
+            f.write(json.dumps(r) + "\n")
+    state = files / "state.pt"
+    if state.is_file():
+        shutil.copyfile(state, folder / "state.pt")
+    device = (files / "device.txt").read_text().split("\n") if (files / "device.txt").is_file() else ["?", "?"]
+    record = {
+        "date": time.strftime("%Y-%m-%d %H:%M"),
+        "device": device[0].strip(),
+        "commit": device[1].split()[0] if len(device) > 1 and device[1].strip() else "?",
+        "iterations": [new[0]["iteration"], new[-1]["iteration"]] if new else None,
+        "samples_total": new[-1]["samples"] if new else None,
+        "wall_s_total": new[-1]["wall_s"] if new else None,
+        "state_bytes": state.stat().st_size if state.is_file() else None,
+    }
+    with (folder / "calls.jsonl").open("a") as f:
+        f.write(json.dumps(record) + "\n")
+    return record
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("files", type=Path, help="the folder the device call's $OUT files came back to")
+    p.add_argument("--run", default="grasp_lift8")
+    args = p.parse_args()
+    print(json.dumps(keep(args.files, args.run)))
+
+
+if __name__ == "__main__":
+    main()

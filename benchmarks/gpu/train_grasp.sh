@@ -1,0 +1,37 @@
+#!/usr/bin/env bash
+# One piece of grasp training that continues across device calls: resume from the repository's training state
+# (checkpoints/$RUN/state.pt, if there is one), train for MIN minutes at 4096 worlds on the first OBJECTS procedural
+# training objects (lift protocol, the defaults of `omnigrasp train grasp`), and bring back the new state, the
+# iterations' curves and the run's config in $OUT, also when the call is cut off (the state is rewritten every
+# 10 iterations, the curves copied every 15 s). Locally, benchmarks/gpu/keep_training_state.py then replaces the
+# repository's state and appends the curves. After the bundle call of ../shared/hooks/device-bundle:
+#   MIN=7 bash benchmarks/gpu/train_grasp.sh
+# Pre-grasps come from the carried object cache (.ogc: OMNIGRASP_CACHE) or are built here, on the GPU.
+set -uo pipefail
+. benchmarks/gpu/env.sh
+[ -d .ogc ] && export OMNIGRASP_CACHE=$PWD/.ogc
+RUN=${RUN:-grasp_lift8}
+OBJECTS=${OBJECTS:-8}
+MIN=${MIN:-7}
+ENVS=${ENVS:-4096}
+STATE=checkpoints/$RUN/state.pt
+nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader | tee "$OUT/device.txt"
+git log -1 --format='%H %cI' 2>/dev/null | tee -a "$OUT/device.txt"
+python - <<PY
+from omnigrasp.objects import load_objects
+from omnigrasp.grasps import build_pregrasps
+objects = load_objects("procedural", "train", limit=$OBJECTS, device="cuda:0")
+report = build_pregrasps(objects, device="cuda:0", progress=False)
+print("pre-grasps:", {o.name: len(o.meta.get("pregrasps") or []) for o in objects}, "held share", report.held_share)
+PY
+resume=()
+[ -f "$STATE" ] && resume=(--resume "$STATE")
+work=/tmp/train_$RUN
+mkdir -p "$work"
+( while sleep 15; do cp "$work/curves.jsonl" "$work/config.yaml" "$OUT/" 2>/dev/null; done ) & copier=$!
+python -m omnigrasp.cli train grasp --envs "$ENVS" --device cuda:0 --max-objects "$OBJECTS" --protocol lift \
+  --minutes "$MIN" --max-iterations 100000 --run-dir "$work" --compact-checkpoint "$OUT/state.pt" --logger jsonl \
+  ${TRAIN_ARGS:-} "${resume[@]}" 2>&1 | grep -E "resumed|Error|error|Traceback|run directory|pre-grasp" | tail -20
+kill "$copier" 2>/dev/null
+cp "$work/curves.jsonl" "$work/config.yaml" "$OUT/"
+echo "## done at ${SECONDS}s"

@@ -11,6 +11,7 @@ from host_sync import HostSyncDetector
 
 from omnigrasp.objects._asset import box_asset
 from omnigrasp.rl._normalization import ClippedNormalization
+from omnigrasp.rl.actions import JointActionCfg
 from omnigrasp.rl.grasp_env import GraspEnv, GraspEnvCfg, PDActionMap
 from omnigrasp.rl.observations import ObsLayout, compute_policy_obs
 from omnigrasp.rl.train import PPOCfg, TrainCfg, grasp_training_runner, latest_checkpoint, train_grasp
@@ -96,7 +97,9 @@ def env():
 
 def test_env_contract(env):
     obs = env.get_observations()
-    assert obs["policy"].shape == (4, ObsLayout().policy)
+    # delta joint actions (the default): the policy also observes its PD targets' offsets from the joint angles
+    assert env.delta_actions and env.layout.policy == ObsLayout().policy + 153 == 1872
+    assert obs["policy"].shape == (4, env.layout.policy)
     assert obs["critic"].shape[0] == 4 and obs["critic"].shape[1] > obs["policy"].shape[1]
     assert env.num_actions == 153
     prev = obs["policy"]
@@ -245,8 +248,12 @@ def test_env_step_has_no_host_sync(env):
     assert not sync.hits, sync.report()
 
 
-def test_train_two_iterations_checkpoint_and_resume(env, tmp_path):
-    ppo = PPOCfg(num_steps_per_env=4, mlp_hidden_dims=(64, 64, 64), rnn_hidden_dim=32, save_interval=1)
+def test_train_two_iterations_checkpoint_and_resume(tmp_path):
+    """A GRU policy on absolute joint actions (1,719 observations, not a multiple of 8): trains, resumes, and keeps
+    its checkpoint's RNN input width."""
+    env = GraspEnv(GraspEnvCfg(num_envs=4, log_interval=4, terminate_distance=1.0,
+                               action=JointActionCfg(mode="absolute")), objects=[box_asset()])
+    ppo = PPOCfg(num_steps_per_env=4, mlp_hidden_dims=(64, 64, 64), rnn_type="gru", rnn_hidden_dim=32, save_interval=1)
     cfg = TrainCfg(env=env.cfg, ppo=ppo, max_iterations=2, run_dir=str(tmp_path), action="joint")
     runner, run_dir = train_grasp(cfg, env=env)
     assert (run_dir / "config.yaml").is_file()
@@ -271,7 +278,7 @@ def test_train_two_iterations_checkpoint_and_resume(env, tmp_path):
 def test_train_grasp_refuses_an_env_of_another_action_space(tmp_path):
     """Checkpoints record TrainCfg.action; an env that acts otherwise would write checkpoints that load wrong."""
     env = GraspEnv(GraspEnvCfg(num_envs=1), objects=[box_asset()])  # no decoder: joint actions
-    cfg = TrainCfg(env=env.cfg, ppo=PPOCfg(num_steps_per_env=2), max_iterations=1, run_dir=str(tmp_path))
-    assert cfg.action == "latent"  # the default is the paper's latent action space
+    cfg = TrainCfg(env=env.cfg, ppo=PPOCfg(num_steps_per_env=2), max_iterations=1, run_dir=str(tmp_path), action="latent")
+    assert TrainCfg().action == "joint"  # the default: delta joint actions (the shipped prior does not steer yet)
     with pytest.raises(ValueError, match=r"acts in joint space but TrainCfg\.action is 'latent'"):
         train_grasp(cfg, env=env)

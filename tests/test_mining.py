@@ -42,4 +42,4 @@ def test_training_with_mining_rebuilds_the_env(tmp_path):
     records = [yaml.safe_load(line) for line in (run_dir / "mining.jsonl").read_text().splitlines()]
     assert len(records) == 1 and records[0]["rebuild_s"] > 0
     assert sum(records[0]["worlds_per_object"]) == 3 and min(records[0]["worlds_per_object"]) >= 1
-    assert runner.current_learning_iteration == 2
+    assert runner.current_learning_iteration == 1  # the last finished iteration, as rsl-rl's learn() leaves it

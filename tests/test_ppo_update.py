@@ -256,9 +256,10 @@ def test_packed_rnn_update_gives_rsl_rl_s_parameters(rnn_type):
 
 
 def test_recurrent_update_selects_the_model():
-    assert PPOCfg().runner_dict(4)["critic"]["class_name"] == "omnigrasp.rl._rnn:IndexedRNNModel"
-    assert PPOCfg(recurrent_update="masked").runner_dict(4)["actor"]["class_name"] == "RNNModel"
-    packed = PPOCfg(recurrent_update="packed").runner_dict(4)
+    assert PPOCfg().runner_dict(4)["critic"]["class_name"] == "MLPModel"  # the default has no recurrent layer
+    assert PPOCfg(rnn_type="gru").runner_dict(4)["critic"]["class_name"] == "omnigrasp.rl._rnn:IndexedRNNModel"
+    assert PPOCfg(rnn_type="gru", recurrent_update="masked").runner_dict(4)["actor"]["class_name"] == "RNNModel"
+    packed = PPOCfg(rnn_type="gru", recurrent_update="packed").runner_dict(4)
     assert packed["actor"]["class_name"] == "omnigrasp.rl._rnn:PackedRNNModel"
     assert PPOCfg(rnn_type=None, recurrent_update="packed").runner_dict(4)["actor"]["class_name"] == "MLPModel"
     with pytest.raises(ValueError, match="recurrent_update must be one of"):
@@ -377,7 +378,7 @@ def test_host_light_update_applies_no_boolean_mask_per_minibatch(recurrent_updat
 
     epochs, minibatches = 2, 4
     ppo = PPOCfg(num_steps_per_env=STEPS, minibatch_size=ENVS * STEPS // minibatches, num_learning_epochs=epochs,
-                 mlp_hidden_dims=(16,), rnn_hidden_dim=8, recurrent_update=recurrent_update)
+                 mlp_hidden_dims=(16,), rnn_type="gru", rnn_hidden_dim=8, recurrent_update=recurrent_update)
     alg = _filled_algorithm(ppo, host_light=True)
     indexed = recurrent_update == "indexed"
     assert getattr(alg.actor, "unpads_by_index", False) == indexed
@@ -427,15 +428,15 @@ def test_widened_rnn_input_follows_input_align_and_old_checkpoints_keep_their_wi
         IndexedRNNModel(obs, {"actor": ["policy"]}, "actor", 3, rnn_type="gru", input_align=0)
     with pytest.raises(ValueError, match="rnn_input_align"):
         PPOCfg(rnn_input_align=0)
-    assert PPOCfg().runner_dict(4)["actor"]["input_align"] == 8
-    assert "input_align" not in PPOCfg(recurrent_update="masked").runner_dict(4)["actor"]
+    assert PPOCfg(rnn_type="gru").runner_dict(4)["actor"]["input_align"] == 8
+    assert "input_align" not in PPOCfg(rnn_type="gru", recurrent_update="masked").runner_dict(4)["actor"]
     assert PPOCfg.from_checkpoint({}).rnn_input_align == 1  # written before the field: an unwidened network
     assert PPOCfg.from_checkpoint({"rnn_input_align": 8}).rnn_input_align == 8
 
 
 def test_widened_rnn_exports_give_the_model_s_actions(tmp_path):
     """The TorchScript export of a widened model pads its input too and acts as the model does, step by step."""
-    alg = _filled_algorithm(PPOCfg(num_steps_per_env=STEPS, mlp_hidden_dims=(16,), rnn_hidden_dim=8))
+    alg = _filled_algorithm(PPOCfg(num_steps_per_env=STEPS, mlp_hidden_dims=(16,), rnn_type="gru", rnn_hidden_dim=8))
     actor = alg.actor.eval()
     assert actor.input_pad == 3
     path = tmp_path / "policy.pt"

@@ -152,13 +152,15 @@ class PPOCfg:
     @classmethod
     def from_checkpoint(cls, ppo: dict):
         """The settings stored in a checkpoint's ``infos["omnigrasp"]["ppo"]`` (YAML lists back to tuples). A field
-        the checkpoint predates takes its default, except ``obs_clip`` (None), ``schedule`` ("fixed") and
-        ``rnn_input_align`` (1): as those networks were trained. The former ``packed_rnn`` flag becomes
-        ``recurrent_update``."""
+        the checkpoint predates takes its default, except ``obs_clip`` (None), ``schedule`` ("fixed"),
+        ``rnn_input_align`` (1) and the network (GRU 512, MLP 2048-1024-512 for both): as those networks were
+        trained. The former ``packed_rnn`` flag becomes ``recurrent_update``."""
         ppo = dict(ppo)
         if ppo.pop("packed_rnn", False):
             ppo.setdefault("recurrent_update", "packed")
-        return cls(**{"obs_clip": None, "schedule": "fixed", "rnn_input_align": 1, **{k: tuple(v) if isinstance(v, list) else v for k, v in ppo.items()}})
+        before = {"obs_clip": None, "schedule": "fixed", "rnn_input_align": 1, "rnn_type": "gru",
+                  "mlp_hidden_dims": (2048, 1024, 512), "critic_hidden_dims": None}
+        return cls(**{**before, **{k: tuple(v) if isinstance(v, list) else v for k, v in ppo.items()}})
 
     def runner_dict(self, num_envs: int) -> dict:
         """The nested dict rsl-rl 5.5 takes (the typed config stays on our side)."""
@@ -230,9 +232,10 @@ class TrainCfg:
     """A checkpoint to continue from, or "auto": the latest checkpoint in ``run_dir``."""
     mining: MiningCfg = field(default_factory=MiningCfg)
     """Hard-negative mining: reassign objects to worlds every ``mining.interval`` iterations."""
-    action: str = "latent"
-    """"latent": the motion prior's 48-d space (the paper's method; the shipped prior by default); "joint": the
-    153 PD targets (the paper's PPO baseline)."""
+    action: str = "joint"
+    """"joint" (the default): the 153 PD targets, as ``GraspEnvCfg.action`` maps them (delta targets by default; the
+    paper's PPO baseline); "latent": the motion prior's 48-d space (the paper's method; the shipped prior by
+    default, which does not steer the body yet: docs/grasping.md)."""
     prior: str | None = None
     """Motion prior file for ``action="latent"`` (None: the shipped one)."""
     stagger_episodes: bool = True

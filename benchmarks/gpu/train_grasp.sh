@@ -10,13 +10,17 @@
 set -uo pipefail
 . benchmarks/gpu/env.sh
 [ -d .ogc ] && export OMNIGRASP_CACHE=$PWD/.ogc
+# Warp kernels prebuilt on CPU (benchmarks/gpu/prebuild_kernels.sh), unpacked once per machine
+if [ -f .wkc/kernels.tar.xz ] && [ ! -f "$WARP_CACHE_PATH/.unpacked" ]; then
+  mkdir -p "$WARP_CACHE_PATH" && tar -xJf .wkc/kernels.tar.xz -C "$WARP_CACHE_PATH" && touch "$WARP_CACHE_PATH/.unpacked"
+fi
 RUN=${RUN:-grasp_lift8}
 OBJECTS=${OBJECTS:-8}
 MIN=${MIN:-7}
 ENVS=${ENVS:-4096}
 STATE=checkpoints/$RUN/state.pt
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader | tee "$OUT/device.txt"
-git log -1 --format='%H %cI' 2>/dev/null | tee -a "$OUT/device.txt"
+echo "${COMMIT:-unknown}" | tee -a "$OUT/device.txt"
 python - <<PY
 from omnigrasp.objects import load_objects
 from omnigrasp.grasps import build_pregrasps

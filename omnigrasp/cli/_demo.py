@@ -27,6 +27,7 @@ def _run(args) -> int:
         TrainCfg,
         action_decoder_for,
         checkpoint_action_decoder,
+        checkpoint_joint_actions,
         latest_checkpoint,
         load_policy,
         train_grasp,
@@ -40,16 +41,17 @@ def _run(args) -> int:
     objects = load_objects("procedural", "train", limit=args.objects, device=args.device)
     checkpoint = Path(args.policy) if args.policy else shipped_policy()
     if checkpoint is None:
-        print(f"[demo] no shipped policy: a short training run ({args.iterations} PPO iterations, small network, latent actions "
-              "through the shipped motion prior)")
+        print(f"[demo] no shipped policy: a short training run ({args.iterations} PPO iterations, small network, delta "
+              "joint actions)")
         env_cfg = GraspEnvCfg(num_envs=args.objects, device=args.device, protocol="lift", max_objects=args.objects)
-        ppo = PPOCfg(num_steps_per_env=16, mlp_hidden_dims=(256, 128, 64), rnn_hidden_dim=128, save_interval=10**6)
+        ppo = PPOCfg(num_steps_per_env=16, mlp_hidden_dims=(128, 64), critic_hidden_dims=(128, 64), save_interval=10**6)
         cfg = TrainCfg(env=env_cfg, ppo=ppo, max_iterations=args.iterations, run_dir=str(out / "train"))
         train_grasp(cfg, env=GraspEnv(env_cfg, objects=objects, action_decoder=action_decoder_for(cfg.action, cfg.prior, args.device)))
         checkpoint = latest_checkpoint(out / "train")
     print(f"[demo] policy {checkpoint}; lift protocol (lift 30 cm, hold 3 s), one episode per object")
     env = GraspEnv(
-        eval_grasp_env_cfg(num_envs=len(objects), device=args.device, protocol="lift", seed=args.seed),
+        eval_grasp_env_cfg(num_envs=len(objects), device=args.device, protocol="lift", seed=args.seed,
+                           action=checkpoint_joint_actions(checkpoint)),
         objects=objects,
         object_ids=list(range(len(objects))),
         action_decoder=checkpoint_action_decoder(checkpoint, args.device),

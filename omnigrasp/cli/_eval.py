@@ -9,7 +9,8 @@ def _run(args) -> int:
     from .._warp import quiet_warp
     from ..objects import load_objects
     from ..rl.evaluate import EvalCfg, evaluate, results_markdown, write_results
-    from ..rl.train import checkpoint_action_decoder, load_policy
+    from ..rl.grasp_env import eval_grasp_env_cfg
+    from ..rl.train import checkpoint_action_decoder, checkpoint_joint_actions, load_policy
 
     quiet_warp()
     objects = load_objects(args.objects, args.split, limit=args.max_objects, device=args.device)
@@ -23,7 +24,8 @@ def _run(args) -> int:
         max_worlds=args.max_worlds,
     )
     decoder = checkpoint_action_decoder(args.checkpoint, args.device)
-    result = evaluate(lambda env: load_policy(args.checkpoint, env), objects, cfg, action_decoder=decoder)
+    env_cfg = eval_grasp_env_cfg(action=checkpoint_joint_actions(args.checkpoint))
+    result = evaluate(lambda env: load_policy(args.checkpoint, env), objects, cfg, env_cfg=env_cfg, action_decoder=decoder)
     out = Path(args.out or Path(args.checkpoint).parent / f"eval_{args.objects}_{args.split}_{args.protocol}")
     split_name = f"{args.objects} {args.split} ({len(objects)} objects, {args.protocol})"
     js, md = write_results(result, out, split_name)

@@ -10,7 +10,7 @@ def _run(args) -> int:
     from ..objects import load_objects
     from ..rl.grasp_env import GraspEnv, eval_grasp_env_cfg
     from ..rl.rollout import plot_trajectory, record_episode
-    from ..rl.train import checkpoint_action_decoder, load_policy
+    from ..rl.train import checkpoint_action_decoder, checkpoint_joint_actions, load_policy
 
     quiet_warp()
     objects = load_objects(args.objects, args.split, limit=args.max_objects, device=args.device)
@@ -22,7 +22,7 @@ def _run(args) -> int:
     env = GraspEnv(
         eval_grasp_env_cfg(
             num_envs=len(objects), device=args.device, protocol=args.protocol, given_trajectory=args.trajectory,
-            seed=args.seed,
+            seed=args.seed, action=checkpoint_joint_actions(args.checkpoint),
         ),
         objects=objects,
         object_ids=list(range(len(objects))),

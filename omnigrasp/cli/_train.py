@@ -132,8 +132,8 @@ def register(sub) -> None:
     g.add_argument("--schedule", choices=["fixed", "adaptive"], default="adaptive",
                    help="learning rate: adaptive (default), steered to --desired-kl per minibatch as rsl-rl does, or "
                         "fixed (the paper's; collapsed in long runs, PPOCfg.schedule)")
-    g.add_argument("--desired-kl", type=float, default=0.01,
-                   help="KL divergence per minibatch for --schedule adaptive")
+    g.add_argument("--desired-kl", type=float, default=0.05,
+                   help="KL divergence per minibatch for --schedule adaptive (a sum over the action dimensions)")
     g.add_argument("--bounds-loss-coef", type=float, default=0.0,
                    help="penalty on action means beyond ±1.1 (the reference implementation's 10; default 0, the paper's)")
     g.add_argument("--value-normalization", action="store_true",

@@ -16,6 +16,7 @@ import yaml
 from rsl_rl.runners import OnPolicyRunner
 
 from ._normalization import clip_normalized_observations
+from .actions import JointActionCfg
 from .grasp_env import GraspEnv, GraspEnvCfg
 from .mining import HardNegativeMiner, MiningCfg, failures_from_summary
 
@@ -48,8 +49,10 @@ class PPOCfg:
     (the reference implementation's constant 2e-5), nothing collapsed, and hand contact rose faster
     (benchmarks/RESULTS.md). It reads each minibatch's KL on the host (one sync per minibatch); training at 4096
     worlds ran 44,413 samples/s with it and 43,535 with the fixed rate in the same call."""
-    desired_kl: float = 0.01
-    """The KL divergence per minibatch that ``schedule="adaptive"`` steers the learning rate to."""
+    desired_kl: float = 0.05
+    """The KL divergence per minibatch that ``schedule="adaptive"`` steers the learning rate to. With a fixed σ the KL
+    is a sum over the action's dimensions: 0.05 over the 153 joint actions moves each dimension's mean as far as 0.016
+    does over the prior's 48 latent ones (the latent runs were stable at a median of 0.011; docs/training.md)."""
     gamma: float = 0.99
     lam: float = 0.95
     clip_param: float = 0.2
@@ -272,6 +275,15 @@ def checkpoint_action_decoder(checkpoint: str | Path, device):
     decoder = action_decoder_for(cfg.get("action", "joint"), cfg.get("prior"), device)
     check_prior_of_checkpoint(checkpoint, decoder, cfg)
     return decoder
+
+
+def checkpoint_joint_actions(checkpoint: str | Path) -> JointActionCfg:
+    """The joint-action mapping a checkpoint's policy was trained with (``GraspEnvCfg.action``), which the env that
+    plays or evaluates it must use: its observation and its targets depend on it. Checkpoints written before delta
+    actions acted absolutely."""
+    env = _checkpoint_cfg(checkpoint).get("env") or {}
+    saved = env.get("action")
+    return JointActionCfg(**saved) if saved else JointActionCfg(mode="absolute")
 
 
 def _checkpoint_cfg(checkpoint: str | Path) -> dict:

@@ -1,7 +1,8 @@
 """Keep what a device call of ``train_grasp.sh`` brought back: the training state replaces the repository's
 (``checkpoints/<run>/state.pt``, one file rewritten in place), the call's curve records are appended to
-``checkpoints/<run>/curves.jsonl`` (those past the last iteration already kept), and one line per call goes to
-``checkpoints/<run>/calls.jsonl`` (device, commit, date, iterations, samples).
+``checkpoints/<run>/curves.jsonl`` (those past the last iteration already kept), its evaluation (if it ran one)
+replaces ``checkpoints/<run>/eval/``, and one line per call goes to ``checkpoints/<run>/calls.jsonl`` (device,
+commit, date, iterations, samples).
 
     python benchmarks/gpu/keep_training_state.py /work/.device/<call folder> --run grasp_lift8
 """
@@ -29,6 +30,10 @@ def keep(files: Path, run: str, root: Path = Path("checkpoints")) -> dict:
     state = files / "state.pt"
     if state.is_file():
         shutil.copyfile(state, folder / "state.pt")
+    for name in ("results.json", "results.md"):  # the call's evaluation, if it ran one (EVAL=R)
+        if (files / "eval" / name).is_file():
+            (folder / "eval").mkdir(exist_ok=True)
+            shutil.copyfile(files / "eval" / name, folder / "eval" / name)
     device = (files / "device.txt").read_text().split("\n") if (files / "device.txt").is_file() else ["?", "?"]
     record = {
         "date": time.strftime("%Y-%m-%d %H:%M"),

@@ -6,6 +6,7 @@
 # 10 iterations, the curves copied every 15 s). Locally, benchmarks/gpu/keep_training_state.py then replaces the
 # repository's state and appends the curves. After the bundle call of ../shared/hooks/device-bundle:
 #   MIN=7 bash benchmarks/gpu/train_grasp.sh
+#   MIN=5 EVAL=10 bash benchmarks/gpu/train_grasp.sh    # then `omnigrasp eval --repeats 10` of the new state
 # Pre-grasps come from the carried object cache (.ogc: OMNIGRASP_CACHE) or are built here, on the GPU.
 set -uo pipefail
 . benchmarks/gpu/env.sh
@@ -19,13 +20,13 @@ OBJECTS=${OBJECTS:-8}
 MIN=${MIN:-7}
 ENVS=${ENVS:-4096}
 STATE=checkpoints/$RUN/state.pt
-nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader | tee "$OUT/device.txt"
+{ nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader 2>/dev/null || echo cpu; } | tee "$OUT/device.txt"
 echo "${COMMIT:-unknown}" | tee -a "$OUT/device.txt"
 python - <<PY
 from omnigrasp.objects import load_objects
 from omnigrasp.grasps import build_pregrasps
-objects = load_objects("procedural", "train", limit=$OBJECTS, device="cuda:0")
-report = build_pregrasps(objects, device="cuda:0", progress=False)
+objects = load_objects("procedural", "train", limit=$OBJECTS, device="${DEVICE:-cuda:0}")
+report = build_pregrasps(objects, device="${DEVICE:-cuda:0}", progress=False)
 print("pre-grasps:", {o.name: len(o.meta.get("pregrasps") or []) for o in objects}, "held share", report.held_share)
 PY
 resume=()
@@ -33,9 +34,14 @@ resume=()
 work=/tmp/train_$RUN
 mkdir -p "$work"
 ( while sleep 15; do cp "$work/curves.jsonl" "$work/config.yaml" "$OUT/" 2>/dev/null; done ) & copier=$!
-python -m omnigrasp.cli train grasp --envs "$ENVS" --device cuda:0 --max-objects "$OBJECTS" --protocol lift \
+python -m omnigrasp.cli train grasp --envs "$ENVS" --device "${DEVICE:-cuda:0}" --max-objects "$OBJECTS" --protocol lift \
   --minutes "$MIN" --max-iterations 100000 --run-dir "$work" --compact-checkpoint "$OUT/state.pt" --logger jsonl \
   ${TRAIN_ARGS:-} "${resume[@]}" 2>&1 | grep -E "resumed|Error|error|Traceback|run directory|pre-grasp" | tail -20
 kill "$copier" 2>/dev/null
 cp "$work/curves.jsonl" "$work/config.yaml" "$OUT/"
+if [ -n "${EVAL:-}" ] && [ -f "$OUT/state.pt" ]; then
+  # the paper's evaluation on the plain start: every training object EVAL times, lift protocol
+  python -m omnigrasp.cli eval "$OUT/state.pt" --objects procedural --split train --max-objects "$OBJECTS" \
+    --protocol lift --repeats "$EVAL" --device "${DEVICE:-cuda:0}" --out "$OUT/eval" 2>&1 | grep -vE "^Module|Warp" | tail -20
+fi
 echo "## done at ${SECONDS}s"

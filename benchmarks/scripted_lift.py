@@ -27,7 +27,7 @@ from omnigrasp.rotations import quat_to_matrix
 from omnigrasp.sim import SceneCfg
 
 
-def scripted_lift(env: GraspEnv, *, close_steps: int, squeeze: float, ik_iters: int) -> dict:
+def scripted_lift(env: GraspEnv, *, close_steps: int, squeeze: float, ik_iters: int, closure: str = "grasp") -> dict:
     """Run one episode per world with the scripted controller; returns the episode metrics (means)."""
     dev, n, spec = env.device, env.num_envs, env.spec
     solver = ReachSolver(spec, device=dev)
@@ -41,7 +41,15 @@ def scripted_lift(env: GraspEnv, *, close_steps: int, squeeze: float, ik_iters: 
         g = env.pregrasps[int(o[w])][int(grasp[w])]
         pre_q[w] = torch.as_tensor(g.finger_q, device=dev)
         close_q[w] = torch.as_tensor(g.meta.get("close_q", g.finger_q), dtype=torch.float32, device=dev)
-    squeeze_q = pre_q + squeeze * (close_q - pre_q)
+    if closure == "synergy":  # the hands' open → power synergy (JointActionCfg.hand_synergy), not the grasp's own angles
+        from omnigrasp.motion import GRASP_SYNERGIES, mirror_angles, synergy_templates
+
+        t = synergy_templates().to(dev)
+        closing = t[GRASP_SYNERGIES.index("power")] - t[GRASP_SYNERGIES.index("open")]
+        direction = torch.stack([closing, mirror_angles(closing)])[None]
+        squeeze_q = pre_q + squeeze * direction
+    else:
+        squeeze_q = pre_q + squeeze * (close_q - pre_q)
     hands = env.pregrasp_hands.clone()
     wrist_slots = [30, 31]
     start_wrist_pos = env.pregrasp_pos[:, wrist_slots].clone()
@@ -92,9 +100,12 @@ def main(argv=None) -> None:
     p.add_argument("--close-steps", type=int, default=10, help="policy steps the fingers take to close")
     p.add_argument("--squeeze", type=float, default=1.2, help="finger targets go this far toward close_q (1: exactly)")
     p.add_argument("--ik-iters", type=int, default=20, help="inverse-kinematics iterations per step while lifting")
+    p.add_argument("--closure", choices=("grasp", "synergy"), default="grasp",
+                   help="close toward each grasp's own closing angles, or along the generic open → power synergy")
     p.add_argument("--seed", type=int, default=0)
     args = p.parse_args(argv)
-    out = {"envs": args.envs, "objects": args.objects, "device": args.device, "squeeze": args.squeeze, "runs": []}
+    out = {"envs": args.envs, "objects": args.objects, "device": args.device, "squeeze": args.squeeze,
+           "closure": args.closure, "runs": []}
     for spec in args.contact:
         cone, impratio = spec.split(":")
         cfg = eval_grasp_env_cfg(
@@ -104,10 +115,11 @@ def main(argv=None) -> None:
         )
         env = GraspEnv(cfg)
         t = time.perf_counter()
-        res = scripted_lift(env, close_steps=args.close_steps, squeeze=args.squeeze, ik_iters=args.ik_iters)
+        res = scripted_lift(env, close_steps=args.close_steps, squeeze=args.squeeze, ik_iters=args.ik_iters,
+                            closure=args.closure)
         res["seconds"] = round(time.perf_counter() - t, 1)
         res["pregrasp_starts"] = float(env.pregrasp_start.float().mean())
-        out["runs"].append({"cone": cone, "impratio": float(impratio), **res})
+        out["runs"].append({"cone": cone, "impratio": float(impratio), "closure": args.closure, "squeeze": args.squeeze, **res})
         print(json.dumps(out["runs"][-1]), flush=True)
     print(json.dumps(out))
 

@@ -101,10 +101,10 @@ def test_env_contract(env):
     assert env.delta_actions and env.layout.policy == ObsLayout().policy + 153 == 1872
     assert obs["policy"].shape == (4, env.layout.policy)
     assert obs["critic"].shape[0] == 4 and obs["critic"].shape[1] > obs["policy"].shape[1]
-    assert env.num_actions == 153
+    assert env.num_actions == 153 + 2  # a delta per DoF and one closure synergy per hand
     prev = obs["policy"]
     for _ in range(4):
-        obs, rew, done, extras = env.step(torch.zeros(4, 153))
+        obs, rew, done, extras = env.step(torch.zeros(4, env.num_actions))
     assert obs["policy"].data_ptr() != prev.data_ptr()  # fresh tensors every step
     assert rew.shape == (4,) and done.dtype == torch.bool
     assert extras["time_outs"].shape == (4,)
@@ -121,9 +121,9 @@ def test_env_contract(env):
     # world objects are queryable, and the table leaves at 1.5 s
     assert env.world_object.tolist() == [0, 0, 1, 1]
     env.episode_length_buf = torch.full((4,), 44)
-    env.step(torch.zeros(4, 153))
+    env.step(torch.zeros(4, env.num_actions))
     assert not env.table_present.any()
-    env.step(torch.zeros(4, 153))  # the simulated table pose follows on the next physics step
+    env.step(torch.zeros(4, env.num_actions))  # the simulated table pose follows on the next physics step
     assert (env.scene.body_q[:, env.scene.table_body, 2] < -1.0).all()  # parked below the ground
 
 
@@ -137,14 +137,14 @@ def test_stagger_episodes_delays_each_world_by_its_own_steps(env):
     assert delay.min() >= 0 and delay.max() <= 3 and len(set(delay.tolist())) > 1
     present = []
     for _ in range(5):
-        env.step(torch.zeros(4, 153))
+        env.step(torch.zeros(4, env.num_actions))
         present.append(env.table_present.clone())
     leave_step = torch.stack(present).int().sum(dim=0) + 44  # the first step without the table, 1-based
     assert leave_step.tolist() == (45 + delay).tolist()
     # from a fresh reset the delay counts up from below 0: the reference stays at its first frame
     env.reset_worlds(torch.ones(4, dtype=torch.bool))
     env.stagger_episodes(max_delay_steps=4)
-    obs, _, _, _ = env.step(torch.zeros(4, 153))
+    obs, _, _, _ = env.step(torch.zeros(4, env.num_actions))
     assert (env._frame == torch.clamp(env.episode_length_buf, min=0)).all() and torch.isfinite(obs["critic"]).all()
     with pytest.raises(ValueError, match="max_delay_steps"):
         env.stagger_episodes(max_delay_steps=0)
@@ -223,8 +223,8 @@ def test_env_steps_outside_inference_mode_after_a_rollout_inside_it(env):
     leave the env with inference tensors that a later step outside it (evaluation, a user's loop) updates in place."""
     with torch.inference_mode():
         for _ in range(4):
-            env.step(torch.zeros(4, 153))
-    obs, _, _, extras = env.step(torch.zeros(4, 153))
+            env.step(torch.zeros(4, env.num_actions))
+    obs, _, _, extras = env.step(torch.zeros(4, env.num_actions))
     assert torch.isfinite(obs["policy"]).all() and "log" in extras
 
 
@@ -233,15 +233,15 @@ def test_env_step_has_no_host_sync(env):
     work only: on CUDA a read-back or an upload in env.step would stall the GPU pipeline every step."""
     reward = env.cfg.reward
     env.cfg.reward = dataclasses.replace(reward, power_coef=0.0005)
-    env.step(torch.zeros(4, 153))
+    env.step(torch.zeros(4, env.num_actions))
     try:
         with HostSyncDetector() as sync:
             for _ in range(4):  # log_interval 4: one step writes the metrics window
-                env.step(torch.zeros(4, 153))
+                env.step(torch.zeros(4, env.num_actions))
             env.episode_length_buf = torch.full((4,), 44)  # the table leaves at 1.5 s
-            env.step(torch.zeros(4, 153))
+            env.step(torch.zeros(4, env.num_actions))
             env.episode_length_buf = torch.full((4,), env.max_episode_length - 1)
-            _, _, done, _ = env.step(torch.zeros(4, 153))
+            _, _, done, _ = env.step(torch.zeros(4, env.num_actions))
     finally:
         env.cfg.reward = reward
     assert done.all()  # the last step ended every episode and reset every world

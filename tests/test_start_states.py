@@ -51,7 +51,8 @@ def test_reach_solver_recovers_poses_it_can_reach():
 
 
 def test_delta_actions_move_targets_by_their_group_step_and_stay_in_limits():
-    m = DeltaActionMap(SPEC, JointActionCfg(step_body=0.02, step_arm=0.05, step_finger=0.1), "cpu")
+    m = DeltaActionMap(SPEC, JointActionCfg(step_body=0.02, step_arm=0.05, step_finger=0.1, hand_synergy=False), "cpu")
+    assert m.num_actions == SPEC.dof_count
     targets = torch.zeros(1, SPEC.dof_count)
     out = m(torch.ones(1, SPEC.dof_count), targets)
     knee = 3 * (SPEC.body_index("L_Knee") - 1)
@@ -65,6 +66,22 @@ def test_delta_actions_move_targets_by_their_group_step_and_stay_in_limits():
     assert torch.equal(far, m.upper[None])  # clipped to the hinge limits
     with pytest.raises(ValueError, match="JointActionCfg.mode"):
         JointActionCfg(mode="velocity")
+
+
+def test_hand_synergy_actions_close_each_hand_along_open_to_power():
+    from omnigrasp.motion import GRASP_SYNERGIES, hand_dof_indices, mirror_angles, synergy_templates
+
+    m = DeltaActionMap(SPEC, JointActionCfg(synergy_step=0.1), "cpu")
+    assert m.num_actions == SPEC.dof_count + 2
+    t = synergy_templates()
+    closing = t[GRASP_SYNERGIES.index("power")] - t[GRASP_SYNERGIES.index("open")]
+    a = torch.zeros(1, m.num_actions)
+    a[0, SPEC.dof_count + 1] = 1.0  # the right hand's synergy alone
+    out = m(a, torch.zeros(1, SPEC.dof_count))
+    right, left = hand_dof_indices(SPEC, "R"), hand_dof_indices(SPEC, "L")
+    expected = torch.clamp(0.1 * mirror_angles(closing), m.lower[right], m.upper[right])
+    torch.testing.assert_close(out[0, right], expected)
+    assert out[0, left].abs().max() == 0.0 and out[0, : right[0]].abs().max() == 0.0
 
 
 def test_start_share_anneals_linearly():

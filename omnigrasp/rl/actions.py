@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
+from ..motion import GRASP_SYNERGIES, hand_dof_indices, mirror_angles, synergy_templates
 from ..sim import HumanoidSpec
 
 JOINT_ACTION_MODES = ("delta", "absolute")
@@ -36,11 +37,17 @@ class JointActionCfg:
     """Delta step of the collars, shoulders, elbows and wrists per unit action [rad per policy step]."""
     step_finger: float = 0.1
     """Delta step of the finger hinges per unit action [rad per policy step]."""
+    hand_synergy: bool = True
+    """Delta mode: two more actions, one per hand, that move all 45 finger targets of that hand together along the
+    open → power-grasp synergy (``omnigrasp.motion.synergy_templates``), so that closing a hand is one coordinated
+    action instead of 45 independent ones (the synergy hypothesis of human grasping)."""
+    synergy_step: float = 0.1
+    """Share of the open → power path the finger targets move per unit synergy action per policy step."""
 
     def __post_init__(self):
         if self.mode not in JOINT_ACTION_MODES:
             raise ValueError(f"JointActionCfg.mode must be one of {JOINT_ACTION_MODES}, got {self.mode!r}")
-        for name in ("step_body", "step_arm", "step_finger"):
+        for name in ("step_body", "step_arm", "step_finger", "synergy_step"):
             if not getattr(self, name) > 0.0:
                 raise ValueError(f"JointActionCfg.{name} must be > 0 [rad per step], got {getattr(self, name)!r}")
 
@@ -67,11 +74,14 @@ class PDActionMap:
 
 
 class DeltaActionMap:
-    """Actions → new PD targets: targets + step·a, clipped to the hinge limits (``JointActionCfg``'s steps).
+    """Actions → new PD targets: targets + step·a (+ the hand synergies' columns), clipped to the hinge limits.
+
+    The action has one entry per DoF (``JointActionCfg``'s steps per body group) and, with ``hand_synergy``, one per
+    hand whose unit moves that hand's finger targets ``synergy_step`` of the way from the open to the power grasp.
 
     Args:
         spec: the humanoid (its hinge limits and body groups).
-        cfg: the per-group steps.
+        cfg: the per-group steps and the synergy.
         device: torch device.
     """
 
@@ -84,7 +94,25 @@ class DeltaActionMap:
         self.step = torch.tensor(step, device=device)
         self.lower = torch.tensor(limits[:, 0], dtype=torch.float32, device=device)
         self.upper = torch.tensor(limits[:, 1], dtype=torch.float32, device=device)
+        self.dofs = spec.dof_count
+        self.synergies = torch.zeros(0, spec.dof_count, device=device)
+        """Action columns beyond the DoF [k, 153]: each hand's open → power direction times ``synergy_step``."""
+        if cfg.hand_synergy:
+            t = synergy_templates()
+            closing = t[GRASP_SYNERGIES.index("power")] - t[GRASP_SYNERGIES.index("open")]  # left hand [45]
+            basis = torch.zeros(2, spec.dof_count)
+            basis[0, hand_dof_indices(spec, "L")] = closing
+            basis[1, hand_dof_indices(spec, "R")] = mirror_angles(closing)
+            self.synergies = (basis * cfg.synergy_step).to(device)
+
+    @property
+    def num_actions(self) -> int:
+        """Entries of an action: one per DoF, plus one per synergy."""
+        return self.dofs + self.synergies.shape[0]
 
     def __call__(self, actions: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
-        """The next targets [N, 153] from the current ones and the actions [N, 153]."""
-        return torch.clamp(targets + actions * self.step, self.lower, self.upper)
+        """The next targets [N, 153] from the current ones and the actions [N, num_actions]."""
+        delta = actions[:, : self.dofs] * self.step
+        if self.synergies.shape[0]:
+            delta = delta + actions[:, self.dofs :] @ self.synergies
+        return torch.clamp(targets + delta, self.lower, self.upper)

@@ -149,7 +149,10 @@ class GraspEnv(VecEnvBase):
             self.action_map = DeltaActionMap(self.spec, cfg.action, self.device)
         else:
             self.action_map = PDActionMap(self.spec.dof_limits(), self.device)
-        self.num_actions = self.spec.dof_count if action_decoder is None else action_decoder.latent_dim
+        if action_decoder is not None:
+            self.num_actions = action_decoder.latent_dim
+        else:
+            self.num_actions = self.action_map.num_actions if self.delta_actions else self.spec.dof_count
         self.max_episode_length = round(cfg.episode_length_s / scene_cfg.policy_dt)
         self._rng = torch.Generator(device=self.device)
         self._rng.manual_seed(cfg.seed)

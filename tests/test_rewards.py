@@ -11,12 +11,12 @@ from omnigrasp.rl import (
     approach_reward,
     grasp_reward,
     object_following_reward,
+    paper_reward_cfg,
     power_penalty,
     pregrasp_distance,
     pregrasp_reward,
     pregrasp_used_mask,
     ref_impl_reward_cfg,
-    paper_reward_cfg,
 )
 from omnigrasp.rotations import quat_from_yaw
 
@@ -250,7 +250,7 @@ def test_grasp_reward_checks_inputs():
         grasp_reward(**{**common, "pregrasp_used": T([[True, True, True]])})
     assert RewardCfg().grasp_frame == 30 and paper_reward_cfg().grasp_frame == 45
     assert math.isclose(RewardCfg().w_hp + RewardCfg().w_hr, 1.0)
-    with pytest.raises(ValueError, match="RewardCfg.form must be one of"):
+    with pytest.raises(ValueError, match=r"RewardCfg\.form must be one of"):
         RewardCfg(form="l2")
     with pytest.raises(ValueError, match="approach_clamp"):
         RewardCfg(approach_clamp=(0.1, 0.0))

@@ -64,7 +64,7 @@ def test_delta_actions_move_targets_by_their_group_step_and_stay_in_limits():
     assert torch.equal(m(torch.zeros(1, SPEC.dof_count), out), out)  # a zero action holds the targets
     far = m(torch.full((1, SPEC.dof_count), 1e4), targets)
     assert torch.equal(far, m.upper[None])  # clipped to the hinge limits
-    with pytest.raises(ValueError, match="JointActionCfg.mode"):
+    with pytest.raises(ValueError, match=r"JointActionCfg\.mode"):
         JointActionCfg(mode="velocity")
 
 

@@ -4,9 +4,11 @@
 - :class:`EpisodeRecorder` — appends a :class:`~omnigrasp.sim.Scene` world's state every policy step.
 - :func:`write_usd` — the episode as a USD stage (time-sampled Xforms + UsdSkel skeleton).
 - :func:`render_video` / :class:`RecordingRenderer` — MP4/GIF through Newton's ray-traced ``SensorCamera``.
+- :func:`plot_trajectory` — the object's path against its reference as a PNG.
 """
 
 from ._mesh import PolyMesh, capsule_mesh, geom_mesh
+from ._plot import plot_trajectory, trajectory_figure
 from ._recording import FORMAT_VERSION, EpisodeRecorder, Recording, RecordingError, TableBox
 from ._usd import USD_SUFFIXES, joint_paths, write_usd
 from ._video import VIDEO_SUFFIXES, CameraCfg, RecordingRenderer, camera_path, render_video
@@ -26,6 +28,8 @@ __all__ = [
     "capsule_mesh",
     "geom_mesh",
     "joint_paths",
+    "plot_trajectory",
     "render_video",
+    "trajectory_figure",
     "write_usd",
 ]

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import torch
 
@@ -70,43 +68,3 @@ def record_episode(env: GraspEnv, policy, *, world: int = 0, max_steps: int | No
 def _ref_pose(ref, env: GraspEnv, world: int) -> torch.Tensor:
     f = env._frame[world : world + 1]
     return torch.cat([ref.positions[world, f[0]], ref.quaternions[world, f[0]]])
-
-
-def plot_trajectory(recording, path: str | Path, title: str = "object vs reference") -> Path:
-    """A PNG of the object's path against its reference: height over time and the path seen from above."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    obj = np.asarray(recording.object_pose)[:, :3]
-    ref = np.asarray(recording.reference)[:, :3] if recording.reference is not None else None
-    t = np.arange(len(obj)) / recording.fps
-    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 3.8))
-    a.plot(t, obj[:, 2], label="object")
-    b.plot(obj[:, 0], obj[:, 1], label="object")
-    if ref is not None:
-        a.plot(t, ref[:, 2], "--", label="reference")
-        b.plot(ref[:, 0], ref[:, 1], "--", label="reference")
-        err = np.linalg.norm(obj - ref, axis=1)
-        a2 = a.twinx()
-        a2.plot(t, 1000 * err, color="tab:red", alpha=0.4, label="|error| [mm]")
-        a2.set_ylabel("position error [mm]")
-    a.set_xlabel("time [s]")
-    a.set_ylabel("height z [m]")
-    a.legend(loc="upper left")
-    b.set_xlabel("x [m]")
-    b.set_ylabel("y [m]")
-    pts = obj[:, :2] if ref is None else np.concatenate([obj[:, :2], ref[:, :2]])
-    centre, span = 0.5 * (pts.min(0) + pts.max(0)), max(0.3, float(np.ptp(pts, axis=0).max()) * 1.1)
-    b.set_xlim(centre[0] - span / 2, centre[0] + span / 2)
-    b.set_ylim(centre[1] - span / 2, centre[1] + span / 2)
-    b.set_aspect("equal")
-    b.legend()
-    fig.suptitle(title)
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path

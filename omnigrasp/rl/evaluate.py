@@ -112,6 +112,8 @@ def _run_one_episode_each(env: GraspEnv, policy, *, progress: bool) -> dict[str,
         bar.update(1)
         if step % 30 == 29 and bool(episodes.finished.all()):
             break
+    bar.total = bar.n  # every episode ended before the step limit: the bar ends full at the steps it took
+    bar.refresh()
     bar.close()
     return episodes.metrics()
 

@@ -73,7 +73,7 @@ def run_physics_bench(
         "elapsed_s": elapsed,
         "build_s": build_s,
         "policy_steps_per_s": policy_sps,
-        "sim_steps_per_s": policy_sps * cfg.steps_per_policy_step,
+        "integrator_steps_per_s": policy_sps * cfg.steps_per_policy_step,
         "integrator_steps_per_policy_step": cfg.steps_per_policy_step,
         "integrator_dt": cfg.integrator_dt,
         "integrator": cfg.integrator,
@@ -136,29 +136,35 @@ def profile_physics(num_worlds: int, steps: int, device: str, top: int = 15, **s
 def format_result(r: dict) -> str:
     return (
         f"{r['num_worlds']:>6} worlds on {r['device']}: {r['policy_steps_per_s']:>12,.0f} policy-steps/s, "
-        f"{r['sim_steps_per_s']:>12,.0f} sim-steps/s ({r['integrator_steps_per_policy_step']} integrator steps "
-        f"of {r['integrator_dt'] * 1000:.2f} ms per policy step, {r['iterations']} solver iterations); "
+        f"{r['integrator_steps_per_s']:>12,.0f} integrator steps/s ({r['integrator_steps_per_policy_step']} of "
+        f"{r['integrator_dt'] * 1000:.2f} ms per 1/30 s policy step, {r['iterations']} solver iterations); "
         f"{r['contacts_per_world_at_end']:.1f} contacts and {r['constraint_rows_per_world_at_end']:.0f} constraint rows "
         f"per world at the end; {100 * r['upright_fraction']:.0f}% upright; build {r['build_s']:.1f} s"
     )
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--envs", type=int, nargs="+", default=[4], help="number of worlds (several: one run each)")
-    p.add_argument("--steps", type=int, default=20, help="policy steps to time")
-    p.add_argument("--device", default="cpu", help='"cpu" or "cuda:0"')
-    p.add_argument("--substeps", type=int, default=None, help="integrator substeps per 1/60 s sim step")
-    p.add_argument("--integrator", default=None, choices=("implicit", "implicitfast"), help="MuJoCo integrator")
-    p.add_argument("--iterations", type=int, default=None, help="constraint-solver iterations")
-    p.add_argument("--ls-iterations", type=int, default=None, help="line-search iterations")
+    """The benchmark's options, except ``--device`` (its caller adds that: ``main`` here, or ``omnigrasp bench``)."""
+    from omnigrasp.cli._parser import positive_int
+
+    p.add_argument("--envs", type=positive_int, nargs="+", default=[4], help="number of worlds (several: one run each)")
+    p.add_argument("--steps", type=positive_int, default=20, help="policy steps (1/30 s each) to time")
+    p.add_argument("--substeps", type=positive_int, default=None,
+                   help="integrator substeps per 1/60 s sim step (default: SceneCfg's 2, i.e. 1/120 s each)")
+    p.add_argument("--integrator", default=None, choices=("implicit", "implicitfast"),
+                   help="MuJoCo integrator (default: SceneCfg's implicitfast)")
+    p.add_argument("--iterations", type=positive_int, default=None,
+                   help="most constraint-solver iterations per integrator step (default: SceneCfg's 5)")
+    p.add_argument("--ls-iterations", type=positive_int, default=None,
+                   help="most line-search iterations per solver iteration (default: SceneCfg's 5)")
     p.add_argument("--no-self-collision", action="store_true", help="disable humanoid self-collision")
-    p.add_argument("--nconmax", type=int, default=None, help="contacts per world (default: derived from the model)")
+    p.add_argument("--nconmax", type=positive_int, default=None, help="contacts per world (default: derived from the model)")
     p.add_argument("--dense-mass-matrix", action="store_true", help="factorise the mass matrix densely (tile Cholesky)")
     # default None: SceneCfg's (the gather), without importing the simulator to build the CLI
     p.add_argument("--gather-factorisation", action=argparse.BooleanOptionalAction, default=None,
                    help="factorise the mass matrix with omnigrasp's gather-form LDL kernels (SceneCfg.gather_factorisation,"
                         " the default); --no-gather-factorisation: MuJoCo-Warp's")
-    p.add_argument("--njmax", type=int, default=None, help="constraint rows per world (default: derived)")
+    p.add_argument("--njmax", type=positive_int, default=None, help="constraint rows per world (default: derived from the model)")
     p.add_argument("--json", action="store_true", help="print JSON lines instead of text")
     p.add_argument("--profile", action="store_true", help="also time every kernel (CUDA only, first --envs size)")
 
@@ -203,6 +209,7 @@ def run_from_args(args) -> list[dict]:
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     add_arguments(p)
+    p.add_argument("--device", default="cpu", help='"cpu" or "cuda:0"')
     run_from_args(p.parse_args())
 
 

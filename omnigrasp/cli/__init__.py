@@ -1,10 +1,19 @@
-"""The ``omnigrasp`` command: one entry point, a subcommand per job (each with ``--help``)."""
+"""The ``omnigrasp`` command: one entry point, a subcommand per job (each with ``--help``).
+
+Every subcommand's inputs are checked before work starts (its parser's types, then its ``check(args)``, set
+with ``set_defaults(check=...)``): a bad value or file ends the command with one line (``omnigrasp CMD: error:
+...``) and exit status 2. ``--device auto`` (the default everywhere) takes CUDA when present and the CPU
+otherwise, and says which it took once the inputs passed.
+"""
 
 from __future__ import annotations
 
-import argparse
 import importlib
 import sys
+
+from ._parser import CliError, Parser
+
+__all__ = ["CliError", "build_parser", "main"]
 
 # subcommand name -> module under omnigrasp.cli that defines register(subparsers)
 _COMMANDS = {
@@ -19,11 +28,15 @@ _COMMANDS = {
 }
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+def build_parser() -> Parser:
+    """The parser of ``omnigrasp`` and all its subcommands."""
+    from .. import __version__
+
+    parser = Parser(
         prog="omnigrasp",
         description="Dexterous SMPL-X humanoids that grasp objects and carry them along trajectories.",
     )
+    parser.add_argument("--version", action="version", version=f"omnigrasp {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for module in _COMMANDS.values():
         try:
@@ -36,20 +49,56 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv: list[str] | None = None) -> int:
-    from .._warp import quiet_warp
+def _input_errors() -> tuple[type[Exception], ...]:
+    """Errors about the user's input that end a command in one line (imported only when one was raised)."""
+    from ..objects._errors import MeshError, ObjectSetError
 
-    quiet_warp()
+    return CliError, MeshError, ObjectSetError
+
+
+def _resolve_device(args) -> str | None:
+    """Replace ``args.device`` (auto, cpu, cuda, cuda:N) by the device to run on; returns the one-line note that
+    says which (None where the command has no device or does not use it this time)."""
+    used_when = getattr(args, "device_used_when", None)
+    if getattr(args, "device", None) is None or (used_when is not None and not used_when(args)):
+        return None
+    from ._device import resolve_device
+
+    args.device, note = resolve_device(args.device)
+    return note
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run ``omnigrasp`` with ``argv`` (default: ``sys.argv[1:]``); returns the exit status."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exit_:  # --help, --version, or a one-line parse error (status 2)
+        return exit_.code if isinstance(exit_.code, int) else 0 if exit_.code is None else 2
     if not getattr(args, "func", None):
         parser.print_help()
         return 0
-    try:
-        return int(args.func(args) or 0)
-    except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
-        return 130
+    from .._warp import quiet_warp
+    from ._warnings import one_line_warnings
+
+    quiet_warp()
+    with one_line_warnings():
+        try:
+            note = _resolve_device(args)
+            check = getattr(args, "check", None)
+            if check is not None:  # the command's inputs, before any work (CliError: one line, status 2)
+                check(args)
+            if note is not None:
+                print(f"device: {note}", file=sys.stderr)
+            return int(args.func(args) or 0)
+        except KeyboardInterrupt:
+            print("interrupted", file=sys.stderr)
+            return 130
+        except Exception as err:
+            if not isinstance(err, _input_errors()):
+                raise
+            print(f"{args.cli_prog}: error: {err}", file=sys.stderr)
+            return 2
 
 
 if __name__ == "__main__":

@@ -5,6 +5,8 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+from ._parser import add_device_argument, positive_int
+
 
 def shipped_policy() -> Path | None:
     """The policy checkpoint shipped in assets/policies/, if there is one."""
@@ -14,14 +16,21 @@ def shipped_policy() -> Path | None:
     return path if path.is_file() else None
 
 
+def _check(args) -> None:
+    if args.policy:
+        from ._checks import check_checkpoint_prior, read_grasp_checkpoint
+
+        check_checkpoint_prior(read_grasp_checkpoint(args.policy))
+
+
 def _run(args) -> int:
     from .._warp import quiet_warp
-    from ..export import write_usd
+    from ..export import plot_trajectory, write_usd
     from ..objects import load_objects
     from ..rl.evaluate import EvalCfg, results_markdown, summarize
     from ..rl.grasp_env import GraspEnv, GraspEnvCfg, eval_grasp_env_cfg
     from ..rl.metrics import METRIC_NAMES
-    from ..rl.rollout import plot_trajectory, record_episode
+    from ..rl.rollout import record_episode
     from ..rl.train import (
         PPOCfg,
         TrainCfg,
@@ -69,11 +78,17 @@ def _run(args) -> int:
 
 
 def register(sub) -> None:
-    p = sub.add_parser("demo", help="the main job on the shipped defaults (CPU, a few minutes)", description=__doc__)
-    p.add_argument("--device", default="cpu")
-    p.add_argument("--objects", type=int, default=4, help="procedural objects (one world each)")
-    p.add_argument("--policy", default=None, help="a checkpoint to use instead of the shipped one")
-    p.add_argument("--iterations", type=int, default=5, help="PPO iterations when no policy is shipped")
-    p.add_argument("--seed", type=int, default=0)
+    p = sub.add_parser(
+        "demo", help="the main job on the shipped defaults (CPU, a few minutes)",
+        description="The main job on the shipped defaults: a few procedural objects, the shipped policy (or, where "
+                    "none is shipped, a short PPO run), the lift protocol (lift 30 cm, hold 3 s), the metrics table, "
+                    "and the episode as USD, a plot, .npz and Markdown in --out.",
+    )
+    add_device_argument(p, "device of the simulation and the policy")
+    p.add_argument("--objects", type=positive_int, default=4, help="procedural objects, one world each")
+    p.add_argument("--policy", default=None, metavar="CKPT",
+                   help="a grasp checkpoint (model_<iteration>.pt) to use instead of the shipped policy")
+    p.add_argument("--iterations", type=positive_int, default=5, help="PPO iterations when no policy is shipped")
+    p.add_argument("--seed", type=int, default=0, help="random seed of the episodes")
     p.add_argument("--out", default="runs/demo", help="output folder")
-    p.set_defaults(func=_run)
+    p.set_defaults(func=_run, check=_check)

@@ -1,17 +1,30 @@
-"""``omnigrasp eval``: the paper's evaluation of a checkpoint (SPEC §9)."""
+"""``omnigrasp eval``: the paper's evaluation of a grasp checkpoint."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
+from ._parser import add_device_argument, nonnegative_float, positive_int
+
+DESCRIPTION = """\
+Evaluate a grasp checkpoint as the paper does: every object of a split, --repeats episodes each (one episode per
+world, batched), the metrics Succ_grasp, Succ_traj, TTR, E_pos, E_rot, E_acc and E_vel as mean ± std over the
+repeats, and a per-object breakdown, written as results.json and results.md."""
+
+
+def _check(args) -> None:
+    from ._checks import check_checkpoint_prior, check_object_set, check_trajectory, read_grasp_checkpoint
+
+    check_checkpoint_prior(read_grasp_checkpoint(args.checkpoint))
+    check_trajectory(args.protocol, args.trajectory)
+    check_object_set(args.objects, args.split)
+
 
 def _run(args) -> int:
-    from .._warp import quiet_warp
     from ..objects import load_objects
     from ..rl.evaluate import EvalCfg, evaluate, results_markdown, write_results
     from ..rl.train import checkpoint_action_decoder, load_policy
 
-    quiet_warp()
     objects = load_objects(args.objects, args.split, limit=args.max_objects, device=args.device)
     cfg = EvalCfg(
         repeats=args.repeats,
@@ -33,17 +46,24 @@ def _run(args) -> int:
 
 
 def register(sub) -> None:
-    p = sub.add_parser("eval", help="evaluate a checkpoint as the paper does", description=__doc__)
-    p.add_argument("checkpoint", help="a model_<it>.pt written by omnigrasp train")
-    p.add_argument("--objects", default="procedural", help="object set")
-    p.add_argument("--split", default="test", help="split (train, val, test, all)")
-    p.add_argument("--max-objects", type=int, default=None, help="only the first N objects of the split")
-    p.add_argument("--protocol", choices=["generated", "lift", "given"], default="generated")
-    p.add_argument("--trajectory", default=None, help="the .npz of --protocol given")
-    p.add_argument("--repeats", type=int, default=10, help="episodes per object")
-    p.add_argument("--noise", type=float, default=0.0, help="uniform observation noise (robustness: 0.01)")
-    p.add_argument("--device", default="cuda:0")
-    p.add_argument("--max-worlds", type=int, default=4096, help="worlds per batch")
-    p.add_argument("--seed", type=int, default=1000)
-    p.add_argument("--out", default=None, help="output folder (default: next to the checkpoint)")
-    p.set_defaults(func=_run)
+    p = sub.add_parser("eval", help="evaluate a checkpoint as the paper does", description=DESCRIPTION)
+    p.add_argument("checkpoint", help="a model_<iteration>.pt written by omnigrasp train grasp")
+    p.add_argument("--objects", default="procedural", help="object set (see omnigrasp objects list)")
+    p.add_argument("--split", default="test", choices=("train", "val", "test", "all"), help="split of the set")
+    p.add_argument("--max-objects", type=positive_int, default=None,
+                   help="only the first N objects of the split (default: all of them)")
+    p.add_argument("--protocol", choices=["generated", "lift", "given"], default="generated",
+                   help="reference trajectories: generated (random 6-DoF paths), lift (30 cm up, hold 3 s) or given "
+                        "(--trajectory)")
+    p.add_argument("--trajectory", default=None, metavar="FILE.npz", help="the reference trajectory of --protocol given")
+    p.add_argument("--repeats", type=positive_int, default=10, help="episodes per object")
+    p.add_argument("--noise", type=nonnegative_float, default=0.0,
+                   help="uniform noise ±NOISE added to every policy observation value, in its own unit (m, rad, ...; "
+                        "the paper's robustness test: 0.01)")
+    add_device_argument(p, "device of the simulation and the policy")
+    p.add_argument("--max-worlds", type=positive_int, default=4096,
+                   help="parallel worlds per batch (objects × repeats run in batches of at most this many)")
+    p.add_argument("--seed", type=int, default=1000, help="random seed of the episodes")
+    p.add_argument("--out", default=None,
+                   help="output folder (default: eval_<objects>_<split>_<protocol> next to the checkpoint)")
+    p.set_defaults(func=_run, check=_check)

@@ -2,22 +2,29 @@
 
 from __future__ import annotations
 
-import sys
 import time
 from pathlib import Path
 
+from ._parser import CliError, add_device_argument, positive_int
+
+
+def _check(args) -> None:
+    from ..export import USD_SUFFIXES, VIDEO_SUFFIXES, Recording, RecordingError
+    from ._checks import check_suffix
+
+    args.output = args.output or str(Path(args.recording).with_suffix(".usdc"))
+    check_suffix("-o/--output", args.output, USD_SUFFIXES)
+    check_suffix("--video", args.video, VIDEO_SUFFIXES)
+    try:
+        args.loaded = Recording.load(args.recording)
+    except (FileNotFoundError, RecordingError) as err:
+        raise CliError(str(err)) from None
+
 
 def _run(args) -> int:
-    from ..export import USD_SUFFIXES, CameraCfg, Recording, RecordingError, render_video, write_usd
+    from ..export import CameraCfg, render_video, write_usd
 
-    try:
-        rec = Recording.load(args.recording)
-    except (FileNotFoundError, RecordingError) as err:
-        print(f"export-usd: {err}", file=sys.stderr)
-        return 2
-    out = Path(args.output) if args.output else Path(args.recording).with_suffix(".usdc")
-    if out.suffix.lower() not in USD_SUFFIXES:
-        raise SystemExit(f"export-usd: output {out} must end in one of {', '.join(USD_SUFFIXES)}")
+    rec, out = args.loaded, Path(args.output)
     start = time.perf_counter()
     write_usd(rec, out, skeleton=args.skeleton, rigid_bodies=args.rigid_bodies)
     ms = (time.perf_counter() - start) * 1e3 / rec.frame_count
@@ -65,13 +72,13 @@ def register(sub) -> None:
         help="leave out the per-body time-sampled Xforms (keep only the skeleton)",
     )
     p.add_argument("--video", metavar="FILE", help="also render the episode to FILE (.mp4 or .gif)")
-    p.add_argument("--width", type=int, default=640, help="video width [px] (default 640)")
-    p.add_argument("--height", type=int, default=480, help="video height [px] (default 480)")
-    p.add_argument("--device", default="cpu", help="Warp device that renders the video (cpu, cuda:0)")
-    p.add_argument("--frame-step", type=int, default=1, help="render every N-th frame (default 1)")
+    p.add_argument("--width", type=positive_int, default=640, help="video width [px]")
+    p.add_argument("--height", type=positive_int, default=480, help="video height [px]")
+    add_device_argument(p, "device that renders --video", used_when=lambda args: bool(args.video))
+    p.add_argument("--frame-step", type=positive_int, default=1, help="render every N-th frame (1: every frame)")
     p.add_argument(
         "--fixed-camera", action="store_true", help="one camera framing the whole episode instead of following"
     )
     p.add_argument("--no-shadows", action="store_true", help="render without shadows (faster on the CPU)")
     p.add_argument("--plain-ground", action="store_true", help="render the ground without checkers (faster on the CPU)")
-    p.set_defaults(func=_run)
+    p.set_defaults(func=_run, check=_check)

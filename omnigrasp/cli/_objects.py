@@ -5,6 +5,8 @@ from __future__ import annotations
 import json
 import sys
 
+from ._parser import add_device_argument, nonnegative_float, nonnegative_int, positive_float, positive_int
+
 
 def _fmt_cm(lo, hi) -> str:
     return "-" if lo is None else f"{100 * lo:.1f}–{100 * hi:.1f}"
@@ -74,7 +76,7 @@ def _add(args) -> int:
     )
     d = add_object_set(
         args.name, args.folder, cfg=cfg, val=args.val, test=args.test, seed=args.seed, overwrite=args.force,
-        workers=args.workers, device=args.device,
+        workers=args.workers, device=args.device, progress=True,
     )
     s = d["splits"]
     print(f"added set {d['name']!r}: {d['count']} objects (train {s.get('train', 0)}, val {s.get('val', 0)}, "
@@ -105,21 +107,6 @@ def _remove(args) -> int:
     return 0
 
 
-def _guard(func):
-    """Run a subcommand; print object errors as one line and exit 2 instead of a traceback."""
-
-    def run(args) -> int:
-        from ..objects import MeshError, ObjectSetError
-
-        try:
-            return func(args)
-        except (MeshError, ObjectSetError) as err:
-            print(f"omnigrasp objects: error: {err}", file=sys.stderr)
-            return 2
-
-    return run
-
-
 def register(sub) -> None:
     p = sub.add_parser("objects", help="object sets: list, show (with a contact-sheet PNG), add a folder of meshes, build")
     p.set_defaults(func=lambda args: p.print_help() or 0)
@@ -127,47 +114,55 @@ def register(sub) -> None:
 
     q = ops.add_parser("list", help="every set with its counts, splits, sizes and cache state (processes nothing)")
     q.add_argument("--json", action="store_true", help="print JSON")
-    q.set_defaults(func=_guard(_list))
+    q.set_defaults(func=_list)
 
     q = ops.add_parser("show", help="describe one set; --png draws a contact sheet")
     q.add_argument("name", help="set name (procedural, or one added with `objects add`)")
-    q.add_argument("--split", default="all", choices=("train", "val", "test", "all"), help="split (default: all)")
+    q.add_argument("--split", default="all", choices=("train", "val", "test", "all"), help="split")
     q.add_argument("--json", action="store_true", help="print JSON")
     q.add_argument("--png", metavar="FILE", help="write a contact sheet of the split's objects (builds them if needed)")
-    q.add_argument("--limit", type=int, default=60, help="objects on the sheet, round-robin over families (0: all; default 60)")
-    q.add_argument("--family", action="append", help="only this family (repeatable)")
+    q.add_argument("--limit", type=nonnegative_int, default=60,
+                   help="objects on the sheet, round-robin over families (0: all)")
+    q.add_argument("--family", action="append", help="only this family (repeatable; default: every family)")
     q.add_argument("--style", default="surface", choices=("surface", "hulls"), help="colour by family or by convex part")
-    q.add_argument("--workers", type=int, help="build processes (default: one per core)")
-    q.set_defaults(func=_guard(_show))
+    q.add_argument("--workers", type=positive_int, help="build processes (default: one per CPU core)")
+    q.set_defaults(func=_show)
 
-    q = ops.add_parser("add", help="turn a folder of meshes (obj, stl, ply, glb, gltf, off) into a named set")
+    q = ops.add_parser(
+        "add", help="turn a folder of meshes (obj, stl, ply, glb, gltf, off) into a named set",
+        description="Process every mesh file of a folder (searched recursively; first-level subfolders become "
+                    "families) into the object cache and register the set with fixed splits. Convex meshes become "
+                    "one convex part directly; the others are decomposed by CoACD (seconds to minutes per file).",
+    )
     q.add_argument("name", help="new set name")
     q.add_argument("folder", help="folder of mesh files, searched recursively; first-level subfolders become families")
-    q.add_argument("--scale", type=float, help="factor from file units to metres (e.g. 0.001 for millimetres)")
+    q.add_argument("--scale", type=positive_float,
+                   help="factor from file units to metres, e.g. 0.001 for millimetres (default: the files are in metres)")
     q.add_argument("--up", default="auto", choices=("auto", "+z", "-z", "+y", "-y", "+x", "-x", "stable"),
                    help="file axis that points up (auto: +y for glTF, +z otherwise; stable: most likely resting pose)")
-    q.add_argument("--threshold", type=float, default=0.05, help="CoACD concavity threshold (default 0.05)")
-    q.add_argument("--max-hulls", type=int, default=32, help="most convex parts per object (default 32)")
-    q.add_argument("--max-hull-vertices", type=int, default=72, help="most vertices per part (default 72)")
-    q.add_argument("--val", type=float, default=0.1, help="validation share per family (default 0.1)")
-    q.add_argument("--test", type=float, default=0.1, help="test share per family (default 0.1)")
+    q.add_argument("--threshold", type=positive_float, default=0.05,
+                   help="CoACD concavity threshold, a fraction of the object's size (smaller: more, tighter parts)")
+    q.add_argument("--max-hulls", type=positive_int, default=32, help="most convex parts per object")
+    q.add_argument("--max-hull-vertices", type=positive_int, default=72, help="most vertices per convex part (at least 4)")
+    q.add_argument("--val", type=nonnegative_float, default=0.1, help="validation share of each family (0 to 1)")
+    q.add_argument("--test", type=nonnegative_float, default=0.1, help="test share of each family (0 to 1)")
     q.add_argument("--seed", type=int, default=0, help="seed of the split")
-    q.add_argument("--workers", type=int, help="build processes (default: one per core)")
-    q.add_argument("--device", default="cpu", help="Warp device of the shape-code kernel (default cpu)")
+    q.add_argument("--workers", type=positive_int, help="build processes (default: one per CPU core)")
+    add_device_argument(q, "device of the shape-code kernel")
     q.add_argument("--force", action="store_true", help="replace a set of the same name")
-    q.set_defaults(func=_guard(_add))
+    q.set_defaults(func=_add)
 
     q = ops.add_parser("build", help="process a set's objects into the cache now (otherwise done on first use)")
     q.add_argument("name", help="set name")
-    q.add_argument("--split", default="all", choices=("train", "val", "test", "all"), help="split (default: all)")
-    q.add_argument("--workers", type=int, help="build processes (default: one per core)")
-    q.add_argument("--device", default="cpu", help="Warp device of the shape-code kernel (default cpu)")
+    q.add_argument("--split", default="all", choices=("train", "val", "test", "all"), help="split")
+    q.add_argument("--workers", type=positive_int, help="build processes (default: one per CPU core)")
+    add_device_argument(q, "device of the shape-code kernel")
     q.add_argument("--rebuild", action="store_true", help="process again even where cached")
-    q.set_defaults(func=_guard(_build))
+    q.set_defaults(func=_build)
 
     q = ops.add_parser("remove", help="forget a user set")
     q.add_argument("name", help="set name")
-    q.set_defaults(func=_guard(_remove))
+    q.set_defaults(func=_remove)
 
     from ._pregrasp import register_pregrasp
 

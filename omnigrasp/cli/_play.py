@@ -4,21 +4,54 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from ._parser import CliError, add_device_argument, positive_int
+
+DESCRIPTION = """\
+Roll a grasp checkpoint out on a few objects together (one world each) and record world 0's first episode:
+episode.npz and trajectory.png (object against reference) in --out, and on request the episode as USD (--usd)
+and a video (--video). --onnx / --torchscript export the policy (with --export-only: and stop)."""
+
+
+def _check(args) -> None:
+    from ..export import USD_SUFFIXES, VIDEO_SUFFIXES
+    from ._checks import check_checkpoint_prior, check_object_set, check_suffix, check_trajectory, read_grasp_checkpoint
+
+    check_checkpoint_prior(read_grasp_checkpoint(args.checkpoint))
+    check_trajectory(args.protocol, args.trajectory)
+    check_suffix("--usd", args.usd, USD_SUFFIXES)
+    check_suffix("--video", args.video, VIDEO_SUFFIXES)
+    check_suffix("--onnx", args.onnx, (".onnx",))
+    if args.export_only and not (args.onnx or args.torchscript):
+        raise CliError("--export-only needs --onnx FILE and/or --torchscript FILE (what to export)")
+    sources = check_object_set(args.objects, args.split)
+    names = [s.name for s in sources]
+    if args.object and args.object not in names:
+        more = f" (+{len(names) - 12} more)" if len(names) > 12 else ""
+        raise CliError(f"--object {args.object!r} is not in {args.objects}/{args.split}; choose one of "
+                       f"{', '.join(names[:12])}{more} (omnigrasp objects show {args.objects})")
+
+
+def _objects(args):
+    """The objects to roll out: ``--object`` alone, or the first ``--max-objects`` of the split."""
+    from ..objects import ObjectSetError, build_objects, load_objects, object_sources
+
+    if not args.object:
+        return load_objects(args.objects, args.split, limit=args.max_objects, device=args.device)
+    source = next(s for s in object_sources(args.objects, args.split) if s.name == args.object)
+    report = build_objects([source], device=args.device)
+    if report.failures:
+        raise ObjectSetError(next(iter(report.failures.values())))
+    return report.assets
+
 
 def _run(args) -> int:
-    from .._warp import quiet_warp
-    from ..objects import load_objects
+    objects = _objects(args)
+
+    from ..export import plot_trajectory
     from ..rl.grasp_env import GraspEnv, eval_grasp_env_cfg
-    from ..rl.rollout import plot_trajectory, record_episode
+    from ..rl.rollout import record_episode
     from ..rl.train import checkpoint_action_decoder, load_policy
 
-    quiet_warp()
-    objects = load_objects(args.objects, args.split, limit=args.max_objects, device=args.device)
-    if args.object:
-        names = [o.name for o in objects]
-        if args.object not in names:
-            raise SystemExit(f"object {args.object!r} is not in {args.objects}/{args.split}; choose one of {names[:20]}")
-        objects = [objects[names.index(args.object)]]
     env = GraspEnv(
         eval_grasp_env_cfg(
             num_envs=len(objects), device=args.device, protocol=args.protocol, given_trajectory=args.trajectory,
@@ -53,23 +86,28 @@ def _run(args) -> int:
 
 
 def register(sub) -> None:
-    p = sub.add_parser("play", help="roll a checkpoint out; write USD / video / plot", description=__doc__)
-    p.add_argument("checkpoint")
-    p.add_argument("--objects", default="procedural")
-    p.add_argument("--split", default="test")
-    p.add_argument("--max-objects", type=int, default=4, help="objects rolled out together (world 0 is recorded)")
-    p.add_argument("--object", default=None, help="the one object to play (by name)")
-    p.add_argument("--protocol", choices=["generated", "lift", "given"], default="lift")
-    p.add_argument("--trajectory", default=None, help="the .npz of --protocol given")
-    p.add_argument("--usd", default=None, help="write the episode as USD (.usda/.usdc)")
-    p.add_argument("--video", default=None, help="render the episode to an MP4 or GIF")
-    p.add_argument("--onnx", default=None, help="also export the policy to this ONNX file")
-    p.add_argument("--torchscript", default=None, help="also export the policy to this TorchScript file")
-    p.add_argument("--export-only", action="store_true", help="export the policy and stop (no rollout)")
-    p.add_argument("--max-steps", type=int, default=None, help="stop the rollout after this many steps")
-    p.add_argument("--width", type=int, default=640)
-    p.add_argument("--height", type=int, default=480)
-    p.add_argument("--device", default="cpu")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--out", default="runs/play")
-    p.set_defaults(func=_run)
+    p = sub.add_parser("play", help="roll a checkpoint out; write USD / video / plot", description=DESCRIPTION)
+    p.add_argument("checkpoint", help="a model_<iteration>.pt written by omnigrasp train grasp")
+    p.add_argument("--objects", default="procedural", help="object set (see omnigrasp objects list)")
+    p.add_argument("--split", default="test", choices=("train", "val", "test", "all"), help="split of the set")
+    p.add_argument("--max-objects", type=positive_int, default=4,
+                   help="objects rolled out together, one world each (world 0 is recorded)")
+    p.add_argument("--object", default=None, metavar="NAME",
+                   help="play this one object of the split (by name) instead of the first --max-objects")
+    p.add_argument("--protocol", choices=["generated", "lift", "given"], default="lift",
+                   help="reference trajectory: generated (a random 6-DoF path), lift (30 cm up, hold 3 s) or given "
+                        "(--trajectory)")
+    p.add_argument("--trajectory", default=None, metavar="FILE.npz", help="the reference trajectory of --protocol given")
+    p.add_argument("--usd", default=None, metavar="FILE", help="also write the episode as USD (.usd, .usda or .usdc)")
+    p.add_argument("--video", default=None, metavar="FILE", help="also render the episode to FILE (.mp4 or .gif)")
+    p.add_argument("--width", type=positive_int, default=640, help="video width [px]")
+    p.add_argument("--height", type=positive_int, default=480, help="video height [px]")
+    p.add_argument("--onnx", default=None, metavar="FILE", help="also export the policy to this ONNX file")
+    p.add_argument("--torchscript", default=None, metavar="FILE", help="also export the policy to this TorchScript file")
+    p.add_argument("--export-only", action="store_true", help="export the policy (--onnx/--torchscript) and stop: no rollout")
+    p.add_argument("--max-steps", type=positive_int, default=None,
+                   help="stop the rollout after this many policy steps of 1/30 s (default: when world 0's episode ends)")
+    add_device_argument(p, "device of the simulation, the policy and the video rendering")
+    p.add_argument("--seed", type=int, default=0, help="random seed of the episode")
+    p.add_argument("--out", default="runs/play", help="folder of episode.npz and trajectory.png")
+    p.set_defaults(func=_run, check=_check)

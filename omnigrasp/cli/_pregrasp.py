@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import sys
 
+from ._parser import add_device_argument, nonnegative_int, positive_float, positive_int
+
 
 def _pregrasp(args) -> int:
     from ..grasps import LiftTestCfg, PreGraspSynthesisCfg, build_pregrasps, render_pregrasps
@@ -43,23 +45,24 @@ def _pregrasp(args) -> int:
 
 def register_pregrasp(objects_subparsers) -> None:
     """Add ``pregrasp`` to the ``omnigrasp objects`` subcommands."""
-    from ._objects import _guard
-
     q = objects_subparsers.add_parser(
         "pregrasp", help="synthesise one- and two-hand pre-grasps of a set, check them in a floating-hand lift test, cache them"
     )
     q.add_argument("name", help="set name (procedural, or one added with `objects add`)")
-    q.add_argument("--split", default="all", choices=("train", "val", "test", "all"), help="split (default: all)")
-    q.add_argument("--family", action="append", help="only this family (repeatable)")
-    q.add_argument("--limit", type=int, default=0, help="at most this many objects, round-robin over families (0: all)")
-    q.add_argument("--device", default="cpu", help="device of the lift test (and of synthesis with --workers 1)")
-    q.add_argument("--workers", type=int, help="synthesis processes (default: one per core, at most 8)")
-    q.add_argument("--seed", type=int, default=0, help="synthesis seed (default 0)")
-    q.add_argument("--max-grasps", type=int, help="most grasps kept per object (default: PreGraspSynthesisCfg's, 16)")
+    q.add_argument("--split", default="all", choices=("train", "val", "test", "all"), help="split")
+    q.add_argument("--family", action="append", help="only this family (repeatable; default: every family)")
+    q.add_argument("--limit", type=nonnegative_int, default=0,
+                   help="at most this many objects, round-robin over families (0: all)")
+    add_device_argument(q, "device of the lift test (and of synthesis with --workers 1)")
+    q.add_argument("--workers", type=positive_int, help="synthesis processes (default: one per CPU core, at most 8)")
+    q.add_argument("--seed", type=int, default=0, help="synthesis seed")
+    q.add_argument("--max-grasps", type=positive_int,
+                   help="most grasps kept per object (default: PreGraspSynthesisCfg's, 16)")
     q.add_argument("--no-validate", action="store_true", help="skip the lift test (keep every synthesised grasp)")
     q.add_argument("--cone", default="elliptic", choices=("elliptic", "pyramidal"), help="friction cone of the lift test")
-    q.add_argument("--impratio", type=float, default=10.0, help="friction impedance ratio of the lift test (default 10)")
+    q.add_argument("--impratio", type=positive_float, default=10.0,
+                   help="friction impedance ratio of the lift test (MuJoCo's impratio, no unit)")
     q.add_argument("--rebuild", action="store_true", help="synthesise and validate again even where cached")
     q.add_argument("--show", metavar="FILE.png", help="draw hands and objects (first 24 objects) to a PNG")
-    q.add_argument("--per-object", type=int, default=3, help="grasps per object in --show (default 3)")
-    q.set_defaults(func=_guard(_pregrasp))
+    q.add_argument("--per-object", type=positive_int, default=3, help="grasps per object in --show")
+    q.set_defaults(func=_pregrasp)

@@ -4,40 +4,30 @@ from __future__ import annotations
 
 import importlib
 
+from ._parser import CliError, add_device_argument, nonnegative_float, nonnegative_int, positive_float, positive_int
+
 
 def _launch_ranks(args) -> int:
-    """Re-run this command under torch.distributed (torchrun), one rank per GPU."""
+    """Re-run this command under torch.distributed (torchrun), one rank per GPU, in the run folder ``args.run_dir``."""
     import sys
-    import time
 
     from torch.distributed.run import main as torchrun
 
-    run_dir = args.run_dir or f"runs/grasp/{time.strftime('%Y-%m-%d_%H-%M-%S')}"
-    argv = [a for a in sys.argv[1:]]
-    i = argv.index("--gpus")
-    del argv[i : i + 2]
+    argv = list(sys.argv[1:])
+    i = next(k for k, a in enumerate(argv) if a == "--gpus" or a.startswith("--gpus="))
+    del argv[i : i + (1 if "=" in argv[i] else 2)]
     if "--run-dir" not in argv:
-        argv += ["--run-dir", run_dir]
+        argv += ["--run-dir", args.run_dir]
     torchrun(["--standalone", f"--nproc_per_node={args.gpus}", "-m", "omnigrasp.cli", *argv])
     return 0
 
 
-def _grasp(args) -> int:
-    import os
-
-    from .._warp import quiet_warp
-
-    if args.gpus > 1 and "LOCAL_RANK" not in os.environ:
-        return _launch_ranks(args)
-    if "LOCAL_RANK" in os.environ:  # one rank of torchrun: its own GPU, its own seed
-        rank = int(os.environ["RANK"])
-        if args.device.startswith("cuda"):
-            args.device = f"cuda:{os.environ['LOCAL_RANK']}"
-        args.seed += rank
+def _train_cfg(args):
+    """The ``TrainCfg`` of ``omnigrasp train grasp``'s arguments."""
     from ..rl.grasp_env import GraspEnvCfg
-    from ..rl.train import PPOCfg, TrainCfg, train_grasp
+    from ..rl.mining import MiningCfg
+    from ..rl.train import PPOCfg, TrainCfg
 
-    quiet_warp()
     env = GraspEnvCfg(
         num_envs=args.envs,
         device=args.device,
@@ -53,16 +43,81 @@ def _grasp(args) -> int:
     ppo = PPOCfg(num_steps_per_env=args.horizon, save_interval=args.save_interval, tf32_matmul=not args.fp32_matmul,
                  learning_rate=args.learning_rate, schedule=args.schedule, desired_kl=args.desired_kl,
                  bounds_loss_coef=args.bounds_loss_coef, value_normalization=args.value_normalization, **net)
-    from ..rl.mining import MiningCfg
-
-    cfg = TrainCfg(
+    return TrainCfg(
         env=env, ppo=ppo, max_iterations=args.max_iterations, run_dir=args.run_dir, resume=args.resume,
         mining=MiningCfg(interval=args.mining_interval, seed=args.seed),
         action=args.action,
         prior=args.prior,
         stagger_episodes=not args.no_stagger,
     )
-    _, run_dir = train_grasp(cfg)
+
+
+def _check_grasp_inputs(args, cfg) -> None:
+    """Everything ``train grasp`` reads, checked before anything is built; says what a resume will do."""
+    from pathlib import Path
+
+    from ._checks import check_object_set, check_resume, prior_path_of, read_grasp_checkpoint
+
+    check_object_set(args.objects, args.split)
+    if args.action == "latent" and not prior_path_of(args.prior).is_file():
+        raise CliError(f"--prior {args.prior}: no such motion prior file; train one with `omnigrasp train distill "
+                       "--teacher CKPT`, or leave --prior out for the shipped one")
+    if args.action == "joint" and args.prior:
+        raise CliError(f"--prior {args.prior} is only used with --action latent (this run: --action joint)")
+    if not args.resume:
+        return
+    if args.resume == "auto":
+        from ..rl.train import latest_checkpoint
+
+        if not args.run_dir_given:
+            raise CliError("--resume auto continues the latest checkpoint in --run-dir; pass --run-dir "
+                           "runs/grasp/<date_time> (the run to continue)")
+        path = latest_checkpoint(args.run_dir) if Path(args.run_dir).is_dir() else None
+        if path is None:
+            print(f"[train] --resume auto: no checkpoint in {args.run_dir} yet, starting a new run there")
+            return
+    else:
+        path = Path(args.resume)
+    ckpt = read_grasp_checkpoint(path)
+    check_resume(ckpt, action=args.action, prior=args.prior, ppo=cfg.ppo)
+    first, last = ckpt.iteration + 1, ckpt.iteration + args.max_iterations
+    print(f"[train] resuming {path} (iteration {ckpt.iteration} done): --max-iterations {args.max_iterations} "
+          f"means {args.max_iterations} more, iterations {first}–{last}")
+
+
+def _check_grasp(args) -> None:
+    """Name the run folder, build the run's config and check its inputs (in torchrun's ranks: only the first two;
+    the launcher checked the inputs)."""
+    import os
+
+    from ._run_folder import new_run_dir
+
+    args.rank_process = "LOCAL_RANK" in os.environ  # one rank of torchrun: its own GPU (see resolve_device), seed
+    if args.rank_process:
+        args.seed += int(os.environ["RANK"])
+    args.run_dir_given = args.run_dir is not None
+    if args.run_dir is None:
+        args.run_dir = str(new_run_dir("grasp"))
+    args.train_cfg = _train_cfg(args)
+    if not args.rank_process:
+        _check_grasp_inputs(args, args.train_cfg)
+
+
+def _grasp(args) -> int:
+    import contextlib
+
+    from ..rl.train import train_grasp
+    from ._run_folder import discard_if_unstarted
+
+    if args.rank_process:
+        train_grasp(args.train_cfg)
+        return 0
+    # a fresh run writes model_0.pt after its first iteration: a folder without one never started. A resumed run
+    # writes its first checkpoint only at a multiple of --save-interval, so its folder is kept in any case.
+    with discard_if_unstarted(args.run_dir) if not args.resume else contextlib.nullcontext():
+        if args.gpus > 1:
+            return _launch_ranks(args)
+        _, run_dir = train_grasp(args.train_cfg)
     print(f"run directory: {run_dir}")
     return 0
 
@@ -70,49 +125,68 @@ def _grasp(args) -> int:
 def register(sub) -> None:
     p = sub.add_parser("train", help="train a policy", description="Train a policy with PPO (rsl-rl).")
     tasks = p.add_subparsers(dest="task", metavar="TASK", required=True)
-    g = tasks.add_parser("grasp", help="grasp objects and carry them along trajectories")
+    g = tasks.add_parser(
+        "grasp", help="grasp objects and carry them along trajectories",
+        description="PPO on the grasp-and-carry task: TensorBoard logs, config.yaml and model_<iteration>.pt "
+                    "checkpoints in --run-dir; --resume continues a run (--max-iterations then counts the iterations "
+                    "to add).",
+    )
     g.add_argument("--action", choices=["latent", "joint"], default="latent",
-                   help="latent (default): the motion prior's 48-d space, the paper's method; joint: PPO on the 153 PD "
+                   help="latent: act in the motion prior's 48-d space (the paper's method); joint: PPO on the 153 PD "
                         "targets (the paper's PPO baseline)")
     g.add_argument("--prior", metavar="FILE", default=None,
-                   help="motion prior file for --action latent (default: the shipped assets/priors/pulsex_small.pt, a 4-minute GPU prior)")
-    g.add_argument("--envs", type=int, default=4096, help="parallel worlds")
-    g.add_argument("--device", default="cuda:0", help='"cuda:0" or "cpu"')
-    g.add_argument("--objects", default="procedural", help="object set (omnigrasp objects list)")
-    g.add_argument("--split", default="train", help="split of the object set")
-    g.add_argument("--max-objects", type=int, default=None, help="use only the first N objects of the split")
-    g.add_argument("--protocol", choices=["generated", "lift", "given"], default="generated", help="reference trajectories")
-    g.add_argument("--max-iterations", type=int, default=1000)
-    g.add_argument("--horizon", type=int, default=32, help="rollout steps per iteration")
-    g.add_argument("--substeps", type=int, default=None,
-                   help="integrator substeps per 1/60 s sim step (default: SceneCfg.substeps)")
-    g.add_argument("--save-interval", type=int, default=50, help="iterations between checkpoints")
-    g.add_argument("--small-net", action="store_true", help="a small network (quick CPU runs)")
-    g.add_argument("--mining-interval", type=int, default=0,
+                   help="motion prior file of --action latent (default: the shipped assets/priors/pulsex_small.pt, a "
+                        "4-minute GPU prior)")
+    g.add_argument("--envs", type=positive_int, default=4096,
+                   help="parallel worlds (one humanoid, table and object each; 1-16 for a CPU)")
+    add_device_argument(g, "device of the simulation and the networks")
+    g.add_argument("--objects", default="procedural", help="object set (see omnigrasp objects list)")
+    g.add_argument("--split", default="train", choices=("train", "val", "test", "all"), help="split of the object set")
+    g.add_argument("--max-objects", type=positive_int, default=None,
+                   help="use only the first N objects of the split (default: all of them)")
+    g.add_argument("--protocol", choices=["generated", "lift", "given"], default="generated",
+                   help="reference trajectories: generated (random 6-DoF paths), lift (30 cm up, hold 3 s) or given")
+    g.add_argument("--max-iterations", type=positive_int, default=1000,
+                   help="PPO iterations to run; with --resume: this many more, after the checkpoint's own")
+    g.add_argument("--horizon", type=positive_int, default=32,
+                   help="rollout length per iteration, in policy steps of 1/30 s")
+    g.add_argument("--substeps", type=positive_int, default=None,
+                   help="integrator substeps per 1/60 s sim step (default: SceneCfg.substeps, 2, i.e. steps of 1/120 s)")
+    g.add_argument("--save-interval", type=positive_int, default=50,
+                   help="iterations between checkpoints (model_0.pt and the last one are always written)")
+    g.add_argument("--small-net", action="store_true",
+                   help="a small network, GRU 128 + MLP 256-128-64 (quick CPU runs; default: GRU 512 + MLP 2048-1024-512)")
+    g.add_argument("--mining-interval", type=nonnegative_int, default=0,
                    help="hard-negative mining: reassign objects to worlds every N iterations (0: off)")
-    g.add_argument("--gpus", type=int, default=1,
-                   help="GPUs (ranks) to train on through torch.distributed; same as torchrun --nproc_per_node N -m omnigrasp.cli train grasp ...")
+    g.add_argument("--gpus", type=positive_int, default=1,
+                   help="ranks (one per GPU) to train on through torch.distributed; the same as torchrun "
+                        "--nproc_per_node N -m omnigrasp.cli train grasp ...")
     g.add_argument("--no-stagger", action="store_true",
-                   help="start every world's first episode together (default: each delayed by a random part of the "
-                        "grasp phase, so episodes do not end in lockstep)")
+                   help="start every world's first episode together (by default each is delayed by a random part of "
+                        "the 1.5 s grasp phase, so that episodes do not end in lockstep)")
     g.add_argument("--fp32-matmul", action="store_true",
-                   help="full-fp32 network matmuls on CUDA (default: TF32 tensor cores, PPOCfg.tf32_matmul)")
-    g.add_argument("--learning-rate", type=float, default=5e-4,
+                   help="full-fp32 network matmuls on CUDA (by default TF32 tensor cores, PPOCfg.tf32_matmul)")
+    g.add_argument("--learning-rate", type=positive_float, default=5e-4,
                    help="Adam learning rate, the start of --schedule adaptive (the paper's 5e-4; the reference "
                         "implementation trains with a constant 2e-5)")
     g.add_argument("--schedule", choices=["fixed", "adaptive"], default="adaptive",
-                   help="learning rate: adaptive (default), steered to --desired-kl per minibatch as rsl-rl does, or "
-                        "fixed (the paper's; collapsed in long runs, PPOCfg.schedule)")
-    g.add_argument("--desired-kl", type=float, default=0.01,
-                   help="KL divergence per minibatch for --schedule adaptive")
-    g.add_argument("--bounds-loss-coef", type=float, default=0.0,
-                   help="penalty on action means beyond ±1.1 (the reference implementation's 10; default 0, the paper's)")
+                   help="learning rate: adaptive, steered to --desired-kl per minibatch as rsl-rl does, or fixed (the "
+                        "paper's; it collapsed in long runs, PPOCfg.schedule)")
+    g.add_argument("--desired-kl", type=positive_float, default=0.01,
+                   help="KL divergence per minibatch that --schedule adaptive steers to")
+    g.add_argument("--bounds-loss-coef", type=nonnegative_float, default=0.0,
+                   help="weight of a penalty on action means beyond ±1.1 (the paper's 0; the reference "
+                        "implementation's 10)")
     g.add_argument("--value-normalization", action="store_true",
                    help="train the critic on normalised returns (the reference implementation's normalize_value)")
-    g.add_argument("--seed", type=int, default=0)
-    g.add_argument("--run-dir", default=None, help="run folder (default runs/grasp/<date_time>)")
-    g.add_argument("--resume", default=None, help='checkpoint to resume from, or "auto" (latest in --run-dir)')
-    g.set_defaults(func=_grasp)
+    g.add_argument("--seed", type=int, default=0, help="random seed (each rank adds its rank)")
+    g.add_argument("--run-dir", default=None,
+                   help="run folder (default: a new runs/grasp/<date_time>; a new run's folder is removed again if it "
+                        "fails before its first iteration)")
+    g.add_argument("--resume", default=None, metavar="CKPT|auto",
+                   help='checkpoint to continue from, or "auto": the latest model_<iteration>.pt in --run-dir; '
+                        "--max-iterations N then runs N more iterations")
+    g.set_defaults(func=_grasp, check=_check_grasp)
     for name in ("imitate", "distill"):
         try:
             mod = importlib.import_module(f"omnigrasp.motion_prior._cli_{name}")

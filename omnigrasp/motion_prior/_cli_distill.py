@@ -5,20 +5,22 @@ from __future__ import annotations
 import shutil
 from pathlib import Path
 
+from ..cli._parser import add_device_argument, positive_float, positive_int
 from ._cli_imitate import _dims
 from ._pulse import ACTION_LOSSES
 
 
 def _run(args) -> int:
-    import warp as wp
+    import contextlib
 
+    from ..cli._run_folder import discard_if_unstarted, new_run_dir
     from ..rl.imitation_env import ImitationEnvCfg
     from ._distill import DistillCfg, train_distillation
     from ._imitation import read_imitation_checkpoint
     from ._pulse import PulseXCfg
 
-    wp.config.quiet = True
     teacher_cfg, _ = read_imitation_checkpoint(args.teacher)
+    run_dir = args.run_dir or str(new_run_dir("distill"))
     t_env = teacher_cfg.get("env", {})
     env = ImitationEnvCfg(
         num_envs=args.envs,
@@ -48,11 +50,12 @@ def _run(args) -> int:
         action_loss=args.action_loss,
         max_iterations=args.max_iterations,
         save_interval=args.save_interval,
-        run_dir=args.run_dir,
+        run_dir=run_dir,
         resume=args.resume,
         seed=args.seed,
     )
-    result = train_distillation(cfg)
+    with discard_if_unstarted(run_dir) if not args.resume else contextlib.nullcontext():
+        result = train_distillation(cfg)
     print(f"run directory: {result.run_dir}")
     prior = result.prior_path
     if args.out:
@@ -69,27 +72,29 @@ def register(tasks) -> None:
         description="Online distillation (DAgger) of a PHC-X checkpoint into PULSE-X: encoder, prior, decoder.",
     )
     p.add_argument("--teacher", required=True, metavar="CKPT", help="PHC-X checkpoint (omnigrasp train imitate)")
-    p.add_argument("--envs", type=int, default=4096, help="parallel worlds")
-    p.add_argument("--device", default="cuda:0", help='"cuda:0" or "cpu"')
+    p.add_argument("--envs", type=positive_int, default=4096, help="parallel worlds")
+    add_device_argument(p, "device of the simulation and the networks")
     p.add_argument("--motions", default=None, help="motion data (default: the teacher's)")
-    p.add_argument("--clips", type=int, default=None, help="clips of the procedural set (default: the teacher's)")
-    p.add_argument("--max-clips", type=int, default=None, help="use only the first N clips (default: the teacher's)")
-    p.add_argument("--max-iterations", type=int, default=1000)
-    p.add_argument("--horizon", type=int, default=32, help="rollout steps per iteration")
-    p.add_argument("--latent-dim", type=int, default=48, help="latent size (paper 48)")
+    p.add_argument("--clips", type=positive_int, default=None, help="clips of the procedural set (default: the teacher's)")
+    p.add_argument("--max-clips", type=positive_int, default=None, help="use only the first N clips (default: the teacher's)")
+    p.add_argument("--max-iterations", type=positive_int, default=1000,
+                   help="iterations to run; with --resume: this many more, after the checkpoint's own")
+    p.add_argument("--horizon", type=positive_int, default=32, help="rollout length per iteration, in policy steps of 1/30 s")
+    p.add_argument("--latent-dim", type=positive_int, default=48, help="latent size (paper 48)")
     p.add_argument("--hidden", default="3096,2048,1024", help="encoder, prior and decoder MLP sizes (paper)")
     p.add_argument("--small-net", action="store_true", help="MLPs 256,256 (quick CPU runs)")
-    p.add_argument("--lr", type=float, default=5.0e-4, help="learning rate (paper 5e-4)")
-    p.add_argument("--kl-min", type=float, default=1.0e-3, help="KL weight β at the start of the warm-up")
-    p.add_argument("--kl-max", type=float, default=1.0e-2, help="KL weight β after the warm-up")
-    p.add_argument("--kl-anneal", type=int, default=1000, help="iterations of the linear β warm-up")
+    p.add_argument("--lr", type=positive_float, default=5.0e-4, help="learning rate (paper 5e-4)")
+    p.add_argument("--kl-min", type=positive_float, default=1.0e-3, help="KL weight β at the start of the warm-up")
+    p.add_argument("--kl-max", type=positive_float, default=1.0e-2, help="KL weight β after the warm-up")
+    p.add_argument("--kl-anneal", type=positive_int, default=1000, help="iterations of the linear β warm-up")
     p.add_argument("--action-loss", default="norm", choices=ACTION_LOSSES,
                    help="reduction of the action error over the hinges: its norm (PULSE's code) or mean square")
-    p.add_argument("--substeps", type=int, default=None,
+    p.add_argument("--substeps", type=positive_int, default=None,
                    help="integrator substeps per 1/60 s sim step (default: SceneCfg.substeps)")
-    p.add_argument("--save-interval", type=int, default=50, help="iterations between checkpoints")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--save-interval", type=positive_int, default=50, help="iterations between checkpoints")
+    p.add_argument("--seed", type=int, default=0, help="random seed")
     p.add_argument("--run-dir", default=None, help="run folder (default runs/distill/<date_time>)")
-    p.add_argument("--resume", default=None, help='checkpoint to resume from, or "auto" (latest in --run-dir)')
+    p.add_argument("--resume", default=None, help='checkpoint to continue from, or "auto": the latest model_<iteration>.pt in --run-dir; '
+                        "--max-iterations N then runs N more iterations")
     p.add_argument("--out", default=None, help="also copy the prior file here (e.g. assets/priors/mine.pt)")
     p.set_defaults(func=_run)

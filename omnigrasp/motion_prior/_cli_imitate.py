@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from ..cli._parser import add_device_argument, nonnegative_int, positive_float, positive_int
+
 
 def _dims(text: str) -> tuple[int, ...]:
     try:
@@ -32,9 +34,10 @@ def _env_cfg(args):
 
 
 def _run(args) -> int:
-    import warp as wp
+    import contextlib
 
-    wp.config.quiet = True
+    from ..cli._run_folder import discard_if_unstarted, new_run_dir
+
     if args.evaluate:
         return _evaluate(args, Path(args.evaluate))
     from ._imitation import ImitationPPOCfg, ImitationTrainCfg, train_imitation
@@ -47,11 +50,13 @@ def _run(args) -> int:
         init_std=args.std,
         mlp_hidden_dims=hidden,
     )
+    run_dir = args.run_dir or str(new_run_dir("imitate"))
     cfg = ImitationTrainCfg(
-        env=_env_cfg(args), ppo=ppo, max_iterations=args.max_iterations, run_dir=args.run_dir, resume=args.resume,
+        env=_env_cfg(args), ppo=ppo, max_iterations=args.max_iterations, run_dir=run_dir, resume=args.resume,
         bc_iterations=args.bc_iterations,
     )
-    runner, run_dir = train_imitation(cfg)
+    with discard_if_unstarted(run_dir) if not args.resume else contextlib.nullcontext():
+        runner, run_dir = train_imitation(cfg)
     print(f"run directory: {run_dir}")
     if args.eval_clips > 0:
         from ..rl.train import latest_checkpoint
@@ -90,28 +95,30 @@ def register(tasks) -> None:
         "imitate", help="train the motion imitator PHC-X (PPO)",
         description="Train PHC-X, the dexterous motion imitator, with PPO; or evaluate a checkpoint (--evaluate).",
     )
-    p.add_argument("--envs", type=int, default=4096, help="parallel worlds (evaluation: worlds per batch)")
-    p.add_argument("--device", default="cuda:0", help='"cuda:0" or "cpu"')
+    p.add_argument("--envs", type=positive_int, default=4096, help="parallel worlds (evaluation: worlds per batch)")
+    add_device_argument(p, "device of the simulation and the networks")
     p.add_argument("--motions", default=None,
                    help='"procedural" (the generated dexterous set, the default), a folder of AMASS SMPL-X .npz files, '
                         "or a MotionLib .pt (--evaluate: default the checkpoint's data)")
-    p.add_argument("--clips", type=int, default=None, help="clips of the procedural set (default 400)")
-    p.add_argument("--max-clips", type=int, default=None, help="use only the first N clips")
-    p.add_argument("--max-iterations", type=int, default=1000)
-    p.add_argument("--horizon", type=int, default=32, help="rollout steps per iteration")
+    p.add_argument("--clips", type=positive_int, default=None, help="clips of the procedural set (default 400)")
+    p.add_argument("--max-clips", type=positive_int, default=None, help="use only the first N clips")
+    p.add_argument("--max-iterations", type=positive_int, default=1000,
+                   help="iterations to run; with --resume: this many more, after the checkpoint's own")
+    p.add_argument("--horizon", type=positive_int, default=32, help="rollout length per iteration, in policy steps of 1/30 s")
     p.add_argument("--hidden", default="2048,1536,1024,1024,512,512", help="actor and critic MLP sizes (paper)")
     p.add_argument("--small-net", action="store_true", help="MLP 256,256,128 (quick CPU runs)")
-    p.add_argument("--lr", type=float, default=2.0e-5, help="learning rate (paper 2e-5)")
-    p.add_argument("--std", type=float, default=0.05, help="fixed action σ (paper 0.05)")
-    p.add_argument("--bc-iterations", type=int, default=0,
+    p.add_argument("--lr", type=positive_float, default=2.0e-5, help="learning rate (paper 2e-5)")
+    p.add_argument("--std", type=positive_float, default=0.05, help="fixed action σ (paper 0.05)")
+    p.add_argument("--bc-iterations", type=nonnegative_int, default=0,
                    help="behaviour-cloning warm start on the reference poses before PPO (0: off, as the paper)")
-    p.add_argument("--substeps", type=int, default=None,
+    p.add_argument("--substeps", type=positive_int, default=None,
                    help="integrator substeps per 1/60 s sim step (default: SceneCfg.substeps)")
-    p.add_argument("--save-interval", type=int, default=50, help="iterations between checkpoints")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--save-interval", type=positive_int, default=50, help="iterations between checkpoints")
+    p.add_argument("--seed", type=int, default=0, help="random seed")
     p.add_argument("--run-dir", default=None, help="run folder (default runs/imitate/<date_time>)")
-    p.add_argument("--resume", default=None, help='checkpoint to resume from, or "auto" (latest in --run-dir)')
-    p.add_argument("--eval-clips", type=int, default=0, help="after training, evaluate on the first N clips (0: no)")
+    p.add_argument("--resume", default=None, help='checkpoint to continue from, or "auto": the latest model_<iteration>.pt in --run-dir; '
+                        "--max-iterations N then runs N more iterations")
+    p.add_argument("--eval-clips", type=nonnegative_int, default=0, help="after training, evaluate on the first N clips (0: no)")
     p.add_argument("--evaluate", metavar="CKPT", default=None,
                    help="evaluate this checkpoint over the clips (success, E_g-mpjpe, E_mpjpe, E_acc, E_vel) instead of training")
     p.add_argument("--out", default=None, help="evaluation output folder (default: next to the checkpoint)")

@@ -1,0 +1,97 @@
+"""The argument parser of every omnigrasp command: one-line errors, every default in the help, checked numbers."""
+
+from __future__ import annotations
+
+import argparse
+import re
+
+
+class CliError(Exception):
+    """A bad input found before any work started; ``main`` prints it as one line and exits with status 2."""
+
+
+class HelpFormatter(argparse.HelpFormatter):
+    """Help that shows every option's default as "(default: X)", unless its text already names the default,
+    the option is a flag (``store_true``), or its default is None (then the text says what happens)."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        if action.default in (None, argparse.SUPPRESS) or action.nargs == 0 or re.search(r"\bdefault\b", text):
+            return text
+        if action.option_strings or action.nargs in (argparse.OPTIONAL, argparse.ZERO_OR_MORE):
+            return f"{text} (default: %(default)s)"
+        return text
+
+
+class Parser(argparse.ArgumentParser):
+    """``argparse.ArgumentParser`` whose errors are one line (``PROG: error: MESSAGE (see PROG --help)``, exit
+    status 2) instead of the usage text, with :class:`HelpFormatter` for every (sub)command."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        kwargs.setdefault("formatter_class", HelpFormatter)
+        super().__init__(*args, **kwargs)
+        self.set_defaults(cli_prog=self.prog)
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def _number(text: str, kind: type, what: str):
+    try:
+        return kind(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}") from None
+
+
+def positive_int(text: str) -> int:
+    """argparse type: a whole number of at least 1."""
+    value = _number(text, int, "a whole number of at least 1")
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
+    return value
+
+
+def nonnegative_int(text: str) -> int:
+    """argparse type: a whole number of at least 0."""
+    value = _number(text, int, "a whole number of at least 0")
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be 0 or more, got {value}")
+    return value
+
+
+def positive_float(text: str) -> float:
+    """argparse type: a finite number above 0."""
+    value = _number(text, float, "a number above 0")
+    if not 0.0 < value < float("inf"):
+        raise argparse.ArgumentTypeError(f"must be a finite number above 0, got {text}")
+    return value
+
+
+def nonnegative_float(text: str) -> float:
+    """argparse type: a finite number of at least 0."""
+    value = _number(text, float, "a number of at least 0")
+    if not 0.0 <= value < float("inf"):
+        raise argparse.ArgumentTypeError(f"must be a finite number of at least 0, got {text}")
+    return value
+
+
+DEVICE_HELP = '"auto" (CUDA when torch sees a GPU, else the CPU), "cpu", "cuda" or "cuda:N"'
+"""What ``--device`` accepts, for help texts."""
+
+_DEVICE = re.compile(r"^(auto|cpu|cuda(:\d+)?)$")
+
+
+def device_name(text: str) -> str:
+    """argparse type: a ``--device`` value by its form (whether that device exists is checked by
+    :func:`omnigrasp.cli._device.resolve_device`, after parsing)."""
+    value = text.strip().lower()
+    if not _DEVICE.match(value):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a device; use auto, cpu, cuda or cuda:N (e.g. cuda:0)")
+    return value
+
+
+def add_device_argument(parser: argparse.ArgumentParser, what: str, *, used_when=None) -> None:
+    """Add ``--device`` (default "auto") to ``parser``; ``what`` says what runs on it. ``used_when(args)`` tells
+    whether a run uses the device at all (None: always); ``main`` resolves and reports it only then."""
+    parser.add_argument("--device", type=device_name, default="auto", help=f"{what}: {DEVICE_HELP}")
+    parser.set_defaults(device_used_when=used_when)

@@ -1,4 +1,4 @@
-"""Basis Point Set shape codes (SPEC §3): 512 fixed points in the unit ball, distances to the surface.
+"""Basis Point Set shape codes (the paper's object representation): 512 fixed points in the unit ball, distances to the surface.
 
 σᵢ = distance from basis point i to the nearest point of the object's surface, in the object's
 canonical frame after centring it (on the centre of its bounding box) and scaling it into the unit
@@ -18,7 +18,7 @@ from .._paths import assets_dir
 from ._asset import ObjectAsset
 
 BPS_COUNT = 512
-"""Basis points (SPEC §3)."""
+"""Basis points (the paper's 512)."""
 BPS_SEED = 2024
 """Seed of the shipped basis (see :func:`make_bps_basis`)."""
 BPS_FILE = "bps_basis_512.npy"

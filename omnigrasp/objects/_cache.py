@@ -10,11 +10,13 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import threading
 import time
 import warnings
 from collections.abc import Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from multiprocessing import get_context
 from pathlib import Path
@@ -238,14 +240,17 @@ def _build_one(source: ObjectSource) -> tuple[ObjectAsset | None, str | None, li
 
 
 def _run(sources, todo, *, workers, progress, desc):
+    """Build ``sources[k]`` for each k in ``todo`` (in worker processes when there are several), with a tqdm bar
+    over the files that names the one being processed and ticks its clock while a long one runs."""
     from tqdm import tqdm
 
     workers = min(os.cpu_count() or 1, len(todo)) if workers is None else max(1, min(workers, len(todo)))
     show = len(todo) >= 8 if progress is None else progress
     results: list = [None] * len(todo)
-    with tqdm(total=len(todo), desc=desc, unit="obj", disable=not show) as bar:
+    with tqdm(total=len(todo), desc=desc, unit="obj", disable=not show) as bar, _ticking(bar):
         if workers == 1 or len(todo) < 4:
             for i, k in enumerate(todo):
+                bar.set_postfix_str(_label(sources[k]))
                 results[i] = _build_one(sources[k])
                 bar.update()
             return results
@@ -254,17 +259,49 @@ def _run(sources, todo, *, workers, progress, desc):
             # longest first (CoACD sources, then many-part ones) keeps the cores busy to the end
             order = sorted(range(len(todo)), key=lambda i: -_cost(sources[todo[i]]))
             futures = {pool.submit(_build_one, sources[todo[i]]): i for i in order}
+            pending = list(futures)  # in submission order: the first one not done has run the longest
             try:
-                for fut in as_completed(futures):
-                    results[futures[fut]] = fut.result()
-                    bar.update()
+                while pending:
+                    bar.set_postfix_str(_label(sources[todo[futures[pending[0]]]]))
+                    done, _ = wait(pending, return_when=FIRST_COMPLETED)
+                    for fut in done:
+                        results[futures[fut]] = fut.result()
+                        bar.update()
+                    pending = [f for f in pending if f not in done]
             except BrokenProcessPool as err:
                 raise ObjectSetError(
                     f"the object build workers died before finishing ({err}). Where this runs from a script, "
                     "put the script's code under `if __name__ == \"__main__\":` (workers are spawned and import the "
                     "script again), or pass workers=1; objects built so far stay in the cache"
                 ) from err
+        bar.set_postfix_str("")
     return results
+
+
+def _label(source: ObjectSource) -> str:
+    """The name a progress bar shows for a source: its file's name, or the procedural object's."""
+    return Path(source.path).name if source.path else source.name
+
+
+@contextmanager
+def _ticking(bar, interval: float = 1.0):
+    """Refresh ``bar`` every ``interval`` seconds while the block runs, so that its clock moves during a file
+    that takes minutes (CoACD) instead of standing still until the file is done."""
+    stop = threading.Event()
+
+    def tick():
+        while not stop.wait(interval):
+            bar.refresh()
+
+    thread = threading.Thread(target=tick, daemon=True)
+    if not bar.disable:
+        thread.start()
+    try:
+        yield
+    finally:
+        stop.set()
+        if thread.is_alive():
+            thread.join()
 
 
 def _worker_init() -> None:

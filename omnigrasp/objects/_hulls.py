@@ -10,7 +10,7 @@ import trimesh
 from ._errors import MeshError
 
 MAX_HULL_VERTICES = 72
-"""Vertices per convex part (SPEC §3, ref impl)."""
+"""Vertices per convex part (the reference implementation's limit)."""
 
 
 def clean_hull(points: np.ndarray, max_vertices: int = MAX_HULL_VERTICES, *, source: str = "hull") -> np.ndarray:
@@ -39,6 +39,19 @@ def clean_hull(points: np.ndarray, max_vertices: int = MAX_HULL_VERTICES, *, sou
             return verts32
         pts = back
     raise MeshError(f"{source}: convex part did not settle to a stable vertex set (near-degenerate geometry)")
+
+
+def convex_excess(mesh: trimesh.Trimesh) -> float | None:
+    """How far a closed mesh is from convex: its convex hull's volume over its own, minus 1 (0 for a convex mesh,
+    e.g. 0.33 for a thick ring); None where the mesh encloses no well-defined volume (open, inconsistently
+    wound, or of zero or negative volume)."""
+    if not (mesh.is_watertight and mesh.is_winding_consistent):
+        return None
+    with np.errstate(invalid="ignore", divide="ignore"):
+        volume = float(mesh.volume)
+        if not volume > 0.0:
+            return None
+        return max(0.0, float(mesh.convex_hull.volume) / volume - 1.0)
 
 
 def hull_mesh(vertices: np.ndarray) -> trimesh.Trimesh:

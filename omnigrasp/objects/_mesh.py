@@ -17,7 +17,7 @@ MIN_SIZE = 0.01
 MAX_SIZE = 1.5
 """Largest accepted longest side of an object without an explicit scale [m]."""
 MAX_VERTICES = 50_000
-"""Meshes with more vertices are decimated first (SPEC §3)."""
+"""Meshes with more vertices are decimated first."""
 
 
 def read_mesh(path: str | Path) -> trimesh.Trimesh:

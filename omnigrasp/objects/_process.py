@@ -11,7 +11,7 @@ import trimesh
 
 from ._asset import ObjectAsset
 from ._errors import MeshError, MeshWarning
-from ._hulls import MAX_HULL_VERTICES, clean_hull, hull_mesh, hulls_mass_properties, union_surface
+from ._hulls import MAX_HULL_VERTICES, clean_hull, convex_excess, hull_mesh, hulls_mass_properties, union_surface
 from ._mesh import MAX_VERTICES, check_mesh, decimate_mesh, read_mesh
 
 UP_AXES = ("auto", "+z", "-z", "+y", "-y", "+x", "-x", "stable")
@@ -33,10 +33,13 @@ class ProcessCfg:
     """Decimation method: "auto", "quadric" (needs fast_simplification) or "cluster"."""
     threshold: float = 0.05
     """CoACD concavity threshold (smaller: more, tighter parts)."""
+    convex_tolerance: float = 0.01
+    """A closed mesh whose convex hull's volume exceeds its own by at most this fraction is convex: its hull is
+    its one part and CoACD is skipped (a decimated 163k-vertex sphere is 4e-5 off, a thick ring 0.33)."""
     max_hulls: int = 32
-    """Most convex parts per object (SPEC §3, ref impl)."""
+    """Most convex parts per object (the reference implementation's limit)."""
     max_hull_vertices: int = MAX_HULL_VERTICES
-    """Most vertices per convex part (SPEC §3, ref impl)."""
+    """Most vertices per convex part (the reference implementation's limit)."""
     resolution: int = 2000
     """CoACD sampling resolution."""
     mcts_iterations: int = 150
@@ -57,17 +60,21 @@ class ProcessCfg:
             raise ValueError(f"max_hulls must be >= 1 and max_hull_vertices >= 4, got {self.max_hulls}, {self.max_hull_vertices}")
         if not 0.0 < self.threshold <= 1.0:
             raise ValueError(f"threshold must be in (0, 1], got {self.threshold}")
+        if not 0.0 <= self.convex_tolerance < 1.0:
+            raise ValueError(f"convex_tolerance must be in [0, 1), got {self.convex_tolerance}")
 
     def to_dict(self) -> dict:
         return asdict(self)
 
 
 def decompose_mesh(mesh: trimesh.Trimesh, cfg: ProcessCfg = ProcessCfg(), *, source: str = "mesh") -> list[np.ndarray]:
-    """Convex parts of a mesh: the mesh's own hull when it is convex, else CoACD's decomposition.
+    """Convex parts of a mesh: the mesh's own hull when it is convex (its hull's volume within
+    ``cfg.convex_tolerance`` of its own, :func:`convex_excess`), else CoACD's decomposition.
 
     Returns float64 vertex arrays (not yet cleaned to float32 hull vertex sets).
     """
-    if mesh.is_watertight and mesh.is_convex:
+    excess = convex_excess(mesh)
+    if excess is not None and excess <= cfg.convex_tolerance:
         return [np.asarray(mesh.convex_hull.vertices, dtype=np.float64)]
     import coacd
 

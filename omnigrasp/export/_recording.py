@@ -69,7 +69,10 @@ class Recording:
     reference: np.ndarray | None = None
     """Reference (target) object trajectory [T, 7], if the task had one."""
     table: TableBox | None = None
-    """The table of the world, if it was present."""
+    """The table of the world, if it was present (``center``: its pose in the first frame it was there)."""
+    table_pose: np.ndarray | None = None
+    """The table's pose in each frame [T, 7] (position [m], xyzw), as the episode moved it: lowered or raised by
+    the reset, parked below the ground once removed (see :attr:`table_visible`). None: static at ``table.center``."""
     meta: dict[str, Any] = field(default_factory=dict)
     """Free-form JSON-serialisable provenance (checkpoint, world index, success, ...)."""
 
@@ -81,6 +84,8 @@ class Recording:
         self.object_pose = np.asarray(self.object_pose, dtype=np.float32)
         if self.reference is not None:
             self.reference = np.asarray(self.reference, dtype=np.float32)
+        if self.table_pose is not None:
+            self.table_pose = np.asarray(self.table_pose, dtype=np.float32)
         self.validate()
 
     # ---- shape --------------------------------------------------------------------------------
@@ -97,6 +102,17 @@ class Recording:
     def duration(self) -> float:
         """Length of the episode [s] (first to last frame)."""
         return (self.frame_count - 1) / self.fps
+
+    @property
+    def table_visible(self) -> np.ndarray:
+        """Whether the table is there in each frame [T] bool: its top above the ground (a removed table is parked
+        below it). All False without a table, all True for a static one."""
+        t = self.frame_count
+        if self.table is None:
+            return np.zeros(t, dtype=bool)
+        if self.table_pose is None:
+            return np.ones(t, dtype=bool)
+        return self.table_pose[:, 2] + self.table.half_extents[2] > 0.0
 
     def validate(self, where: str = "recording") -> None:
         """Check shapes, finiteness, unit quaternions and the spec; raise :class:`RecordingError` naming ``where``."""
@@ -115,11 +131,15 @@ class Recording:
         expected = {"body_rot": (t, b, 4), "object_pose": (t, 7), "body_parents": (b,)}
         if self.reference is not None:
             expected["reference"] = (t, 7)
+        if self.table_pose is not None:
+            if self.table is None:
+                raise RecordingError(f"{where}: table_pose is given without a table (TableBox half extents)")
+            expected["table_pose"] = (t, 7)
         for name, shape in expected.items():
             got = getattr(self, name).shape
             if got != shape:
                 raise RecordingError(f"{where}: {name} has shape {got}, expected {shape} (T={t} frames, {b} bodies)")
-        for name in ("body_pos", "body_rot", "object_pose", "reference"):
+        for name in ("body_pos", "body_rot", "object_pose", "reference", "table_pose"):
             arr = getattr(self, name)
             if arr is not None and not np.all(np.isfinite(arr)):
                 frames = np.flatnonzero(~np.all(np.isfinite(arr.reshape(t, -1)), axis=1))
@@ -134,10 +154,13 @@ class Recording:
                     f"{where}: {name} quaternions are not unit length (off by up to {err:.3g}); "
                     "store normalised xyzw quaternions"
                 )
-        if self.reference is not None:
-            err = float(np.abs(np.linalg.norm(self.reference[:, 3:], axis=-1) - 1.0).max())
+        for name in ("reference", "table_pose"):
+            arr = getattr(self, name)
+            if arr is None:
+                continue
+            err = float(np.abs(np.linalg.norm(arr[:, 3:], axis=-1) - 1.0).max())
             if err > _QUAT_NORM_TOL:
-                raise RecordingError(f"{where}: reference quaternions are not unit length (off by up to {err:.3g})")
+                raise RecordingError(f"{where}: {name} quaternions are not unit length (off by up to {err:.3g})")
         parents = self.body_parents
         if parents[0] != -1 or np.any(parents[1:] < 0) or np.any(parents[1:] >= np.arange(1, b)):
             raise RecordingError(
@@ -258,6 +281,8 @@ class Recording:
         if self.table is not None:
             arrays["table_center"] = np.asarray(self.table.center, np.float64)
             arrays["table_half_extents"] = np.asarray(self.table.half_extents, np.float64)
+        if self.table_pose is not None:
+            arrays["table_pose"] = self.table_pose
         path.parent.mkdir(parents=True, exist_ok=True)
         with path.open("wb") as f:
             np.savez_compressed(f, **arrays)
@@ -341,6 +366,7 @@ class Recording:
                     spec=spec,
                     asset=asset,
                     table=table,
+                    table_pose=npz["table_pose"] if "table_pose" in keys else None,
                     meta=meta,
                 )
             except RecordingError as err:
@@ -422,7 +448,12 @@ class EpisodeRecorder:
             return
         scene = self.scene
         # humanoid bodies, then the object (body 52) and the table (body 53) of this world
-        self._bodies.append(scene.body_q[self.world, : scene.table_body + 1].detach().clone())
+        frame = scene.body_q[self.world, : scene.table_body + 1].detach().clone()
+        if not self._bodies:
+            # a reset moves the table by its mocap target, which body_q shows only after the next step: the start
+            # frame takes the pose the first step will simulate it at; later frames, body_q's (the step's own)
+            frame[scene.table_body] = scene.table_pose[self.world]
+        self._bodies.append(frame)
         if reference_pose is not None:
             ref = torch.as_tensor(reference_pose, dtype=torch.float32).detach().reshape(-1)
             ref = ref.to(scene.torch_device, copy=True)
@@ -450,11 +481,14 @@ class EpisodeRecorder:
         if all(has_ref):
             reference = torch.stack(self._references).cpu().numpy().astype(np.float32)
             reference[:, 3:] = _normalise(reference[:, 3:])
-        table = None
-        centre = q[0, scene.table_body, :3].astype(np.float64)
+        table = table_pose = None
+        poses = q[:, scene.table_body].astype(np.float64)
         half = np.asarray(scene.cfg.table_half_extents, dtype=np.float64)
-        if centre[2] + half[2] > 0.0:  # a removed table is parked below the ground
-            table = TableBox(center=tuple(centre.tolist()), half_extents=tuple(half.tolist()))
+        present = poses[:, 2] + half[2] > 0.0  # a removed table is parked below the ground
+        if present.any():
+            first = int(np.argmax(present))
+            table = TableBox(center=tuple(poses[first, :3].tolist()), half_extents=tuple(half.tolist()))
+            table_pose = np.concatenate((poses[:, :3], _normalise(poses[:, 3:])), axis=-1)
         spec = scene.spec
         info = {"world": self.world, "num_worlds": scene.cfg.num_worlds, "device": str(scene.cfg.device)}
         info.update(meta or {})
@@ -471,6 +505,7 @@ class EpisodeRecorder:
             spec=spec,
             asset=scene.objects[int(scene.world_object_ids[self.world])],
             table=table,
+            table_pose=table_pose,
             meta=info,
         )
 

@@ -11,8 +11,8 @@ Stage layout (``/Episode`` is the default prim)::
             Geom/<body>             Mesh rigidly bound to its joint (points in the bind pose)
         Object                      Xform, time-sampled
             <asset name>            Mesh: the object's surface
-        Table                       Xform (static)
-            Table                   Mesh
+        Table                       Xform, time-sampled (the episode's table pose) with time-sampled visibility
+            Table                   Mesh (invisible from the first frame after the table left)
         Reference                   Xform (only with a reference trajectory)
             Path                    BasisCurves (linear): the reference positions
             Target                  Xform, time-sampled: the reference pose
@@ -106,6 +106,14 @@ class _Author:
         self.attr(prim, "xformOpOrder", Sdf.ValueTypeNames.TokenArray, Vt.TokenArray(_XFORM_OPS), uniform=True)
         self.samples(tr, p)
         self.samples(ori, q)
+
+    def visibility(self, prim, visible: np.ndarray) -> None:
+        """Time-sampled ``visibility`` [T] bool: a held (token) sample at frame 0 and wherever it changes."""
+        tokens = np.where(np.asarray(visible, dtype=bool), "inherited", "invisible")
+        attr = self.attr(prim, "visibility", Sdf.ValueTypeNames.Token, str(tokens[0]))
+        for t in range(len(tokens)):
+            if t == 0 or tokens[t] != tokens[t - 1]:
+                self.layer.SetTimeSample(attr.path, float(t), str(tokens[t]))
 
     def static_xform(self, prim, pos, quat_xyzw=(0.0, 0.0, 0.0, 1.0)) -> None:
         x, y, z, w = (float(v) for v in quat_xyzw)
@@ -243,7 +251,11 @@ def write_usd(
 
         if rec.table is not None:
             table = au.prim(root, "Table", "Xform")
-            au.static_xform(table, rec.table.center)
+            if rec.table_pose is None:
+                au.static_xform(table, rec.table.center)
+            else:  # where the episode had it, and hidden from the first frame without it
+                au.animated_xform(table, rec.table_pose[:, :3], rec.table_pose[:, 3:])
+                au.visibility(table, rec.table_visible)
             au.mesh(table, "Table", box_mesh(rec.table.half_extents), _COLORS["table"])
 
         if rec.reference is not None:

@@ -236,6 +236,8 @@ class RecordingRenderer:
         q[:nb, :3] = rec.body_pos[t]
         q[:nb, 3:] = rec.body_rot[t]
         q[nb] = rec.object_pose[t]
+        if rec.table is not None and rec.table_pose is not None:  # a removed table is parked below the ground
+            q[-1] = rec.table_pose[t]
         self.state.body_q.assign(q)
         self._cam_xf.assign(np.concatenate((self.eyes[t], self._cam_quats[t]))[None].astype(np.float32))
         self.model.bvh_refit_shapes(self.state)

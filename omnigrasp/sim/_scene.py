@@ -377,6 +377,10 @@ class Scene:
         self._table_away = wp.array(away, dtype=wp.transform, device=dev)
         self._table_target = wp.clone(self._table_home)
         self._table_target_t = wp.to_torch(self._table_target).view(n, 7)
+        self.table_pose = wp.to_torch(m.joint_X_p).view(n, self.joints_per_world, 7)[:, self.table_joint]
+        """Each world's table pose as its mocap body is driven [N, 7] (position, xyzw quaternion), a read-only
+        view: :meth:`set_table` and :meth:`set_table_poses` write it, and the next step moves the table there
+        (``body_q`` shows the table where the last step had it, so it lags this by one step after a move)."""
         self._make_views()
         self.nonfinite_worlds = wp.to_torch(self._nonfinite_mask)[:n]
         """Worlds that turned non-finite in the last step (and were reset to their start state) [N] bool."""

@@ -66,8 +66,7 @@ def read_grasp_checkpoint(path: str | Path) -> GraspCheckpoint:
         raise CliError(f"checkpoint {path} {what}; {GRASP_CHECKPOINT_HINT}")
     data = _load_header(path)
     if isinstance(data, dict) and data.get("format") in _OTHER_FORMATS:
-        raise CliError(f"{path} is {_OTHER_FORMATS[data['format']]}; eval and play take a grasp checkpoint: "
-                       f"{GRASP_CHECKPOINT_HINT}")
+        raise CliError(f"{path} is {_OTHER_FORMATS[data['format']]}; for this command {GRASP_CHECKPOINT_HINT}")
     infos = data.get("infos") if isinstance(data, dict) else None
     config = infos.get("omnigrasp") if isinstance(infos, dict) else None
     if not isinstance(config, dict) or not config:
@@ -75,7 +74,7 @@ def read_grasp_checkpoint(path: str | Path) -> GraspCheckpoint:
                        f"written by omnigrasp; {GRASP_CHECKPOINT_HINT}")
     if config.get("task") == "imitate":
         raise CliError(f"{path} is a PHC-X imitation checkpoint (`omnigrasp train imitate`), not a grasp policy: "
-                       f"evaluate it with `omnigrasp train imitate --evaluate {path}`; for eval/play "
+                       f"evaluate it with `omnigrasp train imitate --evaluate {path}`; for this command "
                        f"{GRASP_CHECKPOINT_HINT}")
     if config.get("task") not in (None, "grasp") or not isinstance(config.get("ppo"), dict):
         raise CliError(f"{path} holds an omnigrasp config of task {config.get('task')!r} without grasp PPO settings; "

@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 import sys
 
-from ._parser import add_device_argument, nonnegative_float, nonnegative_int, positive_float, positive_int
+from ._parser import CliError, add_device_argument, nonnegative_float, nonnegative_int, positive_float, positive_int
 
 
 def _fmt_cm(lo, hi) -> str:
@@ -67,13 +67,17 @@ def _show(args) -> int:
 def _add(args) -> int:
     from ..objects import ProcessCfg, add_object_set
 
-    cfg = ProcessCfg(
-        scale=args.scale,
-        up_axis=args.up,
-        threshold=args.threshold,
-        max_hulls=args.max_hulls,
-        max_hull_vertices=args.max_hull_vertices,
-    )
+    try:
+        cfg = ProcessCfg(
+            scale=args.scale,
+            up_axis=args.up,
+            threshold=args.threshold,
+            convex_tolerance=args.convex_tolerance,
+            max_hulls=args.max_hulls,
+            max_hull_vertices=args.max_hull_vertices,
+        )
+    except ValueError as err:  # a setting out of its range
+        raise CliError(str(err)) from None
     d = add_object_set(
         args.name, args.folder, cfg=cfg, val=args.val, test=args.test, seed=args.seed, overwrite=args.force,
         workers=args.workers, device=args.device, progress=True,
@@ -142,6 +146,9 @@ def register(sub) -> None:
                    help="file axis that points up (auto: +y for glTF, +z otherwise; stable: most likely resting pose)")
     q.add_argument("--threshold", type=positive_float, default=0.05,
                    help="CoACD concavity threshold, a fraction of the object's size (smaller: more, tighter parts)")
+    q.add_argument("--convex-tolerance", type=nonnegative_float, default=0.01,
+                   help="a closed mesh whose convex hull's volume exceeds its own by at most this fraction is taken as "
+                        "convex: one part, no CoACD")
     q.add_argument("--max-hulls", type=positive_int, default=32, help="most convex parts per object")
     q.add_argument("--max-hull-vertices", type=positive_int, default=72, help="most vertices per convex part (at least 4)")
     q.add_argument("--val", type=nonnegative_float, default=0.1, help="validation share of each family (0 to 1)")

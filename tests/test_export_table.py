@@ -115,7 +115,7 @@ def test_plot_labels_every_curve_and_notes_flat_panels():
     plt.close(fig)
     still = _recording(object_z=0.8, reference=False)
     fig = trajectory_figure(still)
-    assert any("the height stays at 0.800 m" in n for n in _notes(fig.axes[0]))
+    assert any("flat: the height\nstays at 0.800 m" in n for n in _notes(fig.axes[0]))
     plt.close(fig)
     moving = _recording(object_z=np.linspace(0.8, 1.0, 20), object_xy=np.linspace([0.5, 0.0], [0.6, 0.1], 20))
     fig = trajectory_figure(moving)

@@ -40,7 +40,7 @@ def trajectory_figure(recording: Recording, title: str = "object vs reference"):
     a.legend(handles=handles, loc="upper left", fontsize=8)
     heights = obj[:, 2:] if ref is None else np.concatenate([obj[:, 2:], ref[:, 2:]])
     if _flat(heights):
-        _note(a, f"flat: the height stays at {heights[0, 0]:.3f} m")
+        _note(a, f"flat: the height\nstays at {heights[0, 0]:.3f} m")
     b.set_xlabel("x [m]")
     b.set_ylabel("y [m]")
     pts = obj[:, :2] if ref is None else np.concatenate([obj[:, :2], ref[:, :2]])
@@ -50,7 +50,7 @@ def trajectory_figure(recording: Recording, title: str = "object vs reference"):
     b.set_aspect("equal")
     b.legend(fontsize=8)
     if _flat(pts):
-        _note(b, f"flat: no sideways motion (x, y stay at {pts[0, 0]:.3f}, {pts[0, 1]:.3f} m)")
+        _note(b, f"flat: no sideways motion\n(x, y stay at {pts[0, 0]:.3f}, {pts[0, 1]:.3f} m)")
     fig.suptitle(title)
     fig.tight_layout()
     return fig

@@ -143,3 +143,17 @@ def test_bench_reports_integrator_steps():
     text = format_result(r)
     assert "100 policy-steps/s" in text and "400 integrator steps/s (4 of 8.33 ms per 1/30 s policy step" in text
     assert "sim-steps" not in text
+
+
+def test_many_worlds_on_the_cpu_get_a_note_with_the_quick_run(capsys, monkeypatch, tmp_path):
+    import omnigrasp.rl.train
+
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(omnigrasp.rl.train, "train_grasp", lambda cfg: (None, tmp_path))
+    assert main(["train", "grasp", "--device", "cpu", "--action", "joint", "--max-iterations", "2"]) == 0
+    notes = [line for line in capsys.readouterr().err.splitlines() if line.startswith("note: ")]
+    # 4096 worlds x 32 steps x 2 iterations at 190 world-steps/s: 1380 s = 23 min of physics
+    assert notes == ["note: 4096 worlds on the CPU are slow (the physics alone: about 23 min on 2 cores); for a quick "
+                     "CPU run: --envs 4 --small-net --max-iterations 5"]
+    assert main(["train", "grasp", "--device", "cpu", "--action", "joint", "--envs", "4"]) == 0
+    assert "note: " not in capsys.readouterr().err

@@ -68,6 +68,18 @@ def _resolve_device(args) -> str | None:
     return note
 
 
+def _note_cpu_load(args) -> None:
+    """On the CPU, say how slow the command's worlds will be and what a quick run looks like (stderr)."""
+    load = getattr(args, "device_load", None)
+    if args.device != "cpu" or load is None:
+        return
+    from ._device import cpu_load_note
+
+    note = cpu_load_note(*load(args))
+    if note is not None:
+        print(note, file=sys.stderr)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run ``omnigrasp`` with ``argv`` (default: ``sys.argv[1:]``); returns the exit status."""
     parser = build_parser()
@@ -90,6 +102,7 @@ def main(argv: list[str] | None = None) -> int:
                 check(args)
             if note is not None:
                 print(f"device: {note}", file=sys.stderr)
+                _note_cpu_load(args)
             return int(args.func(args) or 0)
         except KeyboardInterrupt:
             print("interrupted", file=sys.stderr)

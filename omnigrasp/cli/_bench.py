@@ -36,5 +36,6 @@ def register(sub) -> None:
         p.set_defaults(func=lambda args, e=err: (_ for _ in ()).throw(e))
         return
     mod.add_arguments(p)
-    add_device_argument(p, "device of the simulation")
+    add_device_argument(p, "device of the simulation", load=lambda a: (
+        max(a.envs), sum(a.envs) * (a.steps + 5), "--envs 16 --steps 20"))  # 5 warm-up steps per run
     p.set_defaults(func=lambda args: (mod.run_from_args(args), 0)[1])

@@ -4,6 +4,11 @@ from __future__ import annotations
 
 from ._parser import CliError
 
+CPU_WORLD_STEPS_PER_S = 190.0
+"""World × policy steps per second of the physics on a 2-core CPU (``omnigrasp bench --envs 16``: 188, 2026-12-24)."""
+CPU_MANY_WORLDS = 64
+"""More worlds than this on the CPU get a note on how slow that is, and the quick alternative."""
+
 
 def resolve_device(name: str) -> tuple[str, str]:
     """The device to run on for a ``--device`` value, and a one-line note that says which it took and why.
@@ -49,3 +54,21 @@ def _warp_cuda_device_count() -> int:
 
     quiet_warp()
     return int(wp.get_cuda_device_count())
+
+
+def cpu_load_note(worlds: int, world_steps: int | None, quick: str) -> str | None:
+    """A one-line note for ``worlds`` parallel worlds on the CPU (None for few): the physics alone of
+    ``world_steps`` world × policy steps takes about ``world_steps / CPU_WORLD_STEPS_PER_S`` seconds (None: say
+    it per policy step), and ``quick`` names the options of a quick run."""
+    if worlds <= CPU_MANY_WORLDS:
+        return None
+    if world_steps is None:
+        cost = f"about {worlds / CPU_WORLD_STEPS_PER_S:.0f} s per policy step"
+    else:
+        cost = f"about {_duration(world_steps / CPU_WORLD_STEPS_PER_S)}"
+    return (f"note: {worlds} worlds on the CPU are slow (the physics alone: {cost} on 2 cores); for a quick CPU run: "
+            f"{quick}")
+
+
+def _duration(seconds: float) -> str:
+    return f"{seconds:.0f} s" if seconds < 120 else f"{seconds / 60:.0f} min" if seconds < 7200 else f"{seconds / 3600:.1f} h"

@@ -17,7 +17,8 @@ def _check(args) -> None:
 
     check_checkpoint_prior(read_grasp_checkpoint(args.checkpoint))
     check_trajectory(args.protocol, args.trajectory)
-    check_object_set(args.objects, args.split)
+    count = len(check_object_set(args.objects, args.split))
+    args.episodes = min(count, args.max_objects or count) * args.repeats
 
 
 def _run(args) -> int:
@@ -60,7 +61,8 @@ def register(sub) -> None:
     p.add_argument("--noise", type=nonnegative_float, default=0.0,
                    help="uniform noise ±NOISE added to every policy observation value, in its own unit (m, rad, ...; "
                         "the paper's robustness test: 0.01)")
-    add_device_argument(p, "device of the simulation and the policy")
+    add_device_argument(p, "device of the simulation and the policy", load=lambda a: (
+        min(a.episodes, a.max_worlds), None, "--max-objects 4 --repeats 1"))
     p.add_argument("--max-worlds", type=positive_int, default=4096,
                    help="parallel worlds per batch (objects × repeats run in batches of at most this many)")
     p.add_argument("--seed", type=int, default=1000, help="random seed of the episodes")

@@ -90,8 +90,10 @@ def device_name(text: str) -> str:
     return value
 
 
-def add_device_argument(parser: argparse.ArgumentParser, what: str, *, used_when=None) -> None:
+def add_device_argument(parser: argparse.ArgumentParser, what: str, *, used_when=None, load=None) -> None:
     """Add ``--device`` (default "auto") to ``parser``; ``what`` says what runs on it. ``used_when(args)`` tells
-    whether a run uses the device at all (None: always); ``main`` resolves and reports it only then."""
+    whether a run uses the device at all (None: always); ``main`` resolves and reports it only then.
+    ``load(args)`` -> (worlds, world × policy steps or None, the options of a quick run): ``main`` notes how slow
+    that is on the CPU (:func:`omnigrasp.cli._device.cpu_load_note`)."""
     parser.add_argument("--device", type=device_name, default="auto", help=f"{what}: {DEVICE_HELP}")
-    parser.set_defaults(device_used_when=used_when)
+    parser.set_defaults(device_used_when=used_when, device_load=load)

@@ -139,7 +139,8 @@ def register(sub) -> None:
                         "4-minute GPU prior)")
     g.add_argument("--envs", type=positive_int, default=4096,
                    help="parallel worlds (one humanoid, table and object each; 1-16 for a CPU)")
-    add_device_argument(g, "device of the simulation and the networks")
+    add_device_argument(g, "device of the simulation and the networks", load=lambda a: (
+        a.envs, a.envs * a.horizon * a.max_iterations, "--envs 4 --small-net --max-iterations 5"))
     g.add_argument("--objects", default="procedural", help="object set (see omnigrasp objects list)")
     g.add_argument("--split", default="train", choices=("train", "val", "test", "all"), help="split of the object set")
     g.add_argument("--max-objects", type=positive_int, default=None,

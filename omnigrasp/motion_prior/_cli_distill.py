@@ -73,7 +73,8 @@ def register(tasks) -> None:
     )
     p.add_argument("--teacher", required=True, metavar="CKPT", help="PHC-X checkpoint (omnigrasp train imitate)")
     p.add_argument("--envs", type=positive_int, default=4096, help="parallel worlds")
-    add_device_argument(p, "device of the simulation and the networks")
+    add_device_argument(p, "device of the simulation and the networks", load=lambda a: (
+        a.envs, a.envs * a.horizon * a.max_iterations, "--envs 4 --small-net --max-iterations 5"))
     p.add_argument("--motions", default=None, help="motion data (default: the teacher's)")
     p.add_argument("--clips", type=positive_int, default=None, help="clips of the procedural set (default: the teacher's)")
     p.add_argument("--max-clips", type=positive_int, default=None, help="use only the first N clips (default: the teacher's)")

@@ -96,7 +96,8 @@ def register(tasks) -> None:
         description="Train PHC-X, the dexterous motion imitator, with PPO; or evaluate a checkpoint (--evaluate).",
     )
     p.add_argument("--envs", type=positive_int, default=4096, help="parallel worlds (evaluation: worlds per batch)")
-    add_device_argument(p, "device of the simulation and the networks")
+    add_device_argument(p, "device of the simulation and the networks", load=lambda a: (
+        a.envs, a.envs * a.horizon * a.max_iterations, "--envs 4 --small-net --max-iterations 5"))
     p.add_argument("--motions", default=None,
                    help='"procedural" (the generated dexterous set, the default), a folder of AMASS SMPL-X .npz files, '
                         "or a MotionLib .pt (--evaluate: default the checkpoint's data)")

@@ -81,8 +81,9 @@ def _check_grasp_inputs(args, cfg) -> None:
     ckpt = read_grasp_checkpoint(path)
     check_resume(ckpt, action=args.action, prior=args.prior, ppo=cfg.ppo)
     first, last = ckpt.iteration + 1, ckpt.iteration + args.max_iterations
+    span = f"iteration {first}" if first == last else f"iterations {first}–{last}"
     print(f"[train] resuming {path} (iteration {ckpt.iteration} done): --max-iterations {args.max_iterations} "
-          f"means {args.max_iterations} more, iterations {first}–{last}")
+          f"means {args.max_iterations} more, {span}")
 
 
 def _check_grasp(args) -> None:

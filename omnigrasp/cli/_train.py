@@ -80,6 +80,7 @@ def _check_grasp_inputs(args, cfg) -> None:
         path = Path(args.resume)
     ckpt = read_grasp_checkpoint(path)
     check_resume(ckpt, action=args.action, prior=args.prior, ppo=cfg.ppo)
+    args.resuming = True
     first, last = ckpt.iteration + 1, ckpt.iteration + args.max_iterations
     span = f"iteration {first}" if first == last else f"iterations {first}–{last}"
     print(f"[train] resuming {path} (iteration {ckpt.iteration} done): --max-iterations {args.max_iterations} "
@@ -100,6 +101,7 @@ def _check_grasp(args) -> None:
     if args.run_dir is None:
         args.run_dir = str(new_run_dir("grasp"))
     args.train_cfg = _train_cfg(args)
+    args.resuming = False  # set by the checks when there is a checkpoint to continue
     if not args.rank_process:
         _check_grasp_inputs(args, args.train_cfg)
 
@@ -115,7 +117,7 @@ def _grasp(args) -> int:
         return 0
     # a fresh run writes model_0.pt after its first iteration: a folder without one never started. A resumed run
     # writes its first checkpoint only at a multiple of --save-interval, so its folder is kept in any case.
-    with discard_if_unstarted(args.run_dir) if not args.resume else contextlib.nullcontext():
+    with discard_if_unstarted(args.run_dir) if not args.resuming else contextlib.nullcontext():
         if args.gpus > 1:
             return _launch_ranks(args)
         _, run_dir = train_grasp(args.train_cfg)

@@ -7,7 +7,7 @@ import importlib
 from ._parser import CliError, add_device_argument, nonnegative_float, nonnegative_int, positive_float, positive_int
 
 
-def _launch_ranks(args) -> int:
+def _launch_ranks(args) -> None:
     """Re-run this command under torch.distributed (torchrun), one rank per GPU, in the run folder ``args.run_dir``."""
     import sys
 
@@ -19,7 +19,6 @@ def _launch_ranks(args) -> int:
     if "--run-dir" not in argv:
         argv += ["--run-dir", args.run_dir]
     torchrun(["--standalone", f"--nproc_per_node={args.gpus}", "-m", "omnigrasp.cli", *argv])
-    return 0
 
 
 def _train_cfg(args):
@@ -119,8 +118,10 @@ def _grasp(args) -> int:
     # writes its first checkpoint only at a multiple of --save-interval, so its folder is kept in any case.
     with discard_if_unstarted(args.run_dir) if not args.resuming else contextlib.nullcontext():
         if args.gpus > 1:
-            return _launch_ranks(args)
-        _, run_dir = train_grasp(args.train_cfg)
+            _launch_ranks(args)
+            run_dir = args.run_dir
+        else:
+            _, run_dir = train_grasp(args.train_cfg)
     print(f"run directory: {run_dir}")
     return 0
 

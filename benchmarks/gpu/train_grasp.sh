@@ -32,11 +32,12 @@ PY
 resume=()
 [ -f "$STATE" ] && resume=(--resume "$STATE")
 work=/tmp/train_$RUN
+rm -rf "$work"  # a fresh run folder per call: the state to continue is the carried one
 mkdir -p "$work"
 ( while sleep 15; do cp "$work/curves.jsonl" "$work/config.yaml" "$OUT/" 2>/dev/null; done ) & copier=$!
 python -m omnigrasp.cli train grasp --envs "$ENVS" --device "${DEVICE:-cuda:0}" --max-objects "$OBJECTS" --protocol lift \
   --minutes "$MIN" --max-iterations 100000 --run-dir "$work" --compact-checkpoint "$OUT/state.pt" --logger jsonl \
-  ${TRAIN_ARGS:-} "${resume[@]}" 2>&1 | grep -E "resumed|Error|error|Traceback|run directory|pre-grasp" | tail -20
+  ${TRAIN_ARGS:-} "${resume[@]}" 2>&1 | grep -E "resum|Error:|Traceback|run directory|device:|^\[" | tail -20
 kill "$copier" 2>/dev/null
 cp "$work/curves.jsonl" "$work/config.yaml" "$OUT/"
 if [ -n "${EVAL:-}" ] && [ -f "$OUT/state.pt" ]; then

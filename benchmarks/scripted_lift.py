@@ -5,7 +5,7 @@ grasp phase ends, close the fingers to the grasp's closing angles (``PreGrasp.me
 ``--squeeze``) over ``--close-steps`` steps, and from there follow the lift protocol's reference with the
 wrists (the trunk and arms solved by inverse kinematics every step, ``omnigrasp.motion.ReachSolver``). No
 learning: this bounds what a policy can reach under the physics settings. Prints one JSON line: per contact
-model the share of episodes that lift (object > 3 cm up and in hand contact for 0.5 s: Succ_grasp) and that
+model the mean episode return and length, the share of episodes that lift (object > 3 cm up and in hand contact for 0.5 s: Succ_grasp) and that
 follow the whole 30 cm lift and 3 s hold within 0.25 m (Succ_traj), and the env's steps/s.
 
     python -m benchmarks.scripted_lift --envs 8 --objects 8 --device cpu
@@ -61,15 +61,19 @@ def scripted_lift(env: GraspEnv, *, close_steps: int, squeeze: float, ik_iters: 
     zero = torch.zeros(n, env.num_actions, device=dev)
     done_any = torch.zeros(n, dtype=torch.bool, device=dev)
     results = {k: torch.full((n,), float("nan"), device=dev) for k in ("succ_grasp", "succ_traj", "ttr", "e_pos")}
+    ret = torch.zeros(n, device=dev)
+    length = torch.zeros(n, device=dev)
     for t in range(env.max_episode_length):
         targets = env.scene.pd_targets
         step = t + 1
-        if step > lam - close_steps // 2:
+        if closure == "none":  # the baseline: hold the start pose (zero delta actions)
+            pass
+        elif step > lam - close_steps // 2:
             f = min(1.0, (step - (lam - close_steps // 2)) / close_steps)
             for s in range(2):
                 q = pre_q[:, s] + f * (squeeze_q[:, s] - pre_q[:, s])
                 targets[:, hand_dofs[s]] = torch.where(hands[:, s : s + 1], q, targets[:, hand_dofs[s]])
-        if step > lam:
+        if step > lam and closure != "none":
             ref_z = env.trajectories.current(env._frame).positions[:, 2]
             lift = (ref_z - start_ref_z)[:, None, None] * torch.tensor([0.0, 0.0, 1.0], device=dev)
             q, _, _ = solver.solve(root_pos, root_mat, start_wrist_pos + lift, start_wrist_mat, hands, iters=ik_iters)
@@ -80,14 +84,20 @@ def scripted_lift(env: GraspEnv, *, close_steps: int, squeeze: float, ik_iters: 
             targets[:, body] = q[:, body]
             for s, d in enumerate(hand_dofs):
                 targets[:, d] = fingers[:, 45 * s : 45 * (s + 1)]
-        env.step(zero)
+        _, reward, _, _ = env.step(zero)
+        live = ~done_any
+        ret += torch.where(live, reward, torch.zeros_like(reward))
+        length += live.float()
         fin = env.last_episode_metrics
         for k in results:
             results[k] = torch.where(env.last_done & ~done_any, fin[k], results[k])
         done_any |= env.last_done
         if bool(done_any.all()):
             break
-    return {k: float(torch.nanmean(v)) if torch.isfinite(v).any() else 0.0 for k, v in results.items()}
+    out = {k: float(torch.nanmean(v)) if torch.isfinite(v).any() else 0.0 for k, v in results.items()}
+    out["episode_return"] = float(ret.mean())
+    out["episode_steps"] = float(length.mean())
+    return out
 
 
 def main(argv=None) -> None:
@@ -100,8 +110,9 @@ def main(argv=None) -> None:
     p.add_argument("--close-steps", type=int, default=10, help="policy steps the fingers take to close")
     p.add_argument("--squeeze", type=float, default=1.2, help="finger targets go this far toward close_q (1: exactly)")
     p.add_argument("--ik-iters", type=int, default=20, help="inverse-kinematics iterations per step while lifting")
-    p.add_argument("--closure", choices=("grasp", "synergy"), default="grasp",
-                   help="close toward each grasp's own closing angles, or along the generic open → power synergy")
+    p.add_argument("--closure", choices=("grasp", "synergy", "none"), default="grasp",
+                   help="close toward each grasp's own closing angles, or along the generic open → power synergy; none: "
+                        "hold the start pose throughout (the baseline the reward must rank below a lift)")
     p.add_argument("--seed", type=int, default=0)
     args = p.parse_args(argv)
     out = {"envs": args.envs, "objects": args.objects, "device": args.device, "squeeze": args.squeeze,

@@ -20,6 +20,7 @@ def _check(args) -> None:
     check_trajectory(args.protocol, args.trajectory)
     check_suffix("--usd", args.usd, USD_SUFFIXES)
     check_suffix("--video", args.video, VIDEO_SUFFIXES)
+    check_suffix("--png", args.png, (".png",))
     check_suffix("--onnx", args.onnx, (".onnx",))
     if args.export_only and not (args.onnx or args.torchscript):
         raise CliError("--export-only needs --onnx FILE and/or --torchscript FILE (what to export)")
@@ -78,6 +79,10 @@ def _run(args) -> int:
         from ..export import write_usd
 
         print(f"wrote {write_usd(recording, args.usd)}")
+    if args.png:
+        from ..export import render_strip
+
+        print(f"wrote {render_strip(recording, args.png, device=args.device)}")
     if args.video:
         from ..export import render_video
 
@@ -100,6 +105,8 @@ def register(sub) -> None:
     p.add_argument("--trajectory", default=None, metavar="FILE.npz", help="the reference trajectory of --protocol given")
     p.add_argument("--usd", default=None, metavar="FILE", help="also write the episode as USD (.usd, .usda or .usdc)")
     p.add_argument("--video", default=None, metavar="FILE", help="also render the episode to FILE (.mp4 or .gif)")
+    p.add_argument("--png", default=None, metavar="FILE",
+                   help="also render four frames side by side to FILE (.png): start, grasp, lifted, held")
     p.add_argument("--width", type=positive_int, default=640, help="video width [px]")
     p.add_argument("--height", type=positive_int, default=480, help="video height [px]")
     p.add_argument("--onnx", default=None, metavar="FILE", help="also export the policy to this ONNX file")

@@ -405,3 +405,39 @@ def render_video(
         out = writer.close()
     log.info("rendered %d frames to %s in %.1f s", len(frames), out, time.perf_counter() - start)
     return out
+
+
+def render_strip(
+    recording: Recording,
+    path: str | Path,
+    *,
+    times_s: tuple[float, ...] = (0.0, 1.0, 2.3, 4.0),
+    width: int = 320,
+    height: int = 400,
+    device: str = "cpu",
+    camera: CameraCfg | None = None,
+) -> Path:
+    """Render a few frames of ``recording`` side by side into one PNG (e.g. start, grasp, lifted, held).
+
+    Args:
+        recording: the episode.
+        path: output ``.png``.
+        times_s: episode times of the frames [s] (clipped to the recording; each labelled with its time).
+        width, height: size of one frame [px].
+        device: Warp device that ray-traces.
+        camera: camera placement (default: follow from the front-right).
+
+    Returns:
+        The path written.
+    """
+    from PIL import Image
+
+    path = Path(path)
+    if path.suffix.lower() != ".png":
+        raise ValueError(f"{path}: a frame strip is written as .png")
+    renderer = RecordingRenderer(recording, width=width, height=height, device=device, camera=camera)
+    frames = sorted({min(recording.frame_count - 1, max(0, round(t * recording.fps))) for t in times_s})
+    images = [renderer.draw_overlay(t, renderer.render_frame(t)) for t in frames]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    Image.fromarray(np.concatenate(images, axis=1)).save(path)
+    return path

@@ -140,3 +140,19 @@ def test_bad_arguments(recording, tmp_path):
         render_video(recording, tmp_path / "odd.mp4", width=65, height=48, progress=False)
     with pytest.raises(ValueError, match="both eye and target"):
         camera_path(recording, CameraCfg(eye=(1.0, 0.0, 1.0)), 4 / 3)
+
+
+def test_strip_puts_the_chosen_frames_side_by_side(recording, tmp_path):
+    """Four requested times of an 8-frame (0.27 s) recording clip to the frames 0, 3, 7 and 7: three distinct frames
+    side by side, each the renderer's frame with its overlay."""
+    from omnigrasp.export import render_strip
+
+    path = render_strip(recording, tmp_path / "strip.png", times_s=(0.0, 0.1, 0.5, 9.0), width=W, height=H,
+                        camera=FIXED)
+    strip = np.asarray(Image.open(path))
+    assert strip.shape == (H, 3 * W, 3)
+    renderer = RecordingRenderer(recording, width=W, height=H, camera=FIXED)
+    last = renderer.draw_overlay(7, renderer.render_frame(7))
+    assert np.abs(strip[:, 2 * W :].astype(int) - last.astype(int)).mean() < 1.0
+    with pytest.raises(ValueError, match="png"):
+        render_strip(recording, tmp_path / "strip.jpg")

@@ -5,7 +5,7 @@ from __future__ import annotations
 from ._parser import CliError
 
 CPU_WORLD_STEPS_PER_S = 190.0
-"""World × policy steps per second of the physics on a 2-core CPU (``omnigrasp bench --envs 16``: 188, 2026-12-24)."""
+"""World × policy steps per second of the physics on a 2-core CPU [1/s] (docs/simulation.md)."""
 CPU_MANY_WORLDS = 64
 """More worlds than this on the CPU get a note on how slow that is, and the quick alternative."""
 

@@ -53,8 +53,7 @@ class LiftTestCfg:
     squeeze_scale: float = 1.0
     """Scale of the grasp's squeeze (closing minus contact angles) the targets ramp to."""
     lift_s: float = 1.0
-    """Time the wrists take to rise [s] (smoothstep profile: peak acceleration 6·lift_m/lift_s², 1.2 m/s²
-    by default). Measured on 28 procedural objects × 8 grasps: 0.5 s held 20 objects, 1.0 s 25."""
+    """Time the wrists take to rise [s] (smoothstep: peak acceleration 6·lift_m/lift_s²; docs/pregrasps.md)."""
     hold_s: float = 0.4
     """Time held at the top [s]."""
     lift_m: float = 0.2
@@ -70,11 +69,7 @@ class LiftTestCfg:
     5·10³ N/m up to 100 N per palm; part of it goes through the compliant fingers and thumb, which touch
     first)."""
     wrist_ke: float = 5.0e3
-    """Stiffness of the wrist slides [N/m]. The drive is stable at the step ``dt`` only while ω·dt ≲ 1, with
-    ω = √(ke/m) and m ≈ 0.36 kg (the hand's 0.34 kg plus the armature 0.02): 5·10³ N/m gives ω·dt = 0.98 at
-    1/120 s. The earlier 2·10⁴ N/m (ω·dt = 1.96) pumped energy into squeezed objects: two-hand grasps of
-    3–6 kg boxes shot them out of the palms (rising faster than the wrists, then flying off). All eight
-    grasps of box_012 (5.1 kg) failed at 2·10⁴ N/m and held at 5·10³ N/m, or at 2·10⁴ N/m with dt 1/240 s."""
+    """Stiffness of the wrist slides [N/m] (ω·dt ≈ 1 at ``dt`` on the 0.36 kg hand; docs/pregrasps.md)."""
     wrist_kd: float = 100.0
     """Damping of the wrist slides [N·s/m] (damping ratio ≈ 1.2 on the hand's mass)."""
     wrist_ke_rot: float = 300.0
@@ -83,14 +78,11 @@ class LiftTestCfg:
     wrist_kd_rot: float = 10.0
     """Damping of the wrist hinges [N·m·s/rad]."""
     iterations: int = 10
-    """Constraint-solver iterations per step, at most. The scene's limit is 5; 5 here held the same grasps of 12
-    objects (126 against 125 of 182; ``benchmarks/RESULTS.md``), and the whole-set figures were measured with 10."""
+    """Constraint-solver iterations per step, at most (the whole-set figures' limit; docs/pregrasps.md)."""
     ls_iterations: int = 10
     """Line-search iterations per solver iteration."""
     cone: str = "elliptic"
-    """Friction cone, "pyramidal" or "elliptic". MuJoCo's advice for grasping is elliptic cones with an
-    impedance ratio above 1: with the scene's pyramidal cones and ratio 1, fingertip grips creep and most
-    one-hand grasps slip out during the lift (see the benchmark's ``--cone pyramidal --impratio 1``)."""
+    """Friction cone, "pyramidal" or "elliptic" (with ``impratio`` > 1 grips do not creep; docs/pregrasps.md)."""
     impratio: float = 10.0
     """Frictional-to-normal impedance ratio (stiffer friction than normal contact keeps grips from creeping)."""
     cuda_graph: bool = True

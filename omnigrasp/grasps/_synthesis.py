@@ -62,10 +62,7 @@ class PreGraspSynthesisCfg:
     seed: int = 0
     """Seed of the jitter and refinement samples (combined with the object's name)."""
     max_grasps: int = 16
-    """Most pre-grasps kept per object. The lift test keeps those that hold, and whether a grasp holds is hard
-    to predict from geometry, so more diverse candidates give more objects a grasp: on the 38 procedural
-    objects where none of the best 8 held, the next 8 held for 7 more (the first 8 are unchanged; 274 → 281
-    of 312, benchmarks/RESULTS.md)."""
+    """Most pre-grasps kept per object; the lift test keeps those that hold (docs/pregrasps.md)."""
     max_per_kind: int = 8
     """Most kept per kind (right hand, left hand, bimanual)."""
     hands: tuple[str, ...] = ("R", "L")
@@ -90,10 +87,7 @@ class PreGraspSynthesisCfg:
     open_clearance: float = 0.010
     """Gap the open hand keeps from the object while sliding in [m]."""
     table_clearance: float = 0.001
-    """Gap every hand geom keeps above the table plane [m]. The fingertip capsules (radius 6.4 mm) then
-    touch side faces from 7.4 mm up: flat objects (3–4 cm boxes, small spheres, lying tools) need it low.
-    With 16 grasps per object, 0.003 (and pitches to 75°) let 277 of the 312 procedural objects hold, 0.001
-    (and the 85° pitch) 281 (benchmarks/RESULTS.md)."""
+    """Gap every hand geom keeps above the table plane [m] (low, for flat objects; docs/pregrasps.md)."""
     standoff_iterations: int = 24
     """Most sphere-tracing steps of the slide-in along the palm normal."""
     standoff_tol: float = 0.0015

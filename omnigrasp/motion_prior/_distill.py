@@ -58,10 +58,7 @@ class DistillCfg:
     """DAgger's dataset aggregation: each update trains on the rollouts of the last this-many iterations
     (1: the newest only). Short runs with few worlds gain most from a long memory."""
     aggregate_max_samples: int = 1 << 20
-    """...and on at most this many samples (whole iterations, at least the newest). The memory lives on the
-    device and every update passes over all of it, so at 4096 worlds an iteration count alone lets both grow
-    without bound (1,000 iterations × 65,536 samples of ~8.7 kB each). 2²⁰ keeps 16 iterations at 4096 worlds ×
-    16 steps, and all 1,000 at 8 worlds × 16 steps."""
+    """...and on at most this many samples (whole iterations, at least the newest; docs/motion_prior.md)."""
     minibatch_size: int = 16384
     """Samples per minibatch (whole world rollouts are kept together)."""
     kl_coef_min: float = 1.0e-3
@@ -69,28 +66,15 @@ class DistillCfg:
     kl_coef_max: float = 1.0e-2
     """β after the warm-up."""
     kl_anneal_iterations: int = 1000
-    """Iterations of the linear warm-up of β. This goes the other way from PULSE's reference code, which holds β at
-    0.01 for 2,500 epochs and then lowers it linearly to 0.001 by epoch 5,000. Passing ``kl_coef_min=0.01,
-    kl_coef_max=0.001`` gives a falling ramp of that kind, starting at iteration 0. A run shorter than the warm-up
-    keeps β below 0.01, where the reference would still hold 0.01."""
+    """Iterations of the linear warm-up of β (the other way from PULSE's schedule: docs/motion_prior.md)."""
     smooth_coef: float = 5.0e-3
     """Weight c of the latent smoothness term."""
     max_grad_norm: float = 5.0
-    """Gradient norm clip. With the mean-square action loss, usual norms were about 1, and with a clip of 50 (the
-    PPO value) steps of norm 52–121 made the loss jump about 4× for an iteration or two in two 10-minute CPU runs;
-    a clip of 5 showed no spike in 48 iterations (benchmarks/RESULTS.md, "Distillation loss spikes"). With the
-    norm loss (the default) usual norms are 15–20, so the clip binds on every step; under Adam that only evens
-    out the step sizes."""
+    """Gradient norm clip (docs/motion_prior.md)."""
     action_loss: str = "norm"
-    """How a sample's action error is reduced over the hinges (see :func:`action_fit`): "norm", the Euclidean
-    norm of the error vector (the PULSE reference code's loss); "mse", the mean of squares. Against β·KL, "mse"
-    weighs the reconstruction about 2·‖e‖/153 as much as "norm" does (‖e‖ ≈ 2–4.5 here, so 17–36× less), and
-    with it the latent collapsed onto the prior (KL 0.2 nats, an encoder that adds nothing); "norm" kept
-    19 nats and cut the error 4× in the same 10 CPU minutes (benchmarks/RESULTS.md, "The action loss")."""
+    """Reduction of a sample's action error over the hinges: "norm" (PULSE's code) or "mse" (:func:`action_fit`)."""
     normalize_action_error: bool = True
-    """Measure the action error in units of the teacher's per-hinge action spread (running std + ε): the
-    normalised PD actions are small (a few hundredths), and in raw units β·KL would outweigh the
-    reconstruction and collapse the latent onto the prior."""
+    """Measure the action error in units of the teacher's per-hinge action spread (running std + ε)."""
     rollout_sample: bool = True
     """Roll out z drawn from q (False: its mean)."""
     max_iterations: int = 1000

@@ -1,16 +1,14 @@
 """rsl-rl's PPO with an update that does less host work.
 
-rsl-rl 5.5's ``PPO.update`` is bound by the host on the GPU: at 4096 worlds an update dispatched 163,000 aten ops
-and 44,000 kernels for 1.1 s of device work (H200, 2026-12-21, ``benchmarks.env --train-profile``). Half of both
-came from padding the rollout into trajectories (``split_and_pad_trajectories``: one view and one copy kernel per
-trajectory, ~7,800 trajectories per observation group); and the update synchronised the host with the device
-about eight times per minibatch (the logged losses' ``.item()``, and in the recurrent minibatch generator a
-trajectory count turned into a slice bound and two boolean gathers of the hidden states, recomputed for every
-minibatch); the recurrent models' boolean unpadding of the trajectories synchronised four times more per minibatch
-(a forward and a backward pass each of the actor and the critic). Here the trajectories are padded in one scatter
-per tensor, the minibatches' bounds and hidden states are gathered once per update, the recurrent models
-(:class:`omnigrasp.rl._rnn.IndexedRNNModel`) drop the padding at indices computed once per update
-(:func:`unpad_indices`), and the losses are summed on the device and read once at the end. The loss, the
+rsl-rl 5.5's ``PPO.update`` is bound by the host on the GPU (docs/training.md has the profile): padding the rollout
+into trajectories (``split_and_pad_trajectories``) makes one view and one copy kernel per trajectory, and the update
+synchronises the host with the device about eight times per minibatch (the logged losses' ``.item()``, and in the
+recurrent minibatch generator a trajectory count turned into a slice bound and two boolean gathers of the hidden
+states, recomputed for every minibatch); the recurrent models' boolean unpadding of the trajectories synchronises
+four times more per minibatch (a forward and a backward pass each of the actor and the critic). Here the
+trajectories are padded in one scatter per tensor, the minibatches' bounds and hidden states are gathered once per
+update, the recurrent models (:class:`omnigrasp.rl._rnn.IndexedRNNModel`) drop the padding at indices computed once
+per update (:func:`unpad_indices`), and the losses are summed on the device and read once at the end. The loss, the
 gradient clipping and the optimizer step are rsl-rl's, in the same order, so an update gives the same parameters
 (``tests/test_ppo_update.py``); so is the adaptive learning rate, which reads each minibatch's KL divergence (one
 host sync per minibatch). What this update does not cover (RND, symmetry) runs rsl-rl's own. Two terms of the
@@ -62,9 +60,8 @@ class HostLightPPO(PPO):
     """:class:`rsl_rl.algorithms.PPO` with the update's host work cut: trajectories padded in one scatter, and with
     :class:`omnigrasp.rl._rnn.IndexedRNNModel` networks five host syncs per update for a GRU (the trajectory count,
     the minibatches' bounds, the two networks' first hidden states, the losses' read) instead of about twelve per
-    minibatch, plus one per minibatch with the adaptive learning rate (on an H100 at 4096 worlds, 2026-12-23, the
-    profiled update made 152 stream synchronisations, 99 not traced to this code; rsl-rl's made 1,073 on an H200); its
-    losses carry :data:`UPDATE_DIAGNOSTICS` too."""
+    minibatch, plus one per minibatch with the adaptive learning rate; its losses carry :data:`UPDATE_DIAGNOSTICS`
+    too."""
 
     bounds_loss_coef: float = 0.0
     """Weight of :func:`bounds_loss` on the action means in the loss (0: none, rsl-rl's loss)."""

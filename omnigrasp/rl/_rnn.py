@@ -1,12 +1,12 @@
 """rsl-rl's recurrent model with its update-time pass unpadded by index, or over packed trajectories.
 
-In PPO's update rsl-rl runs the RNN over the rollout cut into trajectories and zero-padded to the horizon: at
-4096 worlds and 32 steps about 7,800 trajectories of 32 steps each, against the 131,072 steps that hold data (on
-an H200, 2026-12-21). The RNN's input projection and recurrence run over every padded step, then the padding is
-dropped. The RNN is causal and the padding follows each trajectory's last step, so the outputs of the valid
-steps do not depend on it. :class:`PackedRNNModel` hands the RNN the trajectories packed (``pack_padded_sequence``,
-cuDNN's variable-length path), which skips the padded steps. Its outputs are rsl-rl's to float rounding
-(``tests/test_ppo_update.py``). The rollout pass (one step of every world) is rsl-rl's own.
+In PPO's update rsl-rl runs the RNN over the rollout cut into trajectories and zero-padded to the horizon: at 4096
+worlds and 32 steps about 7,800 trajectories of 32 steps each, against the 131,072 steps that hold data. The RNN's
+input projection and recurrence run over every padded step, then the padding is dropped. The RNN is causal and the
+padding follows each trajectory's last step, so the outputs of the valid steps do not depend on it.
+:class:`PackedRNNModel` hands the RNN the trajectories packed (``pack_padded_sequence``, cuDNN's variable-length
+path), which skips the padded steps. Its outputs are rsl-rl's to float rounding (``tests/test_ppo_update.py``). The
+rollout pass (one step of every world) is rsl-rl's own.
 
 :class:`IndexedRNNModel` (the default with HostLightPPO) runs the RNN over rsl-rl's padded trajectories and drops
 the padding by gathering the valid steps at indices that HostLightPPO computes once per update
@@ -16,11 +16,10 @@ the actor and the critic. The gathered steps are the same.
 
 It also widens the RNN's input to a multiple of ``input_align`` (8) with zeros: the policy's 1,719 and the critic's
 1,758 observation dimensions make rows whose length is not a multiple of four floats, and for such rows cuBLAS and
-cuDNN fall back to GEMM kernels that load one element at a time (``..._align1``). Those took 39–46 % of an
-update's kernel time on an H200 and an H100 (``benchmarks.env --train-profile``): the RNN's input projection and
-its two gradients. Widened, the H100's update took 1.09 s instead of 1.27 (2026-12-23, benchmarks/RESULTS.md).
-The extra inputs are zero and so are their weights, whose gradients are zero too: the outputs and every update are
-the narrow RNN's (``tests/test_ppo_update.py``); the exports pad their input the same way.
+cuDNN fall back to GEMM kernels that load one element at a time (``..._align1``), for the RNN's input projection and
+its two gradients (what that cost and saved on the GPU: docs/training.md). The extra inputs are zero and so are
+their weights, whose gradients are zero too: the outputs and every update are the narrow RNN's
+(``tests/test_ppo_update.py``); the exports pad their input the same way.
 """
 
 from __future__ import annotations

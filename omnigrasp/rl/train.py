@@ -36,54 +36,41 @@ class PPOCfg:
     num_steps_per_env: int = 32
     """Rollout horizon per iteration (ref impl 32)."""
     learning_rate: float = 5.0e-4
-    """Adam learning rate: throughout with ``schedule="fixed"``, the start with ``"adaptive"``. 5e-4 is the paper's
-    (its table of hyper-parameters); the reference implementation's configs (``phc/data/cfg/learning/omnigrasp*.yaml``
-    of ZhengyiLuo/Omnigrasp) train with a constant 2e-5, 25 times lower."""
+    """Adam learning rate: throughout with "fixed", the start with "adaptive" (paper 5e-4; ref impl 2e-5)."""
     schedule: str = "adaptive"
-    """"adaptive" (the default): rsl-rl's KL-adaptive rate, starting at ``learning_rate``, divided by 1.5 after a
-    minibatch whose KL divergence from the rollout's policy exceeds 2·desired_kl and multiplied by 1.5 below
-    desired_kl/2 (bounds 1e-5, 1e-2), as legged_gym, Isaac Lab and mjlab train; or "fixed": the paper's constant
-    rate. With the fixed 5e-4, three of four long latent runs at 4096 worlds collapsed (iterations 85–145): the
-    update's KL grew from 0.02 to 0.25 and its clip fraction from 30 % to 67 %. With the adaptive rate (H200,
-    2026-12-22) the KL stayed at 0.008–0.021 (median 0.011) over 150 iterations, the rate settled at 1e-5–2e-5
-    (the reference implementation's constant 2e-5), nothing collapsed, and hand contact rose faster
-    (benchmarks/RESULTS.md). It reads each minibatch's KL on the host (one sync per minibatch); training at 4096
-    worlds ran 44,413 samples/s with it and 43,535 with the fixed rate in the same call."""
+    """"adaptive": rsl-rl's KL-adaptive rate, steered to ``desired_kl`` (docs/training.md); "fixed": the paper's."""
     desired_kl: float = 0.05
-    """The KL divergence per minibatch that ``schedule="adaptive"`` steers the learning rate to. With a fixed σ the KL
-    is a sum over the action's dimensions: 0.05 over the 153 joint actions moves each dimension's mean as far as 0.016
-    does over the prior's 48 latent ones (the latent runs were stable at a median of 0.011; docs/training.md)."""
+    """KL divergence per minibatch the adaptive rate steers to (summed over the action's dimensions)."""
     gamma: float = 0.99
+    """Discount factor γ (paper 0.99)."""
     lam: float = 0.95
+    """GAE λ (ref impl 0.95)."""
     clip_param: float = 0.2
+    """Clip range of PPO's probability ratio (paper 0.2)."""
     num_learning_epochs: int = 6
+    """Passes over the rollout per update (ref impl 6)."""
     minibatch_size: int = 16384
     """Samples per minibatch (ref impl); the number of minibatches is derived from it."""
     value_loss_coef: float = 5.0
+    """Weight of the value loss (ref impl's critic coefficient 5)."""
     entropy_coef: float = 0.0
     """0: σ is fixed, so entropy is constant."""
     max_grad_norm: float = 50.0
+    """Gradient norm clip (ref impl 50)."""
     bounds_loss_coef: float = 0.0
-    """Weight of a penalty on action means beyond ±1.1 (:func:`omnigrasp.rl._ppo.bounds_loss`): 0, as the paper
-    states nothing of it; the reference implementation trains with 10 (rl_games' ``bounds_loss_coef``). Needs
-    ``host_light_update``."""
+    """Weight of a penalty on action means beyond ±1.1 (ref impl 10; needs ``host_light_update``)."""
     value_normalization: bool = False
-    """Train the critic on value targets normalised by their running mean and standard deviation and clamped to
-    ±5 (:func:`omnigrasp.rl._normalization.normalize_values`): the reference implementation's ``normalize_value``
-    (rl_games). Off, as the paper states nothing of it. The value loss is then logged in those units. Needs
-    ``host_light_update``."""
+    """Train the critic on normalised value targets clamped to ±5 (ref impl's; needs ``host_light_update``)."""
     init_std: float = 0.36
     """Fixed action standard deviation."""
     learn_std: bool = False
+    """Learn σ (False: fixed at ``init_std``, as the paper)."""
     rnn_type: str | None = None
-    """Recurrent layer before the MLP ("gru", "lstm", as the paper's GRU 512), or None: a plain MLP (the default).
-    With delta joint actions the policy observes its PD targets (``ObsLayout.pd_offsets``), so its observation
-    is the task's state; the MLP also keeps the whole training state under 16 MiB (:func:`compact_checkpoint`)."""
+    """Recurrent layer before the MLP ("gru", "lstm"; the paper's GRU 512), or None: a plain MLP (docs/training.md)."""
     rnn_hidden_dim: int = 512
+    """Hidden units of the recurrent layer."""
     rnn_input_align: int = 8
-    """With ``recurrent_update="indexed"``: the RNN's input is widened with zeros to a multiple of this (1: not
-    widened), so that the GPU runs its input projection on aligned GEMM kernels (docs/training.md). The network
-    computes the same function and takes the same updates. Checkpoints written before this field load with 1."""
+    """Widen the RNN input with zeros to a multiple of this, for aligned GEMMs (1: not; with "indexed" only)."""
     mlp_hidden_dims: tuple[int, ...] = (512, 256, 128)
     """Actor MLP hidden layers."""
     critic_hidden_dims: tuple[int, ...] | None = (256, 256, 128)
@@ -91,11 +78,9 @@ class PPOCfg:
     activation: str = "swish"
     """SiLU (= swish), as the ref impl."""
     obs_normalization: bool = True
+    """Normalise the observations by their running mean and std (rsl-rl's normaliser)."""
     obs_clip: float | None = 5.0
-    """Clamp the normalised observations to ±obs_clip, as the paper's code (PHC on rl_games, whose running
-    normaliser clamps at 5); None: rsl-rl's unbounded normalisation. Unbounded, a dimension that was zero for
-    millions of samples (a finger contact force before the policy uses that finger) enters the networks in the
-    hundreds (omnigrasp/rl/_normalization.py). Checkpoints written before this field load with None."""
+    """Clamp the normalised observations to ±obs_clip, as the paper's code does (None: rsl-rl's, unbounded)."""
     save_interval: int = 50
     """Iterations between checkpoints (one is always written at the end)."""
     check_for_nan: bool = False
@@ -103,35 +88,15 @@ class PPOCfg:
     logger: str = "tensorboard"
     """"tensorboard", or "jsonl" (scalars.jsonl in the run folder; needs no TensorBoard install)."""
     tf32_matmul: bool = True
-    """On CUDA, run the networks' fp32 matmuls on TF32 tensor cores (``torch.set_float32_matmul_precision
-    ("high")``; False: full fp32, "highest"). Process-wide: the runner sets it when it is built."""
+    """On CUDA, run the networks' fp32 matmuls on TF32 tensor cores (process-wide; False: full fp32)."""
     mixed_precision: bool = False
-    """Run the PPO update's forward passes and losses under bf16 autocast (rsl-rl's ``use_mixed_precision``): the
-    linear layers, and on CUDA the cuDNN GRU, compute in reduced precision; the parameters, the optimizer and the
-    rollout stay fp32. No loss scaling is needed (bf16 has fp32's range). It is off: the bf16 action means move
-    PPO's ratio before any step. With σ 0.36 and means of size ~1, a 153-d action's ratio is off by 15 % at the
-    median and a third of the samples start outside the 0.2 clip (48-d: 8 % and a tenth). Training was 3.7 %
-    faster with it on an H200 (benchmarks/RESULTS.md)."""
+    """Run the PPO update's forward passes under bf16 autocast (rsl-rl's ``use_mixed_precision``; docs/training.md)."""
     host_light_update: bool = True
-    """Run PPO's update as :class:`omnigrasp.rl._ppo.HostLightPPO`: rsl-rl's loss and optimizer steps on the same
-    minibatches, with far less host work (the trajectories padded in one scatter instead of one copy each; with
-    ``recurrent_update="indexed"`` five host syncs per update for a GRU, plus one per minibatch with the adaptive
-    learning rate; the profiled update synchronised 152 times at 4096 worlds on an H100, rsl-rl's 1,073 on an
-    H200). At 4096 worlds on an H200 it cut an update's aten ops from 161,533 to 49,332 and made training 1.11× as
-    fast (benchmarks/RESULTS.md). False: rsl-rl's ``PPO``. Both give the same parameters (``tests/test_ppo_update.py``)."""
+    """Run PPO's update as :class:`omnigrasp.rl._ppo.HostLightPPO` (rsl-rl's maths, less host work); False: rsl-rl's."""
     recurrent_update: str = "indexed"
-    """How PPO's update runs the recurrent layer over the rollout, cut into trajectories and zero-padded to the
-    horizon: "indexed" (the default, :class:`omnigrasp.rl._rnn.IndexedRNNModel`): over the padded trajectories,
-    the padding dropped at indices HostLightPPO computes once per update; "masked": rsl-rl's ``RNNModel``, the
-    padding dropped with a boolean mask, which syncs the host in every forward and backward pass (four times per
-    minibatch); "packed" (:class:`omnigrasp.rl._rnn.PackedRNNModel`): over packed trajectories (cuDNN's
-    variable-length path), which skips the padded steps. All three give rsl-rl's outputs, "packed" to float
-    rounding. "packed" is slower: on an H200 (2026-12-21) training ran at 31,249 samples/s with it against 36,746
-    masked, its update taking 2.00 s against 1.39 s (benchmarks/RESULTS.md). "indexed" needs
-    ``host_light_update`` to pass it indices; rsl-rl's ``PPO`` passes masks, which it applies as "masked"."""
+    """How the update drops the RNN's padding: "indexed" (needs ``host_light_update``), "masked" or "packed"."""
     torch_compile_mode: str | None = None
-    """Wrap the actor and critic in ``torch.compile`` with this mode ("default" or "max-autotune-no-cudagraphs";
-    rsl-rl refuses the CUDA-graph modes), or None: eager. The first iterations pay for the compilation."""
+    """``torch.compile`` mode of the actor and critic ("default", "max-autotune-no-cudagraphs"), or None: eager."""
 
     def __post_init__(self):
         if self.schedule not in ("fixed", "adaptive"):
@@ -229,6 +194,7 @@ class TrainCfg:
     env: GraspEnvCfg = field(default_factory=GraspEnvCfg)
     ppo: PPOCfg = field(default_factory=PPOCfg)
     max_iterations: int = 1000
+    """PPO iterations of this run (a resumed run runs this many more)."""
     run_dir: str | None = None
     """Folder of the run (config, TensorBoard logs, checkpoints); None: runs/grasp/<date_time>."""
     resume: str | None = None
@@ -236,23 +202,17 @@ class TrainCfg:
     mining: MiningCfg = field(default_factory=MiningCfg)
     """Hard-negative mining: reassign objects to worlds every ``mining.interval`` iterations."""
     action: str = "joint"
-    """"joint" (the default): the 153 PD targets, as ``GraspEnvCfg.action`` maps them (delta targets by default; the
-    paper's PPO baseline); "latent": the motion prior's 48-d space (the paper's method; the shipped prior by
-    default, which does not steer the body yet: docs/grasping.md)."""
+    """"joint": the PD targets as ``GraspEnvCfg.action`` maps them; "latent": the motion prior's 48-d space."""
     prior: str | None = None
     """Motion prior file for ``action="latent"`` (None: the shipped one)."""
     stagger_episodes: bool = True
-    """Delay each world's first episode by a random part of the time before the table leaves
-    (``GraspEnv.stagger_episodes``), so the worlds' episodes do not start and end in lockstep; again after
-    every mining rebuild."""
+    """Delay each world's first episode (and after each mining rebuild) by a random part of the table's time."""
     max_minutes: float | None = None
-    """Stop after this much training wall-clock [min] (checked every ``chunk_iterations``), e.g. to end inside a
-    time-limited job with a checkpoint written; None: run all ``max_iterations``."""
+    """Stop after this much training wall-clock [min], checked every ``chunk_iterations`` (None: no limit)."""
     chunk_iterations: int = 10
     """Iterations between wall-clock checks, ``compact_checkpoint`` writes and old-checkpoint pruning."""
     compact_checkpoint: str | None = None
-    """Also keep the whole training state here after every chunk, compact (:func:`compact_checkpoint`: fp32
-    networks, bf16 optimizer moments), replaced in place: what a later run resumes from, on another machine."""
+    """Also keep the whole training state here, compact, after every chunk (:func:`compact_checkpoint`)."""
     keep_checkpoints: int = 3
     """Full checkpoints (model_<it>.pt) kept in the run folder; older ones are deleted (0: keep all)."""
 

@@ -4,7 +4,7 @@ MuJoCo-Warp factorises every tree of more than 64 DoF with a level-scheduled spa
 (``mujoco_warp._src.smooth._factor_i_sparse``): one launch per depth of the DoF tree, in which each thread takes
 one (row i, descendant row k) update and subtracts k's row segment from i's with global atomics, one 4-byte
 value at a time at a stride of a whole world's matrix. The humanoid's tree is 35 levels deep and implicitfast
-factorises twice per integrator step; at 4096 worlds that was 58 % of the GPU step (benchmarks/RESULTS.md).
+factorises twice per integrator step; at 4096 worlds that was 58 % of the GPU step (docs/simulation.md).
 
 Here each thread owns one entry (i, j) of a row at the level and gathers what i's descendant rows k
 contribute:
@@ -67,8 +67,8 @@ class _Plan:
 
 LAUNCH = os.environ.get("OMNIGRASP_LDL_LAUNCH", "fused")
 """"fused": one launch, a thread block per world and a barrier between levels; "levels": one launch per level
-(environment variable ``OMNIGRASP_LDL_LAUNCH``; both give the same factor, which is faster on the GPU is still to
-be measured: benchmarks/gpu/s3_all.sh stage G)."""
+(environment variable ``OMNIGRASP_LDL_LAUNCH``; both give the same factor; which is faster on the GPU is still to
+be measured: ``python -m benchmarks run factorisation-profile``)."""
 if LAUNCH not in ("fused", "levels"):
     raise ValueError(f"OMNIGRASP_LDL_LAUNCH={LAUNCH!r}: expected 'fused' or 'levels' (or leave it unset)")
 BLOCK_DIM = 128

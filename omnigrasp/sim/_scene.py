@@ -61,36 +61,15 @@ class SceneCfg:
     sim_dt: float = 1.0 / 60.0
     """Simulation step [s] (paper: 1/60)."""
     substeps: int = 2
-    """Integrator substeps per simulation step: the paper's Isaac Gym setting, dt 1/60 s with 2 substeps (the
-    integrator at 120 Hz). That rate holds under random joint actions because the humanoid table limits every
-    PD torque to 500 N·m (``effort_limit``; with unlimited torques random targets throw the humanoid into spins
-    that implicitfast at 120 Hz cannot take, and 4 substeps were needed). With 1 substep (60 Hz) contacts turn
-    soft and a PD-standing humanoid tips over within 3 s."""
+    """Integrator substeps per simulation step (2: the integrator at the paper's 120 Hz; docs/simulation.md)."""
     iterations: int = 5
-    """Constraint-solver (Newton) iterations per integrator step, at most; a world stops earlier once converged to
-    MuJoCo-Warp's tolerance. The batched solver loop runs until the slowest world is done, so the limit sets the
-    cost of the rare hard steps: at 4096 worlds on an H100 (2026-12-21), training ran at 41,517 and 42,080
-    samples/s with 5, 40,884 with 7 and 39,236 with 10. What 5 costs (``benchmarks/solver_iterations.py``, one
-    step from the same states solved with 5 and converged, on states stepped at 10; 2-core CPU): under latent
-    actions 6.5 % of world-steps reach 5 and no joint velocity differs by more than 0.004 rad/s; under random
-    joint targets (σ 0.36) 10 % reach it, p99 0.13 and at most 0.46 rad/s on one DoF, the object under 1e-4 m/s.
-    Grasps in the lift test hold the same (126 against 125 of 182 with 10; see ``benchmarks/RESULTS.md``)."""
+    """Constraint-solver (Newton) iterations per integrator step, at most (docs/simulation.md)."""
     ls_iterations: int = 5
-    """Line-search iterations per solver iteration, at most (measured together with ``iterations``)."""
+    """Line-search iterations per solver iteration, at most."""
     cone: str = "pyramidal"
     """Friction cone: "pyramidal" or "elliptic"."""
     integrator: str = "implicitfast"
-    """MuJoCo integrator: "implicitfast" (velocity-implicit in damping and actuation, explicit in the
-    Coriolis/centrifugal forces) or "implicit" (also their velocity derivatives). 8 CPU worlds × 300 policy
-    steps of random joint actions (σ 0.36, the start of joint-space PPO; benchmarks/integrator_stability.py,
-    benchmarks/RESULTS.md): with the table's 500 N·m effort limit, implicitfast at 120 Hz keeps the humanoid's
-    fastest DoF at 36–43 rad/s over 40 seeds, with no non-finite world; with unlimited torques the humanoid is
-    thrown up to 2.5 m, spinning at 40–100 rad/s, and implicitfast at 120 Hz blows up (|q̇| up to 2·10⁷ rad/s)
-    where 240 Hz or implicit at 120 Hz survive. From such a spin (``tests/data/spin_up_replay.npz``)
-    implicitfast at 120 Hz blows up even with the limit. implicitfast is the cheaper one on the GPU:
-    MuJoCo-Warp's implicit integrator zeroes dense [N, nbody, nv] derivative buffers and factorises one world per
-    thread. At 4096 worlds on an H200, unlimited torques: implicitfast at 120 Hz gives 74,827 policy-steps/s, at
-    240 Hz 38,078, implicit at 120 Hz 11,325."""
+    """MuJoCo integrator: "implicitfast" or "implicit" (also the Coriolis terms' derivatives; docs/simulation.md)."""
     impratio: float = 1.0
     """Frictional-to-normal impedance ratio."""
     multiccd: bool = True
@@ -118,26 +97,13 @@ class SceneCfg:
     on_overflow: str = "raise"
     """What a detected buffer overflow does: "raise" or "warn"."""
     contact_gap: float = 0.0
-    """Extra contact detection distance of every shape [m]. Newton's default (0.1 m) makes MuJoCo generate
-    ~70 inactive contacts per standing humanoid; contacts inside the gap carry no force."""
+    """Extra contact detection distance of every shape [m] (Newton's 0.1 m adds inactive contacts)."""
     contact_sensing: bool = False
     """Export solver contacts with forces after each policy step (for hand–object contact sensing)."""
     gather_factorisation: bool = True
-    """Factorise the humanoid's mass matrix with omnigrasp's gather-form sparse LDLᵀ kernels
-    (:mod:`omnigrasp.sim._ldl`) instead of MuJoCo-Warp's atomic level updates: each thread sums up to 16
-    descendant rows into one matrix entry, and the factor is the same to float rounding. On an H100 at 4096
-    worlds it made the physics 1.79× and PPO training 1.25× as fast (benchmarks/RESULTS.md). It applies where
-    the model has a sparse mass-matrix block (trees of more than 64 DoF, not with ``dense_mass_matrix``) whose
-    layout allows the deferred scaling; ``Scene.gather_factorisation`` says whether it did. False keeps
-    MuJoCo-Warp's kernels, which a model built without the switch always does."""
+    """Factorise the mass matrix with the gather-form LDLᵀ of :mod:`omnigrasp.sim._ldl` (False: MuJoCo-Warp's)."""
     dense_mass_matrix: bool = False
-    """Factorise the humanoid's mass matrix as one dense block (tile Cholesky) instead of MuJoCo-Warp's
-    sparse LDL, which it uses for trees of more than 64 DoF. The sparse path launches one kernel per level
-    of the DoF tree (35 levels here, twice per implicitfast step) and was 58 % of the GPU step at 4096 worlds;
-    both give the same result to float precision (tested on CPU). Experimental: none of its three GPU tries
-    (4096 worlds; an H100 with a cold kernel cache, then an H200 whose cache held every sparse-path kernel, then
-    with the dense kernels prebuilt as well) printed a result within 6, 4 and 4 minutes, so the dense path's own
-    compilation or run takes longer than that."""
+    """Factorise the mass matrix as one dense tile-Cholesky block (experimental: no GPU timing; docs/simulation.md)."""
 
     @property
     def steps_per_policy_step(self) -> int:

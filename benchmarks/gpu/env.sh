@@ -3,4 +3,4 @@ export PYTHONPATH=/tmp/site:$PWD PYTHONUNBUFFERED=1 OMNIGRASP_CACHE=/tmp/ogcache
 OUT=${OUT:-/tmp/out}
 mkdir -p "$OUT"
 export GIT_PYTHON_REFRESH=quiet
-export WARP_CACHE_PATH=/tmp/wpcache  # stage K of s3_all.sh unpacks the CPU-prebuilt kernels here
+export WARP_CACHE_PATH=/tmp/wpcache  # the kernels suite (python -m benchmarks run kernels) unpacks the CPU-prebuilt kernels here

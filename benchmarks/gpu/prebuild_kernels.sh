@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# Prebuild, on this CPU machine, the CUDA kernels that the GPU jobs of s3_all.sh would compile on their first
-# launch (~3 minutes of a cold H100 before its first figure). Each stage runs here on the CPU at a few worlds,
+# Prebuild, on this CPU machine, the CUDA kernels that the GPU suites (python -m benchmarks run) would compile on
+# their first launch (~3 minutes of a cold H100 before its first figure). Each suite runs here on the CPU at a few worlds,
 # with aot/sitecustomize.py compiling every Warp module it loads for sm_$ARCH as well; the cubins and their
 # metadata go into one archive that the device call unpacks into its Warp kernel cache (WARP_CACHE_PATH of
 # env.sh). Modules that only a CUDA run builds (other block sizes, GPU-only code paths, world-count
@@ -21,9 +21,9 @@ run python -m benchmarks.physics --envs 4 --steps 2 --device cpu --integrator im
 run python -m benchmarks.physics --envs 4 --steps 2 --device cpu --integrator implicitfast --substeps 4
 run python -m benchmarks.physics --envs 4 --steps 2 --device cpu --no-gather-factorisation
 OMNIGRASP_LDL_LAUNCH=levels run python -m benchmarks.physics --envs 4 --steps 2 --device cpu
-# stage 6: the dense mass-matrix path's three 159-wide tile-Cholesky modules take 577 s to build for sm_90 here
-# (factorise 4.5 min, factorise-and-solve 4.8 min, solve 7 s; cubins of 5.9, 6.8 and 1.5 MB), longer than stage
-# 6's 240 s on the GPU machine
+# the dense suite: the dense mass-matrix path's three 159-wide tile-Cholesky modules take 577 s to build for sm_90 here
+# (factorise 4.5 min, factorise-and-solve 4.8 min, solve 7 s; cubins of 5.9, 6.8 and 1.5 MB), longer than the
+# suite's 240 s on the GPU machine
 run python -m benchmarks.physics --envs 4 --steps 2 --device cpu --dense-mass-matrix
 run python -m benchmarks.env --envs 16 --steps 2 --objects 16 --train-envs 16 --train-iterations 1 --device cpu
 run python benchmarks/objects_rest.py --device cpu --duration 0.02 --settle 0.01

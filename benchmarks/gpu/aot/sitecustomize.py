@@ -6,7 +6,7 @@ also compiled by NVRTC for that CUDA architecture, into the same kernel cache: t
 the GPU machine would otherwise spend minutes building on its first launch. Copy the cache there (same Warp,
 Newton and MuJoCo-Warp versions) and those modules should load as ``(cached)``: the cubins' names match
 what a CUDA launch looks up (tests/test_gpu_prebuild.py). On an H200 on 2026-12-20 the archive's 89 modules
-loaded and 22 more compiled there (stage C of s3_all.sh counts them); the first 4096-world physics build took
+loaded and 22 more compiled there (the kernels-count suite counts them); the first 4096-world physics build took
 22 s against 184 s with a cold cache (benchmarks/RESULTS.md).
 
 Two things differ between a CPU and a CUDA launch, and this hook undoes both:

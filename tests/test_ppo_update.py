@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from types import SimpleNamespace
 
@@ -40,6 +41,7 @@ def _filled_algorithm(ppo: PPOCfg, seed: int = 0, models: PPOCfg | None = None, 
     cfg["multi_gpu"] = None
     if not host_light:
         cfg["algorithm"]["class_name"] = "PPO"
+        cfg["algorithm"].pop("max_learning_rate", None)  # HostLightPPO's argument (rsl-rl's bound is 1e-2)
     alg = PPO.construct_algorithm(obs(), SimpleNamespace(num_envs=ENVS, num_actions=ACTIONS), cfg, "cpu")
     with torch.inference_mode():  # as OnPolicyRunner.learn collects
         for rollout in range(2):
@@ -119,6 +121,22 @@ def test_adaptive_schedule_steers_the_learning_rate_by_the_kl(desired_kl, factor
     candidates = [min(1e-2, max(1e-5, 5e-4 * factor**n)) for n in (7, 8)]
     assert any(alg.learning_rate == pytest.approx(c, rel=1e-6) for c in candidates), (alg.learning_rate, candidates)
     assert all(g["lr"] == alg.learning_rate for g in alg.optimizer.param_groups)
+
+
+def test_adaptive_rate_stays_under_its_bound():
+    """With a KL far below the target every minibatch multiplies the rate by 1.5; PPOCfg.max_learning_rate (None: the
+    start rate) caps it, where rsl-rl's bound of 1e-2 let a fresh policy's rate climb 7.6× in its first update."""
+    ppo = PPOCfg(num_steps_per_env=STEPS, minibatch_size=ENVS * STEPS // 4, num_learning_epochs=2,
+                 mlp_hidden_dims=(16, 16), schedule="adaptive", desired_kl=1e3)
+    assert ppo.runner_dict(ENVS)["algorithm"]["max_learning_rate"] == 5e-4
+    alg = _filled_algorithm(ppo, host_light=True)
+    alg.update()
+    assert alg.learning_rate == pytest.approx(5e-4)
+    capped = _filled_algorithm(dataclasses.replace(ppo, learning_rate=1e-4, max_learning_rate=3e-4), host_light=True)
+    capped.update()
+    assert capped.learning_rate == pytest.approx(3e-4)  # 1e-4 · 1.5³ = 3.4e-4 would pass it
+    assert "max_learning_rate" not in PPOCfg(host_light_update=False).runner_dict(ENVS)["algorithm"]
+    assert PPOCfg.from_checkpoint({}).max_learning_rate == 1e-2  # written before the field: rsl-rl's bound
 
 
 @pytest.mark.parametrize("rnn_type", ["gru", None])

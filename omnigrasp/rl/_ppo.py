@@ -66,8 +66,13 @@ class HostLightPPO(PPO):
     bounds_loss_coef: float = 0.0
     """Weight of :func:`bounds_loss` on the action means in the loss (0: none, rsl-rl's loss)."""
 
-    def __init__(self, *args, bounds_loss_coef: float = 0.0, value_normalization: bool = False, **kwargs):
+    max_learning_rate: float = 1e-2
+    """Upper bound of the adaptive learning rate (rsl-rl's, unless the constructor is given another)."""
+
+    def __init__(self, *args, bounds_loss_coef: float = 0.0, value_normalization: bool = False,
+                 max_learning_rate: float = 1e-2, **kwargs):
         super().__init__(*args, **kwargs)
+        self.max_learning_rate = float(max_learning_rate)
         if (bounds_loss_coef or value_normalization) and (self.rnd or self.symmetry):
             raise ValueError("bounds_loss_coef and value_normalization are not supported with RND or symmetry (they "
                              "run rsl-rl's update)")
@@ -156,7 +161,7 @@ class HostLightPPO(PPO):
     def _adapt_learning_rate(self, old_params: tuple[torch.Tensor, ...], params: tuple[torch.Tensor, ...]) -> None:
         """rsl-rl's adaptive schedule for one minibatch, before its step: the rate divided by 1.5 when the mean KL
         divergence from the rollout's policy exceeds 2·desired_kl, multiplied by 1.5 below desired_kl/2 (bounds
-        1e-5, 1e-2). The KL's one read by the host is this update's only sync per minibatch. With several GPUs the
+        1e-5 and ``max_learning_rate``). The KL's one read by the host is this update's only sync per minibatch. With several GPUs the
         KL is averaged over them first, so every rank takes the same decision (rsl-rl broadcasts rank 0's)."""
         with torch.no_grad():
             kl_mean = torch.mean(self.actor.get_kl_divergence(old_params, params))
@@ -167,7 +172,7 @@ class HostLightPPO(PPO):
         if kl > self.desired_kl * 2.0:
             self.learning_rate = max(1e-5, self.learning_rate / 1.5)
         elif kl < self.desired_kl / 2.0 and kl > 0.0:
-            self.learning_rate = min(1e-2, self.learning_rate * 1.5)
+            self.learning_rate = min(self.max_learning_rate, self.learning_rate * 1.5)
         for group in self.optimizer.param_groups:
             group["lr"] = self.learning_rate
 

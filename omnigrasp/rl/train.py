@@ -41,6 +41,10 @@ class PPOCfg:
     """"adaptive": rsl-rl's KL-adaptive rate, steered to ``desired_kl`` (docs/training.md); "fixed": the paper's."""
     desired_kl: float = 0.05
     """KL divergence per minibatch the adaptive rate steers to (summed over the action's dimensions)."""
+    max_learning_rate: float | None = None
+    """Upper bound of the adaptive rate (None: ``learning_rate``, its start; rsl-rl's own bound is 1e-2, under which a
+    fresh policy's rate climbed to 3.8e-3 in its first update and the next one's KL reached 1,000: docs/training.md).
+    Needs ``host_light_update``."""
     gamma: float = 0.99
     """Discount factor γ (paper 0.99)."""
     lam: float = 0.95
@@ -121,13 +125,13 @@ class PPOCfg:
     def from_checkpoint(cls, ppo: dict):
         """The settings stored in a checkpoint's ``infos["omnigrasp"]["ppo"]`` (YAML lists back to tuples). A field
         the checkpoint predates takes its default, except ``obs_clip`` (None), ``schedule`` ("fixed"),
-        ``rnn_input_align`` (1) and the network (GRU 512, MLP 2048-1024-512 for both): as those networks were
-        trained. The former ``packed_rnn`` flag becomes ``recurrent_update``."""
+        ``rnn_input_align`` (1), the network (GRU 512, MLP 2048-1024-512 for both) and ``max_learning_rate`` (1e-2):
+        as those networks were trained. The former ``packed_rnn`` flag becomes ``recurrent_update``."""
         ppo = dict(ppo)
         if ppo.pop("packed_rnn", False):
             ppo.setdefault("recurrent_update", "packed")
         before = {"obs_clip": None, "schedule": "fixed", "rnn_input_align": 1, "rnn_type": "gru",
-                  "mlp_hidden_dims": (2048, 1024, 512), "critic_hidden_dims": None}
+                  "mlp_hidden_dims": (2048, 1024, 512), "critic_hidden_dims": None, "max_learning_rate": 1e-2}
         return cls(**{**before, **{k: tuple(v) if isinstance(v, list) else v for k, v in ppo.items()}})
 
     def runner_dict(self, num_envs: int) -> dict:
@@ -174,6 +178,7 @@ class PPOCfg:
                 "use_mixed_precision": self.mixed_precision,
                 **({"bounds_loss_coef": self.bounds_loss_coef} if self.bounds_loss_coef else {}),
                 **({"value_normalization": True} if self.value_normalization else {}),
+                **({"max_learning_rate": self.max_learning_rate or self.learning_rate} if self.host_light_update else {}),
             },
             "actor": {
                 **model(self.mlp_hidden_dims),

@@ -1,8 +1,11 @@
 """The PHC-X imitation env: reward and goal by hand, reference state initialisation, drift resets, clip ends,
-PPO training with checkpoints and resume, and the evaluation over clips."""
+PPO training with checkpoints and resume in pieces (compact state, curves over resumes), the bounded state's size,
+and the evaluation over clips (PHC's frame-weighted errors)."""
 
+import json
 import math
 
+import numpy as np
 import pytest
 import torch
 import warp as wp
@@ -10,15 +13,30 @@ import warp as wp
 from omnigrasp.kernels.imitation import GOAL_VALUES_PER_BODY, compute_imitation_goal_kernel
 from omnigrasp.motion import MotionLib, ProceduralMotionCfg, generate_procedural_motions
 from omnigrasp.motion_prior import (
+    IMITATION_CURVE_KEYS,
+    STATE_FILE_LIMIT,
     ImitationEvalCfg,
     ImitationPPOCfg,
     ImitationTrainCfg,
+    bounded_imitation_ppo_cfg,
+    compact_state_bytes,
     evaluate_imitation,
+    imitation_state_bytes,
     load_imitation_policy,
+    mlp_parameter_count,
+    summarize_imitation,
     train_imitation,
 )
-from omnigrasp.rl.imitation_env import ImitationEnv, ImitationEnvCfg, ImitationRewardCfg, imitation_reward
-from omnigrasp.rl.train import latest_checkpoint
+from omnigrasp.motion_prior._imitation import check_imitation_state
+from omnigrasp.motion_prior._state import module_state_bytes
+from omnigrasp.rl.imitation_env import (
+    IMITATION_ERROR_NAMES,
+    ImitationEnv,
+    ImitationEnvCfg,
+    ImitationRewardCfg,
+    imitation_reward,
+)
+from omnigrasp.rl.train import Runner, latest_checkpoint
 from omnigrasp.rotations import quat_from_yaw
 
 
@@ -173,23 +191,87 @@ def test_clip_end_is_a_time_out(env, motion_lib):
     assert env.last_episode["frames"][:3].tolist() == [1.0, 1.0, 1.0]
 
 
+def _curve(path):
+    return [json.loads(line) for line in path.read_text().splitlines()]
+
+
 def test_train_two_iterations_checkpoint_resume_and_reload(env, tmp_path):
     ppo = ImitationPPOCfg(num_steps_per_env=4, mlp_hidden_dims=(32, 32), save_interval=1)
-    cfg = ImitationTrainCfg(env=env.cfg, ppo=ppo, max_iterations=2, run_dir=str(tmp_path), bc_iterations=1)
+    state = tmp_path / "state.pt"
+    cfg = ImitationTrainCfg(env=env.cfg, ppo=ppo, max_iterations=2, run_dir=str(tmp_path / "a"), bc_iterations=1,
+                            compact_checkpoint=str(state), keep_checkpoints=1)
     assert ImitationPPOCfg().init_std == 0.05 and ImitationPPOCfg().learning_rate == 2e-5  # paper values
     assert ImitationPPOCfg().schedule == "fixed"  # constant, whatever the grasp policy's default
-    _, run_dir = train_imitation(cfg, env=env)
+    runner, run_dir = train_imitation(cfg, env=env)
     assert (run_dir / "config.yaml").is_file()
-    assert latest_checkpoint(run_dir).name == "model_1.pt"
+    assert [p.name for p in run_dir.glob("model_*.pt")] == ["model_1.pt"]  # keep_checkpoints=1
     assert not list(run_dir.glob("*.tmp"))
     policy = load_imitation_policy(run_dir / "model_1.pt", env)
     with torch.inference_mode():
         actions = policy(env.get_observations())
     assert actions.shape == (4, 153) and torch.isfinite(actions).all()
-    cfg.resume = "auto"
+    # the curve: one warm-start record, then one per PPO iteration with the imitation extras; 4 worlds × 4 steps each
+    first = _curve(run_dir / "curves.jsonl")
+    assert [(r.get("phase"), r["iteration"]) for r in first] == [("bc", 0), (None, 0), (None, 1)]
+    assert [r["samples"] for r in first] == [16, 32, 48]
+    assert all(key in first[-1] for key in IMITATION_CURVE_KEYS) and first[-1]["/reward/total"] > 0.0
+    assert first[-1]["wall_s"] >= first[0]["wall_s"] > 0.0
+    # the compact state: the whole training state with bf16 Adam moments, within the size computed up front
+    data = torch.load(state, weights_only=False)
+    moments = [v for s in data["optimizer_state_dict"]["state"].values() for k, v in s.items() if v.numel() > 1]
+    assert moments and all(v.dtype == torch.bfloat16 for v in moments)
+    assert data["iter"] == 1 and data["infos"]["progress"]["samples"] == 48
+    assert state.stat().st_size <= imitation_state_bytes(ppo)
+    # a later piece resumes from it in a fresh folder (another machine): the count and the totals go on
+    cfg2 = ImitationTrainCfg(env=env.cfg, ppo=ppo, max_iterations=2, run_dir=str(tmp_path / "b"), bc_iterations=1,
+                             resume=str(state), compact_checkpoint=str(state))
+    runner, run_dir2 = train_imitation(cfg2, env=env)
+    assert runner.current_learning_iteration == 3
+    second = _curve(run_dir2 / "curves.jsonl")
+    assert [r["iteration"] for r in second] == [2, 3]  # no warm start on a resume
+    assert [r["samples"] for r in second] == [64, 80] and second[0]["wall_s"] > first[-1]["wall_s"]
+    assert torch.load(state, weights_only=False)["iter"] == 3
+    # resume "auto" from the first folder, as before
+    cfg.resume, cfg.compact_checkpoint = "auto", None
     runner, _ = train_imitation(cfg, env=env)
     assert runner.current_learning_iteration == 3
     assert latest_checkpoint(run_dir).name == "model_3.pt"
+    # another network is refused by name, with the sizes that load
+    other = ImitationTrainCfg(env=env.cfg, ppo=ImitationPPOCfg(num_steps_per_env=4, mlp_hidden_dims=(64,)),
+                              max_iterations=1, run_dir=str(tmp_path / "c"), resume=str(state))
+    with pytest.raises(ValueError, match=r"actor \[32, 32\] and critic \[32, 32\].*--hidden 32,32 --critic-hidden 32,32"):
+        train_imitation(other, env=env)
+
+
+def test_a_piece_stops_at_its_minutes(env, tmp_path):
+    ppo = ImitationPPOCfg(num_steps_per_env=2, mlp_hidden_dims=(16,), save_interval=100)
+    cfg = ImitationTrainCfg(env=env.cfg, ppo=ppo, max_iterations=50, run_dir=str(tmp_path), max_minutes=1e-6,
+                            chunk_iterations=1)
+    runner, run_dir = train_imitation(cfg, env=env)
+    assert runner.current_learning_iteration == 0  # one chunk of one iteration, then the clock said stop
+    assert latest_checkpoint(run_dir).name == "model_0.pt"
+
+
+def test_bounded_state_size():
+    # (3+1)·4 + (4+1)·2 = 26 weights and biases; 8 bytes each, 4 per buffer value, 64 KiB of overhead
+    assert mlp_parameter_count(3, (4,), 2) == 26
+    assert compact_state_bytes(26, 5) == 26 * 8 + 5 * 4 + 65536
+    # the paper's PHC-X (21.5 M parameters) cannot be one state file; the resumable pieces' network is
+    paper = ImitationPPOCfg()
+    assert imitation_state_bytes(paper) > 10 * STATE_FILE_LIMIT
+    with pytest.raises(ValueError, match=r"164\.1 MiB, over the 16 MiB.*--hidden 512,512,256 --critic-hidden 256,128"):
+        check_imitation_state(paper, "checkpoints/prior_imitate/state.pt")
+    bounded = bounded_imitation_ppo_cfg()
+    assert 15 * 2**20 < imitation_state_bytes(bounded) <= STATE_FILE_LIMIT
+    check_imitation_state(bounded, "state.pt")
+
+
+def test_state_size_counts_the_built_networks(env):
+    ppo = ImitationPPOCfg(mlp_hidden_dims=(24, 8), critic_hidden_dims=(16,))
+    runner = Runner(env, ppo.runner_dict(env.num_envs), log_dir=None)
+    # the same networks, normalisers and σ; the modules count the fixed σ (153 values, never trained) as a
+    # parameter with Adam moments, the estimate as the plain fp32 values the file holds
+    assert module_state_bytes([runner.alg.actor, runner.alg.critic]) - imitation_state_bytes(ppo) == 4 * 153
 
 
 def test_evaluation_over_clips(motion_lib):
@@ -204,3 +286,27 @@ def test_evaluation_over_clips(motion_lib):
     assert result["per_clip"]["frames"] == [float(frames)]
     assert 0.0 < o["e_g_mpjpe"] < 60.0 and 0.0 < o["e_mpjpe"] < 60.0  # mm
     assert 0.0 < o["e_vel"] < 10.0 and 0.0 < o["e_acc"] < 10.0
+    # every error is a mean over the clip's frames; E_acc needs two earlier frames, so it has one fewer
+    assert result["per_clip"]["e_mpjpe_frames"] == [float(frames)]
+    assert result["per_clip"]["e_acc_frames"] == [float(frames - 1)]
+
+
+def test_errors_are_means_over_the_frames_of_successful_clips():
+    nan = float("nan")
+    values = {
+        "success": np.array([1.0, 1.0, 0.0]),
+        "frames": np.array([1.0, 3.0, 2.0]),
+        **{k: np.array([10.0, 40.0, 100.0]) for k in IMITATION_ERROR_NAMES},
+        **{f"{k}_frames": np.array([1.0, 3.0, 2.0]) for k in IMITATION_ERROR_NAMES},
+    }
+    values["e_acc"][0], values["e_acc_frames"][0] = nan, 0.0  # a one-frame clip has no acceleration
+    o = summarize_imitation(values, ["a", "b", "c"])["overall"]
+    assert o["success"] == pytest.approx(2 / 3)
+    # PHC: the frames of the successful clips concatenated, one mean: (10·1 + 40·3) / 4 = 32.5 (a mean of clip
+    # means would say 25)
+    assert o["e_mpjpe"] == pytest.approx(32.5) and o["e_g_mpjpe"] == pytest.approx(32.5)
+    # all clips: (10 + 120 + 200) / 6 = 55
+    assert o["e_vel_all"] == pytest.approx(55.0)
+    assert o["e_acc"] == pytest.approx(40.0)  # only clip b's three frames
+    del values["e_vel_frames"]  # per-clip means alone: each clip weighs the same
+    assert summarize_imitation(values, ["a", "b", "c"])["overall"]["e_vel"] == pytest.approx(25.0)

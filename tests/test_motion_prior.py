@@ -15,20 +15,26 @@ from omnigrasp.motion import MotionLib, ProceduralMotionCfg, generate_procedural
 from omnigrasp.motion_prior import (
     PRIOR_FORMAT,
     PRIOR_VERSION,
+    STATE_FILE_LIMIT,
     DistillCfg,
     ImitationPPOCfg,
     ImitationTrainCfg,
+    PulseX,
     PulseXCfg,
     RunningNorm,
     action_fit,
+    bounded_pulsex_cfg,
     dagger_memory_iterations,
     default_prior_path,
+    distillation_state_bytes,
     gaussian_kl,
     latent_action_decoder,
     load_pulsex,
     train_distillation,
     train_imitation,
 )
+from omnigrasp.motion_prior._distill import check_distillation_state
+from omnigrasp.motion_prior._state import module_state_bytes
 from omnigrasp.objects._asset import box_asset
 from omnigrasp.rl.grasp_env import GraspEnv, GraspEnvCfg
 from omnigrasp.rl.imitation_env import ImitationEnv, ImitationEnvCfg
@@ -137,8 +143,9 @@ def test_distillation_writes_checkpoints_and_a_prior(distilled, imitation_env):
     cfg, result = distilled
     run = result.run_dir
     assert [r["iteration"] for r in result.records] == [0, 1]
-    lines = (run / "distill.jsonl").read_text().splitlines()
-    assert [json.loads(x)["iteration"] for x in lines] == [0, 1]
+    lines = [json.loads(x) for x in (run / "curves.jsonl").read_text().splitlines()]
+    assert [r["iteration"] for r in lines] == [0, 1]
+    assert [r["samples"] for r in lines] == [16, 32]  # 4 worlds × 4 steps per iteration
     rec = result.records[-1]
     assert rec["beta"] == pytest.approx(cfg.beta(1)) and math.isfinite(rec["action_mse"]) and rec["kl"] >= 0.0
     # the pre-clip gradient norm is logged as its mean and peak over the iteration's steps
@@ -151,10 +158,47 @@ def test_distillation_writes_checkpoints_and_a_prior(distilled, imitation_env):
     dec = latent_action_decoder(result.prior_path)
     assert (dec.latent_dim, dec.proprio_dim, dec.action_dim) == (8, 778, 153)
     assert dec.training_record["iterations"] == 2
-    # resume continues the iteration count
+    # resume continues the iteration count and the totals
     resumed = train_distillation(DistillCfg(**{**cfg.__dict__, "resume": "auto", "max_iterations": 1}), env=imitation_env)
     assert [r["iteration"] for r in resumed.records] == [2]
+    assert resumed.records[0]["samples"] == 48 and resumed.records[0]["wall_s"] >= lines[-1]["wall_s"]
     assert latest_checkpoint(run).name == "model_2.pt"
+
+
+def test_distillation_resumes_from_its_compact_state(distilled, imitation_env, tmp_path):
+    cfg, _ = distilled
+    state = tmp_path / "state.pt"
+    first = DistillCfg(**{**cfg.__dict__, "run_dir": str(tmp_path / "a"), "resume": None, "max_iterations": 2,
+                          "save_interval": 1, "compact_checkpoint": str(state), "keep_checkpoints": 1})
+    a = train_distillation(first, env=imitation_env)
+    assert [p.name for p in a.run_dir.glob("model_*.pt")] == ["model_1.pt"]
+    data = torch.load(state, weights_only=True)  # plain tensors: loads without pickled classes
+    moments = [v for s in data["optimizer"]["state"].values() for v in s.values() if v.numel() > 1]
+    assert moments and all(v.dtype == torch.bfloat16 for v in moments)
+    assert data["iter"] == 1 and data["progress"]["samples"] == 32 and len(data["teacher_sha256"]) == 64
+    assert state.stat().st_size <= distillation_state_bytes(cfg.pulse)
+    # the next piece, in a fresh folder: the iteration count, the β schedule and the totals go on
+    b = train_distillation(DistillCfg(**{**first.__dict__, "run_dir": str(tmp_path / "b"), "resume": str(state),
+                                         "max_iterations": 1}), env=imitation_env)
+    rec = b.records[0]
+    assert rec["iteration"] == 2 and rec["beta"] == pytest.approx(cfg.beta(2)) and rec["samples"] == 48
+    assert rec["wall_s"] > a.records[-1]["wall_s"]
+    assert torch.load(state, weights_only=True)["iter"] == 2
+    # networks of another size are refused by name
+    other = DistillCfg(**{**first.__dict__, "run_dir": str(tmp_path / "c"), "resume": str(state),
+                          "pulse": PulseXCfg(latent_dim=8, encoder_hidden_dims=(16,), prior_hidden_dims=(32,),
+                                             decoder_hidden_dims=(32, 32))})
+    with pytest.raises(ValueError, match=r"encoder_hidden_dims \(32,\), this run builds encoder_hidden_dims \(16,\)"):
+        train_distillation(other, env=imitation_env)
+
+
+def test_distillation_state_size():
+    with pytest.raises(ValueError, match=r"281\.8 MiB, over the 16 MiB.*--encoder-hidden 384,256 --prior-hidden 256,256"):
+        check_distillation_state(PulseXCfg(), "checkpoints/prior_distill/state.pt")
+    assert 14 * 2**20 < distillation_state_bytes(bounded_pulsex_cfg()) <= STATE_FILE_LIMIT
+    # the model's own count: the same parameters; its normalisers' std is derived, count is float64 (8 bytes)
+    model = PulseX(778, 1248, 153, bounded_pulsex_cfg())
+    assert module_state_bytes([model]) == distillation_state_bytes(bounded_pulsex_cfg())
 
 
 def _manual_mlp(state: dict, x: torch.Tensor) -> torch.Tensor:
@@ -244,19 +288,43 @@ def test_cli_registers_imitate_and_distill():
     a = p.parse_args(["train", "imitate", "--device", "cpu", "--envs", "4", "--small-net"])
     assert a.task == "imitate" and a.lr == 2e-5 and a.std == 0.05
     a = p.parse_args(["train", "distill", "--teacher", "x.pt", "--latent-dim", "16"])
-    assert a.task == "distill" and a.latent_dim == 16 and a.hidden == "3096,2048,1024"
+    assert a.task == "distill" and a.latent_dim == 16 and a.hidden is None  # None: the checkpoint's, or the paper's
 
 
 def test_cli_trains_imitation_then_distillation(imitation_env, tmp_path):
     from omnigrasp.cli import main
 
     motions = imitation_env.motion_lib.save(tmp_path / "motions.pt")
-    common = ["--device", "cpu", "--envs", "2", "--max-iterations", "1", "--horizon", "2", "--small-net"]
-    assert main(["train", "imitate", *common, "--motions", str(motions), "--run-dir", str(tmp_path / "im")]) == 0
+    common = ["--device", "cpu", "--envs", "2", "--max-iterations", "1", "--horizon", "2"]
+    state = tmp_path / "imitate_state.pt"
+    assert main(["train", "imitate", *common, "--small-net", "--motions", str(motions), "--run-dir",
+                 str(tmp_path / "im"), "--minutes", "5", "--compact-checkpoint", str(state), "--logger", "jsonl"]) == 0
     teacher = latest_checkpoint(tmp_path / "im")
-    assert teacher.name == "model_0.pt"
+    assert teacher.name == "model_0.pt" and state.is_file()
+    # the next piece: from the state alone, in a new folder; network and data are the checkpoint's
+    assert main(["train", "imitate", *common, "--resume", str(state), "--run-dir", str(tmp_path / "im2"),
+                 "--compact-checkpoint", str(state)]) == 0
+    assert latest_checkpoint(tmp_path / "im2").name == "model_1.pt"
+    assert torch.load(state, weights_only=False)["infos"]["omnigrasp"]["env"]["motions"] == str(motions)
     out = tmp_path / "mine.pt"
-    assert main(["train", "distill", *common, "--teacher", str(teacher), "--run-dir", str(tmp_path / "di"),
-                 "--out", str(out)]) == 0
+    dstate = tmp_path / "distill_state.pt"
+    assert main(["train", "distill", *common, "--small-net", "--teacher", str(state), "--run-dir", str(tmp_path / "di"),
+                 "--out", str(out), "--compact-checkpoint", str(dstate), "--minutes", "5"]) == 0
     dec = latent_action_decoder(out)
     assert dec.latent_dim == 48 and dec.training_record["motions"] == str(motions)  # the teacher's data by default
+    assert main(["train", "distill", *common, "--teacher", str(state), "--resume", str(dstate), "--run-dir",
+                 str(tmp_path / "di2"), "--compact-checkpoint", str(dstate)]) == 0
+    assert torch.load(dstate, weights_only=True)["iter"] == 1
+
+
+def test_cli_refuses_a_state_over_one_file_before_any_work(tmp_path, capsys, monkeypatch):
+    from omnigrasp.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    assert main(["train", "imitate", "--device", "cpu", "--envs", "1", "--compact-checkpoint", "s.pt"]) == 2
+    err = capsys.readouterr().err
+    assert "164.1 MiB, over the 16 MiB" in err and "--hidden 512,512,256 --critic-hidden 256,128" in err
+    assert main(["train", "imitate", "--device", "cpu", "--envs", "1", "--hidden", "512,512,256", "--critic-hidden",
+                 "256,128", "--resume", "gone.pt"]) == 2
+    assert "--resume gone.pt: no such checkpoint" in capsys.readouterr().err
+    assert not (tmp_path / "runs").exists()

@@ -7,6 +7,8 @@ grasp policy's 48-d latent action space.
   DAgger and writes a self-contained prior file.
 * :func:`latent_action_decoder` reads a prior file into a frozen :class:`LatentActionDecoder`, the
   ``action_decoder`` of :class:`~omnigrasp.rl.grasp_env.GraspEnv`; ``None`` gives the shipped prior.
+* Both stages train in resumable pieces whose whole state is one compact file of at most :data:`STATE_FILE_LIMIT`
+  (``bounded_imitation_ppo_cfg``, ``bounded_pulsex_cfg``: networks that fit; docs/motion_prior.md).
 
 The decoder side (``LatentActionDecoder``, ``latent_action_decoder``, ``read_prior_file``, ``PulseX``) needs
 torch only; the training side loads the simulator and rsl-rl on first use.
@@ -25,16 +27,25 @@ from ._decoder import (
     read_prior_file,
 )
 from ._pulse import ACTION_LOSSES, PulseX, PulseXCfg, RunningNorm, action_fit, gaussian_kl
+from ._state import STATE_FILE_LIMIT, compact_state_bytes, mlp_parameter_count
 
 _LAZY = {
+    "BOUNDED_ACTOR_DIMS": "._imitation",
+    "BOUNDED_CRITIC_DIMS": "._imitation",
+    "IMITATION_CURVE_KEYS": "._imitation",
     "PHC_X_HIDDEN_DIMS": "._imitation",
+    "bounded_imitation_ppo_cfg": "._imitation",
+    "imitation_state_bytes": "._imitation",
     "ImitationPPOCfg": "._imitation",
     "ImitationTrainCfg": "._imitation",
     "behaviour_cloning_warmstart": "._imitation",
     "load_imitation_policy": "._imitation",
     "read_imitation_checkpoint": "._imitation",
     "train_imitation": "._imitation",
+    "BOUNDED_PULSE_X": "._distill",
     "DistillCfg": "._distill",
+    "bounded_pulsex_cfg": "._distill",
+    "distillation_state_bytes": "._distill",
     "DistillResult": "._distill",
     "dagger_memory_iterations": "._distill",
     "load_pulsex": "._distill",
@@ -42,6 +53,7 @@ _LAZY = {
     "train_distillation": "._distill",
     "ImitationEvalCfg": "._evaluate",
     "evaluate_imitation": "._evaluate",
+    "heldout_motion_seed": "._evaluate",
     "imitation_results_markdown": "._evaluate",
     "summarize_imitation": "._evaluate",
     "write_imitation_results": "._evaluate",
@@ -60,9 +72,14 @@ def __getattr__(name: str):
 
 __all__ = [
     "ACTION_LOSSES",
+    "BOUNDED_ACTOR_DIMS",
+    "BOUNDED_CRITIC_DIMS",
+    "BOUNDED_PULSE_X",
+    "IMITATION_CURVE_KEYS",
     "PHC_X_HIDDEN_DIMS",
     "PRIOR_FORMAT",
     "PRIOR_VERSION",
+    "STATE_FILE_LIMIT",
     "DistillCfg",
     "DistillResult",
     "ImitationEvalCfg",
@@ -74,14 +91,21 @@ __all__ = [
     "RunningNorm",
     "action_fit",
     "behaviour_cloning_warmstart",
+    "bounded_imitation_ppo_cfg",
+    "bounded_pulsex_cfg",
+    "compact_state_bytes",
     "dagger_memory_iterations",
     "default_prior_path",
+    "distillation_state_bytes",
     "evaluate_imitation",
     "gaussian_kl",
+    "heldout_motion_seed",
     "imitation_results_markdown",
+    "imitation_state_bytes",
     "latent_action_decoder",
     "load_imitation_policy",
     "load_pulsex",
+    "mlp_parameter_count",
     "pulsex_policy",
     "read_imitation_checkpoint",
     "read_prior_file",

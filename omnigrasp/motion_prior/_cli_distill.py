@@ -5,9 +5,54 @@ from __future__ import annotations
 import shutil
 from pathlib import Path
 
-from ..cli._parser import add_device_argument, positive_float, positive_int
-from ._cli_imitate import _dims
+from ..cli._parser import CliError, add_device_argument, nonnegative_int, positive_float, positive_int
+from ._cli_imitate import _dims, _resume_path
 from ._pulse import ACTION_LOSSES
+
+
+def _check(args) -> None:
+    """Before any work: the teacher, the checkpoint a resume continues (its networks become this run's defaults) and
+    whether the compact state asked for fits one state file."""
+    import torch
+
+    from ._distill import check_distillation_state, check_resumed_pulsex, saved_pulsex_cfg
+    from ._imitation import read_imitation_checkpoint
+    from ._pulse import PulseXCfg
+
+    try:
+        args.teacher_cfg = read_imitation_checkpoint(args.teacher)[0]
+    except (FileNotFoundError, ValueError) as err:
+        raise CliError(f"--teacher: {err}") from None
+    resume = _resume_path(args, "distill")
+    saved = None
+    if resume is not None:
+        try:
+            data = torch.load(resume, map_location="cpu", weights_only=True)
+        except Exception:  # not a torch file, truncated, or pickled objects
+            data = None
+        if not isinstance(data, dict) or data.get("format") != "omnigrasp.pulsex_distill":
+            raise CliError(f"--resume {resume} is not a PULSE-X distillation checkpoint; pass a model_<it>.pt or "
+                           "state file written by `omnigrasp train distill`")
+        saved = saved_pulsex_cfg(data)
+    try:
+        if args.small_net:
+            dims = {k: (256, 256) for k in ("encoder", "prior", "decoder")}
+        else:
+            base = _dims(args.hidden) if args.hidden else None
+            dims = {}
+            for part in ("encoder", "prior", "decoder"):
+                given = getattr(args, f"{part}_hidden")
+                fallback = base or (getattr(saved, f"{part}_hidden_dims") if saved else PulseXCfg().encoder_hidden_dims)
+                dims[part] = _dims(given) if given else tuple(fallback)
+        latent = args.latent_dim or (saved.latent_dim if saved else 48)
+        args.pulse = PulseXCfg(latent_dim=latent, encoder_hidden_dims=dims["encoder"],
+                               prior_hidden_dims=dims["prior"], decoder_hidden_dims=dims["decoder"])
+        if saved is not None:
+            check_resumed_pulsex(resume, data, args.pulse)
+        if args.compact_checkpoint:
+            check_distillation_state(args.pulse, args.compact_checkpoint)
+    except ValueError as err:
+        raise CliError(str(err)) from None
 
 
 def _run(args) -> int:
@@ -16,12 +61,9 @@ def _run(args) -> int:
     from ..cli._run_folder import discard_if_unstarted, new_run_dir
     from ..rl.imitation_env import ImitationEnvCfg
     from ._distill import DistillCfg, train_distillation
-    from ._imitation import read_imitation_checkpoint
-    from ._pulse import PulseXCfg
 
-    teacher_cfg, _ = read_imitation_checkpoint(args.teacher)
     run_dir = args.run_dir or str(new_run_dir("distill"))
-    t_env = teacher_cfg.get("env", {})
+    t_env = args.teacher_cfg.get("env", {})
     env = ImitationEnvCfg(
         num_envs=args.envs,
         device=args.device,
@@ -34,14 +76,10 @@ def _run(args) -> int:
     substeps = args.substeps if args.substeps is not None else t_env.get("scene", {}).get("substeps")
     if substeps is not None:  # the student acts in the teacher's physics unless told otherwise
         env.scene.substeps = substeps
-    hidden = (256, 256) if args.small_net else _dims(args.hidden)
-    pulse = PulseXCfg(
-        latent_dim=args.latent_dim, encoder_hidden_dims=hidden, prior_hidden_dims=hidden, decoder_hidden_dims=hidden
-    )
     cfg = DistillCfg(
         teacher=args.teacher,
         env=env,
-        pulse=pulse,
+        pulse=args.pulse,
         num_steps_per_env=args.horizon,
         learning_rate=args.lr,
         kl_coef_min=args.kl_min,
@@ -49,7 +87,10 @@ def _run(args) -> int:
         kl_anneal_iterations=args.kl_anneal,
         action_loss=args.action_loss,
         max_iterations=args.max_iterations,
+        max_wall_s=None if args.minutes is None else 60.0 * args.minutes,
         save_interval=args.save_interval,
+        compact_checkpoint=args.compact_checkpoint,
+        keep_checkpoints=args.keep_checkpoints,
         run_dir=run_dir,
         resume=args.resume,
         seed=args.seed,
@@ -81,8 +122,14 @@ def register(tasks) -> None:
     p.add_argument("--max-iterations", type=positive_int, default=1000,
                    help="iterations to run; with --resume: this many more, after the checkpoint's own")
     p.add_argument("--horizon", type=positive_int, default=32, help="rollout length per iteration, in policy steps of 1/30 s")
-    p.add_argument("--latent-dim", type=positive_int, default=48, help="latent size (paper 48)")
-    p.add_argument("--hidden", default="3096,2048,1024", help="encoder, prior and decoder MLP sizes (paper)")
+    p.add_argument("--latent-dim", type=positive_int, default=None,
+                   help="latent size (default: a resumed checkpoint's, else the paper's 48)")
+    p.add_argument("--hidden", default=None,
+                   help="encoder, prior and decoder MLP sizes (default: a resumed checkpoint's, else the paper's "
+                        "3096,2048,1024)")
+    for part, bounded in (("encoder", "384,256"), ("prior", "256,256"), ("decoder", "512,512")):
+        p.add_argument(f"--{part}-hidden", default=None,
+                       help=f"{part} MLP sizes, instead of --hidden's (resumable pieces: {bounded})")
     p.add_argument("--small-net", action="store_true", help="MLPs 256,256 (quick CPU runs)")
     p.add_argument("--lr", type=positive_float, default=5.0e-4, help="learning rate (paper 5e-4)")
     p.add_argument("--kl-min", type=positive_float, default=1.0e-3, help="KL weight β at the start of the warm-up")
@@ -93,9 +140,17 @@ def register(tasks) -> None:
     p.add_argument("--substeps", type=positive_int, default=None,
                    help="integrator substeps per 1/60 s sim step (default: SceneCfg.substeps)")
     p.add_argument("--save-interval", type=positive_int, default=50, help="iterations between checkpoints")
+    p.add_argument("--minutes", type=positive_float, default=None,
+                   help="stop after the first iteration that ends past this many minutes, with a checkpoint written "
+                        "(default: no limit)")
+    p.add_argument("--compact-checkpoint", metavar="FILE", default=None,
+                   help="also keep the whole training state in FILE with every checkpoint, compact (bf16 optimizer "
+                        "moments; at most 16 MiB; resume from it with --resume FILE)")
+    p.add_argument("--keep-checkpoints", type=nonnegative_int, default=3,
+                   help="full checkpoints kept in the run folder (older ones are deleted; 0: keep all)")
     p.add_argument("--seed", type=int, default=0, help="random seed")
     p.add_argument("--run-dir", default=None, help="run folder (default runs/distill/<date_time>)")
     p.add_argument("--resume", default=None, help='checkpoint to continue from, or "auto": the latest model_<iteration>.pt in --run-dir; '
                         "--max-iterations N then runs N more iterations")
     p.add_argument("--out", default=None, help="also copy the prior file here (e.g. assets/priors/mine.pt)")
-    p.set_defaults(func=_run)
+    p.set_defaults(func=_run, check=_check)

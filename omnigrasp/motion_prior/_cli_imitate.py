@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..cli._parser import add_device_argument, nonnegative_int, positive_float, positive_int
+from ..cli._parser import CliError, add_device_argument, nonnegative_int, positive_float, positive_int
 
 
 def _dims(text: str) -> tuple[int, ...]:
@@ -17,16 +17,86 @@ def _dims(text: str) -> tuple[int, ...]:
     return dims
 
 
-def _env_cfg(args):
+def _resume_path(args, task: str = "imitate") -> Path | None:
+    """The checkpoint ``--resume`` names (``auto``: the latest in ``--run-dir``, None if there is none yet) of an
+    ``omnigrasp train <task>`` run."""
+    if not args.resume:
+        return None
+    if args.resume == "auto":
+        from ..rl.train import latest_checkpoint
+
+        if not args.run_dir:
+            raise CliError("--resume auto continues the latest checkpoint in --run-dir; pass --run-dir "
+                           f"runs/{task}/<date_time> (the run to continue)")
+        return latest_checkpoint(args.run_dir) if Path(args.run_dir).is_dir() else None
+    path = Path(args.resume)
+    if not path.is_file():
+        raise CliError(f"--resume {path}: no such checkpoint; pass a model_<iteration>.pt or state file written by "
+                       f"`omnigrasp train {task}`, or --resume auto with --run-dir")
+    return path
+
+
+def _check(args) -> None:
+    """Before any work: the checkpoint a resume continues (its network and data become this run's defaults) and
+    whether the compact state asked for fits one state file."""
+    from ._imitation import (
+        PHC_X_HIDDEN_DIMS,
+        ImitationPPOCfg,
+        check_imitation_state,
+        check_resumed_network,
+        read_imitation_checkpoint,
+    )
+
+    args.trained = {}
+    if args.evaluate:
+        try:
+            args.trained = read_imitation_checkpoint(args.evaluate)[0]
+        except (FileNotFoundError, ValueError) as err:
+            raise CliError(f"--evaluate: {err}") from None
+        return
+    resume = _resume_path(args)
+    saved = None
+    if resume is not None:
+        try:
+            args.trained, saved = read_imitation_checkpoint(resume)
+        except (FileNotFoundError, ValueError) as err:
+            raise CliError(f"--resume: {err}") from None
+    try:
+        critic = _dims(args.critic_hidden) if args.critic_hidden else None
+        if args.small_net:
+            actor = (256, 256, 128)
+        elif args.hidden:
+            actor = _dims(args.hidden)
+        elif saved is not None:
+            actor, critic = saved.mlp_hidden_dims, critic or saved.critic_hidden_dims
+        else:
+            actor = PHC_X_HIDDEN_DIMS
+        args.ppo = ImitationPPOCfg(
+            num_steps_per_env=args.horizon, save_interval=args.save_interval, learning_rate=args.lr, init_std=args.std,
+            mlp_hidden_dims=tuple(actor), critic_hidden_dims=None if critic is None else tuple(critic),
+            logger=args.logger,
+        )
+        if resume is not None:
+            check_resumed_network(resume, args.ppo)
+        if args.compact_checkpoint:
+            check_imitation_state(args.ppo, args.compact_checkpoint)
+    except ValueError as err:
+        raise CliError(str(err)) from None
+
+
+def _env_cfg(args, trained: dict | None = None):
+    """The imitation env of the arguments; a resumed or evaluated run's own data where they say nothing."""
     from ..rl.imitation_env import ImitationEnvCfg
 
+    trained = trained or {}
     cfg = ImitationEnvCfg(
         num_envs=args.envs,
         device=args.device,
         seed=args.seed,
-        motions=args.motions or "procedural",
-        procedural_clips=args.clips or 400,
-        max_clips=args.max_clips,
+        motions=args.motions or trained.get("motions", "procedural"),
+        procedural_clips=args.clips or trained.get("procedural_clips", 400),
+        motion_seed=trained.get("motion_seed", 0),
+        max_clips=args.max_clips if args.max_clips is not None else trained.get("max_clips"),
     )
     if args.substeps is not None:
         cfg.scene.substeps = args.substeps
@@ -40,20 +110,13 @@ def _run(args) -> int:
 
     if args.evaluate:
         return _evaluate(args, Path(args.evaluate))
-    from ._imitation import ImitationPPOCfg, ImitationTrainCfg, train_imitation
+    from ._imitation import ImitationTrainCfg, train_imitation
 
-    hidden = (256, 256, 128) if args.small_net else _dims(args.hidden)
-    ppo = ImitationPPOCfg(
-        num_steps_per_env=args.horizon,
-        save_interval=args.save_interval,
-        learning_rate=args.lr,
-        init_std=args.std,
-        mlp_hidden_dims=hidden,
-    )
     run_dir = args.run_dir or str(new_run_dir("imitate"))
     cfg = ImitationTrainCfg(
-        env=_env_cfg(args), ppo=ppo, max_iterations=args.max_iterations, run_dir=run_dir, resume=args.resume,
-        bc_iterations=args.bc_iterations,
+        env=_env_cfg(args, args.trained.get("env")), ppo=args.ppo, max_iterations=args.max_iterations, run_dir=run_dir,
+        resume=args.resume, bc_iterations=args.bc_iterations, max_minutes=args.minutes,
+        compact_checkpoint=args.compact_checkpoint, keep_checkpoints=args.keep_checkpoints,
     )
     with discard_if_unstarted(run_dir) if not args.resume else contextlib.nullcontext():
         runner, run_dir = train_imitation(cfg)
@@ -62,28 +125,41 @@ def _run(args) -> int:
         from ..rl.train import latest_checkpoint
 
         args.max_clips = args.eval_clips
+        args.trained = runner.omnigrasp_cfg
         return _evaluate(args, latest_checkpoint(run_dir), env=runner.env)
     return 0
 
 
 def _evaluate(args, checkpoint: Path, env=None) -> int:
     from ..rl.imitation_env import load_motion_lib
-    from ._evaluate import ImitationEvalCfg, evaluate_imitation, imitation_results_markdown, write_imitation_results
-    from ._imitation import load_imitation_policy, read_imitation_checkpoint
+    from ._evaluate import (
+        ImitationEvalCfg,
+        evaluate_imitation,
+        heldout_motion_seed,
+        imitation_results_markdown,
+        write_imitation_results,
+    )
+    from ._imitation import load_imitation_policy
 
-    trained = read_imitation_checkpoint(checkpoint)[0].get("env", {})
+    trained = args.trained.get("env", {})
     motions = args.motions or trained.get("motions", "procedural")  # default: the checkpoint's own data
-    if env is not None:
+    seed = trained.get("motion_seed", 0)
+    if args.split == "heldout":
+        if motions != "procedural" or args.motions:
+            raise CliError("--split heldout plays procedural clips of another seed than the checkpoint's; for "
+                           "other data pass the held-out clips themselves (--motions FOLDER_OR_PT, --split train)")
+        seed = heldout_motion_seed(seed)
+    clips = args.clips or trained.get("procedural_clips", 400)
+    if env is not None and args.split == "train":
         lib = env.motion_lib
     else:
-        lib = load_motion_lib(
-            motions, device=args.device, procedural_clips=args.clips or trained.get("procedural_clips", 400),
-            seed=trained.get("motion_seed", 0),
-        )
+        lib = load_motion_lib(motions, device=args.device, procedural_clips=clips, seed=seed)
     cfg = ImitationEvalCfg(device=args.device, max_clips=args.max_clips, max_worlds=args.envs)
     result = evaluate_imitation(lambda e: load_imitation_policy(checkpoint, e), lib, cfg)
-    title = f"{motions} ({result['overall']['clips']} clips)"
-    js, md = write_imitation_results(result, Path(args.out or checkpoint.parent), title)
+    data = f"procedural seed {seed}" if motions == "procedural" else motions
+    title = f"{args.split} split: {data} ({result['overall']['clips']} clips)"
+    name = "imitation_eval" if args.split == "train" else f"imitation_eval_{args.split}"
+    js, md = write_imitation_results(result, Path(args.out or checkpoint.parent), title, name=name)
     print(imitation_results_markdown(result, title))
     print(f"wrote {js} and {md}")
     return 0
@@ -101,12 +177,17 @@ def register(tasks) -> None:
     p.add_argument("--motions", default=None,
                    help='"procedural" (the generated dexterous set, the default), a folder of AMASS SMPL-X .npz files, '
                         "or a MotionLib .pt (--evaluate: default the checkpoint's data)")
-    p.add_argument("--clips", type=positive_int, default=None, help="clips of the procedural set (default 400)")
+    p.add_argument("--clips", type=positive_int, default=None,
+                   help="clips of the procedural set (default: a resumed or evaluated checkpoint's, else 400)")
     p.add_argument("--max-clips", type=positive_int, default=None, help="use only the first N clips")
     p.add_argument("--max-iterations", type=positive_int, default=1000,
                    help="iterations to run; with --resume: this many more, after the checkpoint's own")
     p.add_argument("--horizon", type=positive_int, default=32, help="rollout length per iteration, in policy steps of 1/30 s")
-    p.add_argument("--hidden", default="2048,1536,1024,1024,512,512", help="actor and critic MLP sizes (paper)")
+    p.add_argument("--hidden", default=None,
+                   help="actor MLP sizes, and the critic's unless --critic-hidden (default: a resumed checkpoint's, "
+                        "else the paper's 2048,1536,1024,1024,512,512; resumable pieces: 512,512,256)")
+    p.add_argument("--critic-hidden", default=None,
+                   help="critic MLP sizes (default: a resumed checkpoint's, else the actor's; resumable pieces: 256,128)")
     p.add_argument("--small-net", action="store_true", help="MLP 256,256,128 (quick CPU runs)")
     p.add_argument("--lr", type=positive_float, default=2.0e-5, help="learning rate (paper 2e-5)")
     p.add_argument("--std", type=positive_float, default=0.05, help="fixed action σ (paper 0.05)")
@@ -115,6 +196,16 @@ def register(tasks) -> None:
     p.add_argument("--substeps", type=positive_int, default=None,
                    help="integrator substeps per 1/60 s sim step (default: SceneCfg.substeps)")
     p.add_argument("--save-interval", type=positive_int, default=50, help="iterations between checkpoints")
+    p.add_argument("--minutes", type=positive_float, default=None,
+                   help="stop after this many minutes (checked every 10 iterations), with a checkpoint written "
+                        "(default: no limit)")
+    p.add_argument("--compact-checkpoint", metavar="FILE", default=None,
+                   help="also keep the whole training state in FILE after every 10 iterations, compact (bf16 optimizer "
+                        "moments; at most 16 MiB; resume from it with --resume FILE)")
+    p.add_argument("--keep-checkpoints", type=nonnegative_int, default=3,
+                   help="full checkpoints kept in the run folder (older ones are deleted; 0: keep all)")
+    p.add_argument("--logger", choices=["tensorboard", "jsonl"], default="tensorboard",
+                   help="rsl-rl's scalar log (curves.jsonl in the run folder is written either way)")
     p.add_argument("--seed", type=int, default=0, help="random seed")
     p.add_argument("--run-dir", default=None, help="run folder (default runs/imitate/<date_time>)")
     p.add_argument("--resume", default=None, help='checkpoint to continue from, or "auto": the latest model_<iteration>.pt in --run-dir; '
@@ -122,5 +213,8 @@ def register(tasks) -> None:
     p.add_argument("--eval-clips", type=nonnegative_int, default=0, help="after training, evaluate on the first N clips (0: no)")
     p.add_argument("--evaluate", metavar="CKPT", default=None,
                    help="evaluate this checkpoint over the clips (success, E_g-mpjpe, E_mpjpe, E_acc, E_vel) instead of training")
+    p.add_argument("--split", choices=["train", "heldout"], default="train",
+                   help="--evaluate on the checkpoint's own clips (train) or on as many procedural clips of another "
+                        "seed, which it never saw (heldout)")
     p.add_argument("--out", default=None, help="evaluation output folder (default: next to the checkpoint)")
-    p.set_defaults(func=_run)
+    p.set_defaults(func=_run, check=_check)

@@ -14,14 +14,20 @@ instead). β follows a KL warm-up, linearly from ``kl_coef_min`` (0.001) to ``kl
 but its reference code anneals the other way, from 0.01 down to 0.001. The last term (c = 0.005, the PULSE
 family's AR(1) coefficient) keeps consecutive latent means of one episode close. Adam at lr 5e-4 (paper).
 
-The run directory holds ``config.yaml``, ``distill.jsonl`` (one record per iteration), TensorBoard logs,
-``model_<it>.pt`` checkpoints (full model + optimiser, atomic) and ``prior.pt``, the self-contained
-decoder + prior file (:mod:`omnigrasp.motion_prior._decoder`).
+The run directory holds ``config.yaml``, ``curves.jsonl`` (one record per iteration, its samples and training
+wall-clock summed over all resumes), TensorBoard logs, the latest ``model_<it>.pt`` checkpoints (full model +
+optimiser + those totals, atomic) and ``prior.pt``, the self-contained decoder + prior file
+(:mod:`omnigrasp.motion_prior._decoder`). A run goes on in time-limited pieces on any machine: ``max_wall_s`` ends a
+piece, ``compact_checkpoint`` keeps its whole state in one file (fp32 networks, bf16 Adam moments; within
+:data:`~omnigrasp.motion_prior._state.STATE_FILE_LIMIT`) and ``resume`` continues from it. The DAgger memory is not
+part of the state: a resumed piece refills it from its own rollouts.
 """
 
 from __future__ import annotations
 
 import collections
+import dataclasses
+import hashlib
 import json
 import os
 import time
@@ -33,9 +39,10 @@ import torch
 import yaml
 
 from ..rl.imitation_env import ImitationEnv, ImitationEnvCfg
-from ..rl.train import prepare_run_dir, to_yaml_dict
+from ..rl.train import compact_checkpoint, prepare_run_dir, prune_checkpoints, to_yaml_dict
 from ._imitation import load_imitation_policy
 from ._pulse import ACTION_LOSSES, PulseX, PulseXCfg, action_fit, gaussian_kl
+from ._state import check_compact_state, compact_state_bytes, mlp_parameter_count, module_state_bytes
 
 _CKPT_FORMAT = "omnigrasp.pulsex_distill"
 
@@ -99,12 +106,18 @@ class DistillCfg:
     """Stop after the first iteration that ends past this wall-clock time of the call [s] (None: no limit)."""
     save_interval: int = 50
     """Iterations between checkpoints (one is always written at the end)."""
+    compact_checkpoint: str | None = None
+    """Also keep the whole training state here with every checkpoint, compact (fp32 networks, bf16 Adam moments),
+    replaced in place: what the next piece resumes from, on another machine. The networks must fit
+    :data:`~omnigrasp.motion_prior._state.STATE_FILE_LIMIT` (checked before training)."""
+    keep_checkpoints: int = 3
+    """Full checkpoints (model_<it>.pt) kept in the run folder; older ones are deleted (0: keep all)."""
     run_dir: str | None = None
     """Folder of the run; None: runs/distill/<date_time>."""
     resume: str | None = None
     """A checkpoint to continue from, or "auto": the latest in ``run_dir``."""
     seed: int = 0
-    """Seed of torch (weights, latent draws)."""
+    """Seed of torch (weights, latent draws); a resumed piece adds the iteration it starts at."""
 
     def __post_init__(self):
         if self.action_loss not in ACTION_LOSSES:
@@ -118,6 +131,82 @@ class DistillCfg:
         return self.kl_coef_min + f * (self.kl_coef_max - self.kl_coef_min)
 
 
+BOUNDED_PULSE_X = {"encoder_hidden_dims": (384, 256), "prior_hidden_dims": (256, 256), "decoder_hidden_dims": (512, 512)}
+"""PULSE-X networks of the resumable pieces: 1.96 M parameters, a 15.0 MiB compact training state within one 16 MiB
+state file (the paper's [3096, 2048, 1024] three times: 36.9 M, 282 MiB; docs/motion_prior.md, "Bounded state"). The
+decoder is the shipped prior's [512, 512]; the encoder, which reads the 2026 imitation observations, is the one cut."""
+
+
+def bounded_pulsex_cfg(**overrides) -> PulseXCfg:
+    """PULSE-X with the networks of the resumable pieces (:data:`BOUNDED_PULSE_X`); ``overrides`` replace any field."""
+    return PulseXCfg(**{**BOUNDED_PULSE_X, **overrides})
+
+
+def distillation_state_bytes(pulse: PulseXCfg) -> int:
+    """The size [bytes] of a distillation's compact training state with ``pulse``'s networks (encoder, prior and
+    decoder with their normalisers), computed without building them."""
+    from ..kernels.imitation import GOAL_VALUES_PER_BODY
+    from ..rl.observations import ObsLayout
+    from ..sim import Scene, load_humanoid_spec
+
+    proprio, goal = ObsLayout().proprio, GOAL_VALUES_PER_BODY * Scene.HUMANOID_BODIES
+    actions, lat = load_humanoid_spec().dof_count, pulse.latent_dim
+    params = (mlp_parameter_count(proprio + goal, pulse.encoder_hidden_dims, 2 * lat)
+              + mlp_parameter_count(proprio, pulse.prior_hidden_dims, 2 * lat)
+              + mlp_parameter_count(proprio + lat, pulse.decoder_hidden_dims, actions))
+    norms = 2 * (proprio + goal + actions) + 3  # mean and var of the three normalisers, and their counts
+    return compact_state_bytes(params, norms)
+
+
+def check_distillation_state(pulse: PulseXCfg, target: str, nbytes: int | None = None) -> None:
+    """Raise if the compact training state of ``pulse``'s networks (``nbytes``, default
+    :func:`distillation_state_bytes`) would not fit one state file (``target``)."""
+    b = BOUNDED_PULSE_X
+    check_compact_state(
+        distillation_state_bytes(pulse) if nbytes is None else nbytes,
+        what=f"PULSE-X encoder {list(pulse.encoder_hidden_dims)}, prior {list(pulse.prior_hidden_dims)}, decoder "
+             f"{list(pulse.decoder_hidden_dims)}",
+        target=target,
+        fix=f"pass smaller networks, --encoder-hidden {','.join(map(str, b['encoder_hidden_dims']))} --prior-hidden "
+            f"{','.join(map(str, b['prior_hidden_dims']))} --decoder-hidden {','.join(map(str, b['decoder_hidden_dims']))}"
+            " (15.0 MiB; bounded_pulsex_cfg())",
+    )
+
+
+_NETWORK_FIELDS = ("latent_dim", "encoder_hidden_dims", "prior_hidden_dims", "decoder_hidden_dims", "activation")
+
+
+def saved_pulsex_cfg(checkpoint_data: dict) -> PulseXCfg:
+    """The :class:`PulseXCfg` a distillation checkpoint's networks were built with."""
+    saved = checkpoint_data["model_config"]["pulse"]
+    return PulseXCfg(**{k: tuple(v) if isinstance(v, list) else v for k, v in saved.items()})
+
+
+def check_resumed_pulsex(checkpoint: str | Path, checkpoint_data: dict, pulse: PulseXCfg) -> None:
+    """Raise if the distillation ``checkpoint`` (its loaded ``checkpoint_data``) holds other networks than ``pulse``
+    builds: its weights would not load."""
+    saved = saved_pulsex_cfg(checkpoint_data)
+    def value(cfg: PulseXCfg, name: str):
+        v = getattr(cfg, name)
+        return tuple(v) if isinstance(v, (list, tuple)) else v
+
+    differ = [k for k in _NETWORK_FIELDS if value(saved, k) != value(pulse, k)]
+    if differ:
+        have = ", ".join(f"{k} {getattr(saved, k)}" for k in differ)
+        want = ", ".join(f"{k} {getattr(pulse, k)}" for k in differ)
+        raise ValueError(f"{checkpoint} holds PULSE-X networks with {have}, this run builds {want}: pass the "
+                         "checkpoint's sizes (or leave the size options out to take them)")
+
+
+def file_sha256(path: str | Path) -> str:
+    """SHA-256 of a file's bytes (hex)."""
+    h = hashlib.sha256()
+    with Path(path).open("rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
 @dataclass
 class DistillResult:
     """What :func:`train_distillation` produced."""
@@ -127,7 +216,7 @@ class DistillResult:
     prior_path: Path
     """The exported decoder + prior file."""
     records: list[dict]
-    """One record per iteration of this call (also in ``distill.jsonl``)."""
+    """One record per iteration of this call (also in ``curves.jsonl``)."""
 
 
 def _save_atomic(obj: dict, path: Path) -> None:
@@ -180,26 +269,40 @@ def train_distillation(
     Args:
         env: the imitation env to roll out in (default: built from ``cfg.env``).
         teacher: a policy obs → actions (default: loaded from ``cfg.teacher``).
-        on_record: called with each iteration's record (as written to ``distill.jsonl``).
+        on_record: called with each iteration's record (as written to ``curves.jsonl``).
     """
     run_dir, resume = prepare_run_dir(cfg.run_dir, "distill", cfg.resume)
     (run_dir / "config.yaml").write_text(yaml.safe_dump(to_yaml_dict(cfg), sort_keys=False))
-    torch.manual_seed(cfg.seed)
-    env = env or ImitationEnv(cfg.env)
+    saved = torch.load(resume, map_location="cpu", weights_only=True) if resume is not None else None
+    if saved is not None and saved.get("format") != _CKPT_FORMAT:
+        raise ValueError(f"{resume} is not a PULSE-X distillation checkpoint; pass a model_<it>.pt or state file "
+                         "written by `omnigrasp train distill`")
+    if saved is not None:
+        check_resumed_pulsex(resume, saved, cfg.pulse)
+    start = int(saved["iter"]) + 1 if saved is not None else 0
+    torch.manual_seed(cfg.seed + start)
+    env = env or ImitationEnv(dataclasses.replace(cfg.env, seed=cfg.env.seed + start))
     if teacher is None:
         if not cfg.teacher:
             raise ValueError("distillation needs a teacher: DistillCfg.teacher = a PHC-X model_<it>.pt (--teacher)")
         teacher = load_imitation_policy(cfg.teacher, env)
+    teacher_sha = file_sha256(cfg.teacher) if cfg.teacher and Path(cfg.teacher).is_file() else None
     dev = env.device
     model = PulseX(env.layout.proprio, env.goal_dim, env.num_actions, cfg.pulse).to(dev)
+    if cfg.compact_checkpoint is not None:
+        check_distillation_state(cfg.pulse, cfg.compact_checkpoint, module_state_bytes([model]))
     opt = torch.optim.Adam(model.parameters(), lr=cfg.learning_rate)
-    start = 0
-    if resume is not None:
-        data = torch.load(resume, map_location=dev, weights_only=True)
-        model.load_state_dict(data["model"])
-        opt.load_state_dict(data["optimizer"])
-        start = int(data["iter"]) + 1
-        print(f"resumed from {resume} at iteration {start}")
+    progress = {"samples": 0, "wall_s": 0.0}
+    if saved is not None:
+        model.load_state_dict(saved["model"])
+        opt.load_state_dict(saved["optimizer"])  # bf16 moments of a compact state come back as fp32
+        progress.update(saved.get("progress") or {})
+        before = saved.get("teacher_sha256")
+        if before is not None and teacher_sha is not None and before != teacher_sha:
+            print(f"[distill] note: the teacher {cfg.teacher} changed since {resume} was written (SHA-256 "
+                  f"{before[:12]}… → {teacher_sha[:12]}…); distillation goes on with the new one")
+        print(f"resumed from {resume} at iteration {start} ({progress['samples']:,} samples so far)")
+        del saved
     else:
         norm = getattr(teacher, "obs_normalizer", None)
         if hasattr(norm, "mean") and hasattr(norm, "std") and hasattr(norm, "count"):
@@ -213,7 +316,7 @@ def train_distillation(
     horizon, n = cfg.num_steps_per_env, env.num_envs
     worlds_per_mb = max(1, min(n, cfg.minibatch_size // horizon))
     memory: collections.deque = collections.deque(maxlen=dagger_memory_iterations(cfg, n))
-    log_file = (run_dir / "distill.jsonl").open("a")
+    log_file = (run_dir / "curves.jsonl").open("a")
     it = start - 1
     for it in range(start, start + cfg.max_iterations):
         t_it = time.perf_counter()
@@ -270,9 +373,10 @@ def train_distillation(
             "episodes": episodes,
             "success_rate": float(ep[1]) / episodes if episodes > 0 else None,
             "iteration_s": time.perf_counter() - t_it,
-            "wall_s": time.perf_counter() - t_start,
-            "samples": (it - start + 1) * horizon * n,
         }
+        progress["samples"] += horizon * n
+        progress["wall_s"] += rec["iteration_s"]
+        rec["samples"], rec["wall_s"] = int(progress["samples"]), round(float(progress["wall_s"]), 2)
         records.append(rec)
         log_file.write(json.dumps(rec) + "\n")
         log_file.flush()
@@ -288,13 +392,13 @@ def train_distillation(
         if on_record is not None:
             on_record(rec)
         if cfg.save_interval > 0 and it % cfg.save_interval == 0:
-            _save_atomic(_checkpoint(model, opt, it, cfg), run_dir / f"model_{it}.pt")
-        if cfg.max_wall_s is not None and rec["wall_s"] >= cfg.max_wall_s:
+            _keep_state(model, opt, it, cfg, run_dir, progress, teacher_sha)
+        if cfg.max_wall_s is not None and time.perf_counter() - t_start >= cfg.max_wall_s:
             break
     log_file.close()
     if writer is not None:
         writer.close()
-    _save_atomic(_checkpoint(model, opt, max(it, 0), cfg), run_dir / f"model_{max(it, 0)}.pt")
+    _keep_state(model, opt, max(it, 0), cfg, run_dir, progress, teacher_sha)
     record = {
         "teacher": str(cfg.teacher) if cfg.teacher else "given in code",
         "motions": cfg.env.motions,
@@ -334,7 +438,8 @@ def _update(model: PulseX, opt, cfg: DistillCfg, beta: float, obs, labels, cont)
     return torch.stack([loss.detach(), mse.detach(), kl.detach(), smooth.detach(), grad_norm.detach()])
 
 
-def _checkpoint(model: PulseX, opt: torch.optim.Optimizer, it: int, cfg: DistillCfg) -> dict:
+def _checkpoint(model: PulseX, opt: torch.optim.Optimizer, it: int, cfg: DistillCfg, progress: dict,
+                teacher_sha: str | None) -> dict:
     return {
         "format": _CKPT_FORMAT,
         "version": 1,
@@ -343,7 +448,18 @@ def _checkpoint(model: PulseX, opt: torch.optim.Optimizer, it: int, cfg: Distill
         "optimizer": opt.state_dict(),
         "model_config": model.config_dict(),
         "cfg": to_yaml_dict(cfg),
+        "progress": dict(progress),
+        "teacher_sha256": teacher_sha,
     }
+
+
+def _keep_state(model: PulseX, opt, it: int, cfg: DistillCfg, run_dir: Path, progress: dict, teacher_sha) -> None:
+    """Write ``model_<it>.pt``, the compact state (``cfg.compact_checkpoint``) and prune the older checkpoints."""
+    path = run_dir / f"model_{it}.pt"
+    _save_atomic(_checkpoint(model, opt, it, cfg, progress, teacher_sha), path)
+    if cfg.compact_checkpoint is not None:
+        compact_checkpoint(path, cfg.compact_checkpoint)
+    prune_checkpoints(run_dir, cfg.keep_checkpoints)
 
 
 def _tensorboard(run_dir: Path):

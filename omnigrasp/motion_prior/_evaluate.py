@@ -1,10 +1,17 @@
 """Imitation evaluation as PHC / PULSE report it: every clip played once from its first frame.
 
 A clip succeeds when it plays to its end without the mean body distance exceeding 0.5 m
-(:func:`~omnigrasp.rl.imitation_env.eval_imitation_env_cfg`). Per clip the errors are means over its
-frames (:data:`~omnigrasp.rl.imitation_env.IMITATION_ERROR_NAMES`: E_g-mpjpe, E_mpjpe [mm], E_acc
-[mm/frame²], E_vel [mm/frame]); the overall errors are means over the successful clips (``*_all``: over
-every clip).
+(:func:`~omnigrasp.rl.imitation_env.eval_imitation_env_cfg`). The errors are PHC's
+(:data:`~omnigrasp.rl.imitation_env.IMITATION_ERROR_NAMES`: E_g-mpjpe, E_mpjpe [mm], E_acc [mm/frame²], E_vel
+[mm/frame], each a mean over the 52 bodies of one frame) and are reduced as PHC's ``compute_metrics_lite`` and its
+player do: the frames of all successful clips concatenated, then one mean over them (a long clip weighs more than a
+short one; ``*_all``: over the frames of every clip). ``per_clip`` holds each clip's own means.
+
+Held-out clips are procedural clips of another seed (:func:`heldout_motion_seed`): clip i of a set depends only on
+(seed, i), so they come from the same generator and never from the training set::
+
+    omnigrasp train imitate --evaluate CKPT                    # the checkpoint's own (train) clips
+    omnigrasp train imitate --evaluate CKPT --split heldout    # as many clips it never saw
 """
 
 from __future__ import annotations
@@ -48,6 +55,11 @@ class ImitationEvalCfg:
     """Physics settings."""
 
 
+def heldout_motion_seed(train_seed: int) -> int:
+    """The procedural seed of the held-out clips of an imitator trained on the procedural set of ``train_seed``."""
+    return int(train_seed) + 1
+
+
 def evaluate_imitation(
     policy_factory: Callable[[ImitationEnv], Callable],
     motion_lib,
@@ -68,7 +80,7 @@ def evaluate_imitation(
     """
     cfg = cfg or ImitationEvalCfg()
     count = motion_lib.clip_count if cfg.max_clips is None else min(cfg.max_clips, motion_lib.clip_count)
-    names = ["success", "frames", *IMITATION_ERROR_NAMES]
+    names = ["success", "frames", *IMITATION_ERROR_NAMES, *(f"{k}_frames" for k in IMITATION_ERROR_NAMES)]
     values = {k: np.full(count, np.nan) for k in names}
     batch = max(1, min(cfg.max_worlds, count))
     for start in range(0, count, batch):
@@ -87,7 +99,8 @@ def evaluate_imitation(
 def _run_clips(env: ImitationEnv, policy, *, progress: bool) -> dict[str, np.ndarray]:
     n = env.num_envs
     recorded = torch.zeros(n, dtype=torch.bool, device=env.device)
-    results = {k: torch.full((n,), float("nan"), device=env.device) for k in ["success", "frames", *IMITATION_ERROR_NAMES]}
+    keys = ["success", "frames", *IMITATION_ERROR_NAMES, *(f"{k}_frames" for k in IMITATION_ERROR_NAMES)]
+    results = {k: torch.full((n,), float("nan"), device=env.device) for k in keys}
     longest = float(env.motion_lib.clip_duration[env.clip_ids].max())
     steps = math.ceil(longest / env.dt) + 2
     obs = env.get_observations()
@@ -109,17 +122,28 @@ def _run_clips(env: ImitationEnv, policy, *, progress: bool) -> dict[str, np.nda
 
 
 def summarize_imitation(values: dict[str, np.ndarray], clip_names: list[str]) -> dict:
-    """Overall numbers from per-clip values (errors over successful clips, and over all as ``*_all``)."""
+    """Overall numbers from per-clip values: the success rate over clips, and each error over the frames of the
+    successful clips (``*_all``: of every clip), PHC's reduction. ``values[f"{error}_frames"]`` weighs each clip's
+    mean by its frames; without it every clip weighs the same."""
     ok = values["success"] == 1.0
 
     def mean(x: np.ndarray) -> float | None:
         x = x[np.isfinite(x)]
         return float(x.mean()) if len(x) else None
 
+    def frame_mean(k: str, rows: np.ndarray) -> float | None:
+        weights = values.get(f"{k}_frames")
+        if weights is None:
+            return mean(values[k][rows])
+        x, w = values[k][rows], weights[rows]
+        keep = np.isfinite(x) & np.isfinite(w) & (w > 0)
+        return float((x[keep] * w[keep]).sum() / w[keep].sum()) if keep.any() else None
+
+    every = np.ones_like(ok)
     overall = {"clips": len(clip_names), "success": mean(values["success"])}
     for k in IMITATION_ERROR_NAMES:
-        overall[k] = mean(values[k][ok])
-        overall[f"{k}_all"] = mean(values[k])
+        overall[k] = frame_mean(k, ok)
+        overall[f"{k}_all"] = frame_mean(k, every)
     per_clip = {k: [None if not np.isfinite(v) else float(v) for v in values[k]] for k in values}
     return {"clips": list(clip_names), "per_clip": per_clip, "overall": overall}
 
@@ -136,12 +160,12 @@ def imitation_results_markdown(result: dict, title: str) -> str:
     return "\n".join([head, sep, "| " + " | ".join(cells) + " |"])
 
 
-def write_imitation_results(result: dict, out: str | Path, title: str) -> tuple[Path, Path]:
-    """Write ``<out>/imitation_eval.json`` and ``<out>/imitation_eval.md``."""
+def write_imitation_results(result: dict, out: str | Path, title: str, *, name: str = "imitation_eval") -> tuple[Path, Path]:
+    """Write ``<out>/<name>.json`` and ``<out>/<name>.md``."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    js = out / "imitation_eval.json"
-    md = out / "imitation_eval.md"
+    js = out / f"{name}.json"
+    md = out / f"{name}.md"
     js.write_text(json.dumps(result, indent=2))
     md.write_text(f"# Imitation evaluation: {title}\n\n{imitation_results_markdown(result, title)}\n")
     return js, md

@@ -1,7 +1,10 @@
-"""PHC-X: PPO training of the motion imitator with rsl-rl, run directories, atomic checkpoints and resume."""
+"""PHC-X: PPO training of the motion imitator with rsl-rl, run directories, atomic checkpoints and resume in
+time-limited pieces (a compact state file that the next piece, on any machine, continues)."""
 
 from __future__ import annotations
 
+import dataclasses
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -10,11 +13,34 @@ import torch
 import yaml
 from tensordict import TensorDict
 
+from ..rl.curves import Curve, record_training_curve
 from ..rl.imitation_env import ImitationEnv, ImitationEnvCfg
-from ..rl.train import PPOCfg, Runner, prepare_run_dir, to_yaml_dict
+from ..rl.train import (
+    PPOCfg,
+    Runner,
+    compact_checkpoint,
+    latest_checkpoint,
+    prepare_run_dir,
+    prune_checkpoints,
+    to_yaml_dict,
+)
+from ._state import check_compact_state, compact_state_bytes, mlp_parameter_count, module_state_bytes
 
 PHC_X_HIDDEN_DIMS = (2048, 1536, 1024, 1024, 512, 512)
-"""The paper's PHC-X MLP."""
+"""The paper's PHC-X MLP (actor and critic): 21.5 M parameters, a 164 MiB compact training state."""
+BOUNDED_ACTOR_DIMS = (512, 512, 256)
+"""PHC-X actor MLP of the resumable pieces: with :data:`BOUNDED_CRITIC_DIMS`, 2.02 M parameters and a 15.5 MiB
+compact training state, within one 16 MiB state file (docs/motion_prior.md, "Bounded state")."""
+BOUNDED_CRITIC_DIMS = (256, 128)
+"""PHC-X critic MLP of the resumable pieces (see :data:`BOUNDED_ACTOR_DIMS`)."""
+
+IMITATION_CURVE_KEYS = (
+    "/reward/total", "/reward/pos", "/reward/rot", "/reward/vel", "/reward/ang_vel",
+    "/imitation/e_g_mpjpe_mm", "/imitation/e_mpjpe_mm", "/imitation/max_body_error_m", "/imitation/terminated_rate",
+    "/imitation/episodes", "/imitation/success_rate", "/imitation/episode_e_g_mpjpe_mm",
+    "/imitation/episode_e_mpjpe_mm",
+)  # fmt: skip
+"""Episode extras of :class:`ImitationEnv` each row of a PHC-X run's ``curves.jsonl`` carries (iteration means)."""
 
 
 @dataclass(kw_only=True)
@@ -51,6 +77,24 @@ class ImitationTrainCfg:
     """Adam learning rate of the warm start."""
     bc_epochs: int = 4
     """Full-batch gradient steps per warm-start iteration."""
+    max_minutes: float | None = None
+    """Stop after this much wall-clock of the call [min] (checked every ``chunk_iterations``; the warm start
+    counts), with a checkpoint written; None: run all ``max_iterations``."""
+    chunk_iterations: int = 10
+    """Iterations between wall-clock checks, ``compact_checkpoint`` writes and old-checkpoint pruning."""
+    compact_checkpoint: str | None = None
+    """Also keep the whole training state here after every chunk, compact (fp32 networks, bf16 Adam moments),
+    replaced in place: what the next piece resumes from, on another machine. The network must fit
+    :data:`~omnigrasp.motion_prior._state.STATE_FILE_LIMIT` (checked before training)."""
+    keep_checkpoints: int = 3
+    """Full checkpoints (model_<it>.pt) kept in the run folder; older ones are deleted (0: keep all)."""
+
+
+def bounded_imitation_ppo_cfg(**overrides) -> ImitationPPOCfg:
+    """PHC-X's PPO settings with the network of the resumable pieces (:data:`BOUNDED_ACTOR_DIMS`,
+    :data:`BOUNDED_CRITIC_DIMS`); ``overrides`` replace any field."""
+    return ImitationPPOCfg(**{"mlp_hidden_dims": BOUNDED_ACTOR_DIMS, "critic_hidden_dims": BOUNDED_CRITIC_DIMS,
+                              **overrides})
 
 
 def _rollout_obs(policy: torch.Tensor) -> TensorDict:
@@ -96,24 +140,117 @@ def behaviour_cloning_warmstart(
 def train_imitation(cfg: ImitationTrainCfg, *, env: ImitationEnv | None = None) -> tuple[Runner, Path]:
     """Train (or resume) a PHC-X imitator; returns the runner and the run directory.
 
-    The run directory holds ``config.yaml``, TensorBoard logs and ``model_<it>.pt`` checkpoints whose
-    ``infos["omnigrasp"]`` carries the run's config (``"task": "imitate"``), so a checkpoint loads on its own
-    (:func:`load_imitation_policy`).
+    The run directory holds ``config.yaml``, ``curves.jsonl`` (one record per PPO iteration with the samples and
+    training wall-clock over all resumes, :func:`~omnigrasp.rl.curves.record_training_curve`; warm-start
+    iterations as ``"phase": "bc"`` records), rsl-rl's logs and the latest ``model_<it>.pt`` checkpoints, whose
+    ``infos["omnigrasp"]`` carries the run's config (``"task": "imitate"``) so that a checkpoint loads on its own
+    (:func:`load_imitation_policy`) and ``infos["progress"]`` the totals a resume continues. With
+    ``cfg.compact_checkpoint`` the whole state is also kept there after every chunk of iterations.
+
+    A resume takes the network from nothing but ``cfg`` and refuses a checkpoint of another shape; it draws its
+    clip starts and actions from the seed plus the iteration it starts at, so a piece does not replay the draws of
+    the one before.
     """
     run_dir, resume = prepare_run_dir(cfg.run_dir, "imitate", cfg.resume)
+    start = 0
+    if resume is not None:
+        check_resumed_network(resume, cfg.ppo)
+        start = int(torch.load(resume, map_location="cpu", weights_only=False, mmap=True)["iter"]) + 1
     (run_dir / "config.yaml").write_text(yaml.safe_dump(to_yaml_dict(cfg), sort_keys=False))
-    torch.manual_seed(cfg.env.seed)
-    env = env or ImitationEnv(cfg.env)
+    torch.manual_seed(cfg.env.seed + start)
+    env = env or ImitationEnv(dataclasses.replace(cfg.env, seed=cfg.env.seed + start))
     runner = Runner(env, cfg.ppo.runner_dict(env.num_envs), log_dir=str(run_dir), device=str(env.device))
     runner.omnigrasp_cfg = {"task": "imitate", **to_yaml_dict(cfg)}
+    if cfg.compact_checkpoint is not None:
+        check_imitation_state(cfg.ppo, cfg.compact_checkpoint, module_state_bytes([runner.alg.actor, runner.alg.critic]))
     if resume is not None:
-        runner.load(str(resume))
+        infos = runner.load(str(resume)) or {}
+        runner.progress = dict(infos.get("progress") or {})
         runner.current_learning_iteration += 1  # the checkpoint's iteration is done
-        print(f"resumed from {resume} at iteration {runner.current_learning_iteration}")
-    elif cfg.bc_iterations > 0:
-        behaviour_cloning_warmstart(runner, env, cfg)
-    runner.learn(cfg.max_iterations)
+        print(f"resumed from {resume} at iteration {runner.current_learning_iteration} "
+              f"({runner.progress.get('samples', 0):,} samples so far); --max-iterations counts from here")
+    curves = run_dir / "curves.jsonl"
+    record_training_curve(runner, curves, env_getter=lambda: runner.env, keys=IMITATION_CURVE_KEYS)
+    t_start = time.perf_counter()
+    if resume is None and cfg.bc_iterations > 0:
+        _warm_start_with_curve(runner, env, cfg, Curve(curves, phase="bc"))
+    done = 0
+    try:
+        while done < cfg.max_iterations:
+            chunk = min(cfg.chunk_iterations, cfg.max_iterations - done)
+            runner.learn(chunk)
+            runner.current_learning_iteration += 1  # learn() leaves it at its last, finished iteration
+            done += chunk
+            latest = latest_checkpoint(run_dir)
+            if cfg.compact_checkpoint is not None and latest is not None:
+                compact_checkpoint(latest, cfg.compact_checkpoint)
+            prune_checkpoints(run_dir, cfg.keep_checkpoints)
+            if cfg.max_minutes is not None and time.perf_counter() - t_start >= 60.0 * cfg.max_minutes:
+                break
+    finally:
+        runner.close_logs()
+    runner.current_learning_iteration -= 1  # the last finished iteration, as rsl-rl's learn() leaves it
     return runner, run_dir
+
+
+def imitation_state_bytes(ppo: ImitationPPOCfg) -> int:
+    """The size [bytes] of a PHC-X run's compact training state with ``ppo``'s networks (actor and critic on the
+    2026 imitation observations, each with its observation normaliser, and the actor's fixed σ), computed without
+    building them."""
+    from ..kernels.imitation import GOAL_VALUES_PER_BODY
+    from ..rl.observations import ObsLayout
+    from ..sim import Scene, load_humanoid_spec
+
+    obs = ObsLayout().proprio + GOAL_VALUES_PER_BODY * Scene.HUMANOID_BODIES
+    actions = load_humanoid_spec().dof_count
+    critic = ppo.critic_hidden_dims or ppo.mlp_hidden_dims
+    params = mlp_parameter_count(obs, ppo.mlp_hidden_dims, actions) + mlp_parameter_count(obs, critic, 1)
+    fixed = 2 * (3 * obs + 1) + actions  # each observation normaliser's mean, var, std, count; the fixed action σ
+    return compact_state_bytes(params, fixed)
+
+
+def check_imitation_state(ppo: ImitationPPOCfg, target: str, nbytes: int | None = None) -> None:
+    """Raise if the compact training state of ``ppo``'s networks (``nbytes``, default :func:`imitation_state_bytes`)
+    would not fit one state file (``target``, :data:`~omnigrasp.motion_prior._state.STATE_FILE_LIMIT`)."""
+    critic = ppo.critic_hidden_dims or ppo.mlp_hidden_dims
+    check_compact_state(
+        imitation_state_bytes(ppo) if nbytes is None else nbytes,
+        what=f"PHC-X actor {list(ppo.mlp_hidden_dims)}, critic {list(critic)}",
+        target=target,
+        fix=f"pass a smaller network, --hidden {','.join(map(str, BOUNDED_ACTOR_DIMS))} --critic-hidden "
+            f"{','.join(map(str, BOUNDED_CRITIC_DIMS))} (15.5 MiB; bounded_imitation_ppo_cfg())",
+    )
+
+
+def _warm_start_with_curve(runner: Runner, env: ImitationEnv, cfg: ImitationTrainCfg, curve: Curve) -> None:
+    """The behaviour-cloning warm start, its iterations counted in ``runner.progress`` and recorded in ``curve``."""
+    progress = runner.progress
+    per_iteration = cfg.ppo.num_steps_per_env * env.num_envs
+    last = time.perf_counter()
+
+    def on_iteration(it: int, loss: float) -> None:
+        nonlocal last
+        now = time.perf_counter()
+        progress["samples"] += per_iteration
+        progress["wall_s"] += now - last
+        last = now
+        curve.add({"iteration": it, "samples": int(progress["samples"]), "wall_s": round(progress["wall_s"], 2),
+                   "bc_action_mse": loss})
+
+    behaviour_cloning_warmstart(runner, env, cfg, on_iteration=on_iteration)
+
+
+def check_resumed_network(checkpoint: str | Path, ppo: ImitationPPOCfg) -> None:
+    """Raise if the PHC-X ``checkpoint`` holds another network than ``ppo`` builds (its weights would not load)."""
+    _, saved = read_imitation_checkpoint(checkpoint)
+    want = (tuple(ppo.mlp_hidden_dims), tuple(ppo.critic_hidden_dims or ppo.mlp_hidden_dims))
+    have = (tuple(saved.mlp_hidden_dims), tuple(saved.critic_hidden_dims or saved.mlp_hidden_dims))
+    if want != have:
+        raise ValueError(
+            f"{checkpoint} holds a PHC-X actor {list(have[0])} and critic {list(have[1])}, this run builds actor "
+            f"{list(want[0])} and critic {list(want[1])}: pass --hidden {','.join(map(str, have[0]))} --critic-hidden "
+            f"{','.join(map(str, have[1]))} (or leave both out to take the checkpoint's)"
+        )
 
 
 def read_imitation_checkpoint(checkpoint: str | Path) -> tuple[dict, ImitationPPOCfg]:

@@ -92,13 +92,16 @@ TRAINING_CURVE_KEYS = (
 """Episode extras each row of :func:`record_training_curve` carries (their mean over the iteration)."""
 
 
-def record_training_curve(runner, path: str | Path, *, env_getter: Callable[[], object]) -> Curve:
+def record_training_curve(
+    runner, path: str | Path, *, env_getter: Callable[[], object], keys: tuple[str, ...] = TRAINING_CURVE_KEYS, **fields
+) -> Curve:
     """Append one record per PPO iteration of ``runner`` to the JSONL file ``path``: the iteration, the samples and
     training wall-clock [s] over the run and its resumes (``runner.progress``, which this also keeps up to date,
-    together with the env's ``schedule_steps``), the iteration's mean episode reward, the task's extras
-    (:data:`TRAINING_CURVE_KEYS`) and the optimiser's state (:func:`ppo_state`). ``env_getter`` returns the env
-    being trained (it changes when mining rebuilds it)."""
-    curve = Curve(path)
+    together with the env's ``schedule_steps``), the iteration's mean episode reward, the task's extras (``keys``,
+    by default the grasp task's :data:`TRAINING_CURVE_KEYS`) and the optimiser's state (:func:`ppo_state`).
+    ``env_getter`` returns the env being trained (it changes when mining rebuilds it); ``fields`` lead every record
+    (:class:`Curve`)."""
+    curve = Curve(path, **fields)
     progress = runner.progress if runner.progress is not None else {}
     runner.progress = progress
     for key in ("samples", "wall_s", "env_steps"):
@@ -117,7 +120,7 @@ def record_training_curve(runner, path: str | Path, *, env_getter: Callable[[], 
             "wall_s": round(float(progress["wall_s"]), 2),
             "iteration_s": round(kw["collect_time"] + kw["learn_time"], 3),
             "mean_episode_reward": sum(rewards) / len(rewards) if rewards else None,
-            **{key: extras_mean(runner.logger.ep_extras, key) for key in TRAINING_CURVE_KEYS},
+            **{key: extras_mean(runner.logger.ep_extras, key) for key in keys},
             **ppo_state(kw),
         })  # fmt: skip
 

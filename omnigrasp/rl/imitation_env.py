@@ -221,7 +221,8 @@ class ImitationEnv(VecEnvBase):
     Attributes read by tools: ``motion_lib``, ``clip_ids`` / ``clip_start_time`` [N] (the clip each world
     plays and the time its episode started at), ``last_errors`` ({name: [N]} the tracking errors of the
     last step, :data:`IMITATION_ERROR_NAMES`, before any reset), ``last_done`` / ``last_terminated`` [N]
-    and ``last_episode`` ({"success", "frames", *error names*: [N]}, NaN where no episode ended).
+    and ``last_episode`` ({"success", "frames", *error names*, *error name*_frames: [N]}, NaN where no episode
+    ended; ``<error>_frames`` is how many frames the episode's mean error is over).
     """
 
     def __init__(self, cfg: ImitationEnvCfg | None = None, *, motion_lib=None):
@@ -452,6 +453,8 @@ class ImitationEnv(VecEnvBase):
         success = (done & ~terminated).float()
         episode["success"] = torch.where(done, success, nan)
         episode["frames"] = torch.where(done, self._episode_length.float(), nan)
+        for i, k in enumerate(IMITATION_ERROR_NAMES):  # the frames each mean is over (E_acc: one fewer)
+            episode[f"{k}_frames"] = torch.where(done, self._err_count[:, i], nan)
         self.last_episode = episode
         self.last_done = done
         self.last_terminated = terminated

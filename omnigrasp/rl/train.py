@@ -459,10 +459,14 @@ def export_policy(
 def compact_checkpoint(source: str | Path, target: str | Path) -> Path:
     """Write ``source``'s whole training state to ``target`` with the optimizer's moments in bf16 (the networks,
     normalisers, counters and infos unchanged): about half the size, and it resumes as the original does (torch's
-    optimizer casts its state back to the parameters' fp32 on load). Written atomically; returns ``target``."""
+    optimizer casts its state back to the parameters' fp32 on load). The optimizer is rsl-rl's
+    ``optimizer_state_dict`` or, in a PULSE-X distillation checkpoint, ``optimizer``. Written atomically; returns
+    ``target``."""
     data = torch.load(Path(source), map_location="cpu", weights_only=False)
-    opt = data.get("optimizer_state_dict")
-    if opt is not None:
+    for optimizer in ("optimizer_state_dict", "optimizer"):
+        opt = data.get(optimizer)
+        if opt is None:
+            continue
         for state in opt["state"].values():
             for key, value in state.items():
                 if torch.is_tensor(value) and value.is_floating_point() and value.numel() > 1:

@@ -1,6 +1,14 @@
 """How much does a PULSE-X prior's latent carry? Optionally distil a PHC-X teacher first, then probe the result.
 
-The probe answers why a latent-action policy can or cannot steer the body through a prior:
+Without a teacher it measures a prior file alone (default: the shipped ``assets/priors/pulsex_small.pt``) on
+reference states of the procedural motion set, and reports the decoder's authority plainly: the PD-target change
+[rad] per latent step of the grasp policy's σ 0.36 and the top singular value of ∂a/∂z
+(:meth:`omnigrasp.motion_prior.LatentActionDecoder.latent_authority`)::
+
+    python -m benchmarks.prior_latent                          # the shipped prior
+    python -m benchmarks.prior_latent --prior checkpoints/prior_distill/prior.pt --out authority.json
+
+With a teacher, the probe answers why a latent-action policy can or cannot steer the body through a prior:
 
 - the encoder's shift from the prior (rms of μ_q − μ_p per dimension) and both σ's;
 - the error against the teacher's own actions, along the teacher's rollouts, of the decoder fed the encoder's
@@ -25,6 +33,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import time
 from pathlib import Path
 
@@ -95,9 +104,41 @@ def probe(model, obs: torch.Tensor, labels: torch.Tensor, seed: int = 0, teacher
     return out
 
 
+def reference_proprio(env, states: int):
+    """Raw proprioception [states, 778] of reference states of ``env``'s clips (reference state initialisation puts
+    the humanoid exactly into a random clip's pose at a random time)."""
+    out = []
+    while sum(len(x) for x in out) < states:
+        env.start_clips(*env.sample_starts())
+        out.append(env.get_observations()["policy"][:, : env.layout.proprio].clone())
+    return torch.cat(out)[:states]
+
+
+def authority(decoder, env, states: int = 64, seed: int = 0) -> dict:
+    """:meth:`LatentActionDecoder.latent_authority` of ``decoder`` on ``states`` reference states of ``env``,
+    checked before it is reported."""
+    gen = torch.Generator(device=env.device).manual_seed(seed)
+    out = decoder.latent_authority(reference_proprio(env, states), env.action_map, generator=gen)
+    if not all(math.isfinite(v) for v in out.values()):
+        raise SystemExit(f"non-finite latent authority {out}: the prior file or the probe states are broken")
+    return out
+
+
+def authority_lines(a: dict, name: str) -> str:
+    """The two numbers that say whether the latent steers, in words."""
+    return (f"{name}: a latent step of σ {a['sigma']} moves the PD targets by {a['pd_step_rad']:.4f} rad on average "
+            f"(rms {a['pd_step_rms_rad']:.4f}); top singular value of ∂a/∂z {a['jacobian_top_sv']:.3f} per unit z "
+            f"(PD targets: {a['jacobian_top_sv_rad']:.3f} rad per unit z, largest {a['jacobian_top_sv_rad_max']:.3f}), "
+            f"median over {min(a['states'], 32)} of {a['states']} reference states")
+
+
 def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--teacher", required=True, help="PHC-X checkpoint (labels the probe states; distillation teacher)")
+    ap.add_argument("--teacher", default=None,
+                    help="PHC-X checkpoint (labels the probe states; distillation teacher); without it only the "
+                         "decoder authority of --prior is measured")
+    ap.add_argument("--prior", default=None, help="prior file whose decoder authority to measure (default: the shipped one)")
+    ap.add_argument("--states", type=int, default=64, help="reference states of the authority measure")
     ap.add_argument("--student", default=None, help="a PULSE-X checkpoint to probe; without it one is distilled first")
     ap.add_argument("--kl-max", type=float, default=1.0e-2)
     ap.add_argument("--kl-min", type=float, default=1.0e-3)
@@ -117,7 +158,16 @@ def main(argv=None) -> dict:
     if args.device == "cpu":
         torch.set_num_threads(1)
 
-    from omnigrasp.motion_prior import DistillCfg, PulseXCfg, load_imitation_policy, load_pulsex, train_distillation
+    from omnigrasp.motion_prior import (
+        DistillCfg,
+        LatentActionDecoder,
+        PulseXCfg,
+        default_prior_path,
+        latent_action_decoder,
+        load_imitation_policy,
+        load_pulsex,
+        train_distillation,
+    )
     from omnigrasp.rl.imitation_env import ImitationEnv, ImitationEnvCfg
 
     env_cfg = ImitationEnvCfg(
@@ -125,6 +175,14 @@ def main(argv=None) -> dict:
     )
     env = ImitationEnv(env_cfg)
     result: dict = {"teacher": args.teacher, "device": args.device, "created": time.strftime("%Y-%m-%d %H:%M:%S")}
+    if args.teacher is None:
+        prior = Path(args.prior) if args.prior else default_prior_path()
+        result.update(prior=str(prior), authority=authority(latent_action_decoder(prior, env.device), env, args.states,
+                                                            args.seed))
+        print(json.dumps(result, indent=1))
+        print(authority_lines(result["authority"], prior.name))
+        _write(result, args.out)
+        return result
     student = args.student
     if student is None:
         hidden = tuple(int(x) for x in args.hidden.split(","))
@@ -155,12 +213,20 @@ def main(argv=None) -> dict:
         td["policy"] = policy_obs
         return teacher(td)
 
-    result["probe"] = probe(load_pulsex(student), obs, labels, seed=args.seed, teacher_act=teacher_act)
+    model = load_pulsex(student)
+    result["probe"] = probe(model, obs, labels, seed=args.seed, teacher_act=teacher_act)
+    decoder = LatentActionDecoder(model.export(), device=env.device)
+    result["authority"] = authority(decoder, env, args.states, args.seed)
     print(json.dumps(result, indent=1))
-    if args.out:
-        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.out).write_text(json.dumps(result, indent=1) + "\n")
+    print(authority_lines(result["authority"], Path(student).name))
+    _write(result, args.out)
     return result
+
+
+def _write(result: dict, out: str | None) -> None:
+    if out:
+        Path(out).parent.mkdir(parents=True, exist_ok=True)
+        Path(out).write_text(json.dumps(result, indent=1) + "\n")
 
 
 if __name__ == "__main__":

@@ -19,6 +19,7 @@ from omnigrasp.motion_prior import (
     DistillCfg,
     ImitationPPOCfg,
     ImitationTrainCfg,
+    LatentActionDecoder,
     PulseX,
     PulseXCfg,
     RunningNorm,
@@ -115,6 +116,40 @@ def test_latent_decoder_by_hand(tmp_path):
     with pytest.raises(ValueError, match="not an omnigrasp motion prior"):
         torch.save({"format": "other"}, tmp_path / "bad.pt")
         latent_action_decoder(tmp_path / "bad.pt")
+
+
+class _ScaleMap:
+    """A PD action map by hand: target = scale·a, no limits."""
+
+    def __init__(self, scale):
+        self.scale = torch.tensor(scale)
+
+    def __call__(self, a):
+        return a * self.scale
+
+
+def test_latent_authority_by_hand():
+    # proprio 1, latent 2, actions 2, linear: a = s + W z with W = [[3, 0], [0, 2]] (the prior adds a constant
+    # 0.7 to z, which a linear decoder turns into a constant: it cancels in every difference)
+    data = {
+        "format": PRIOR_FORMAT, "version": PRIOR_VERSION,
+        "config": {"proprio_dim": 1, "action_dim": 2, "latent_dim": 2, "prior_hidden_dims": [],
+                   "decoder_hidden_dims": [], "activation": "silu", "obs_clip": 5.0, "norm_eps": 0.0},
+        "proprio_mean": torch.zeros(1), "proprio_std": torch.ones(1),
+        "prior": {"layers.0.weight": torch.zeros(4, 1), "layers.0.bias": torch.tensor([0.7, 0.7, 0.0, 0.0])},
+        "decoder": {"layers.0.weight": torch.tensor([[1.0, 3.0, 0.0], [1.0, 0.0, 2.0]]), "layers.0.bias": torch.zeros(2)},
+    }
+    dec = LatentActionDecoder(data)
+    states = torch.linspace(-1.0, 1.0, 8)[:, None]
+    a = dec.latent_authority(states, _ScaleMap([0.5, 3.0]), sigma=0.5, generator=torch.Generator().manual_seed(3))
+    # ∂a/∂z = W: top singular value 3; for the targets diag(0.5, 3)·W = diag(1.5, 6): 6 rad per unit z
+    assert a["jacobian_top_sv"] == pytest.approx(3.0) and a["jacobian_top_sv_rad"] == pytest.approx(6.0)
+    assert a["jacobian_top_sv_rad_max"] == pytest.approx(6.0) and a["states"] == 8
+    # the step: z = 0.5·ε with the same draws, Δtarget = (1.5 z₀, 6 z₁)
+    z = 0.5 * torch.randn(8, 2, generator=torch.Generator().manual_seed(3))
+    step = torch.stack([1.5 * z[:, 0], 6.0 * z[:, 1]], dim=-1)
+    assert a["pd_step_rad"] == pytest.approx(float(step.abs().mean()), rel=1e-5)
+    assert a["pd_step_rms_rad"] == pytest.approx(float(step.square().mean().sqrt()), rel=1e-5)
 
 
 @pytest.fixture(scope="module")

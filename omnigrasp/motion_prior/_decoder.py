@@ -140,6 +140,49 @@ class LatentActionDecoder(nn.Module):
         base = self(proprio, torch.zeros_like(z))
         return float((self(proprio, z) - base).abs().mean())
 
+    def latent_authority(
+        self,
+        proprio: torch.Tensor,
+        action_map,
+        *,
+        sigma: float = 0.36,
+        jacobian_states: int = 32,
+        generator: torch.Generator | None = None,
+    ) -> dict[str, float]:
+        """How far the latent action moves the body, at raw states ``proprio`` [B, proprio_dim]; ``action_map`` maps
+        normalised actions to PD targets [rad] and has a per-hinge ``scale`` (:class:`~omnigrasp.rl.actions.PDActionMap`).
+
+        Returns:
+            ``pd_step_rad``: mean over states and hinges of |Δ PD target| [rad] when the latent action moves from 0 by
+            a draw of N(0, σ²) per dimension (σ 0.36: the grasp policy's); ``pd_step_rms_rad``: its root mean square;
+            ``jacobian_top_sv`` / ``jacobian_top_sv_rad``: the median over the first ``jacobian_states`` states of
+            the largest singular value of ∂a/∂z at z = 0, in normalised action units and in PD-target radians
+            (∂(scale·a)/∂z) per unit z; ``jacobian_top_sv_rad_max``: its largest; ``states``: B.
+        """
+        z = sigma * torch.randn(proprio.shape[0], self.latent_dim, device=proprio.device, generator=generator)
+        with torch.no_grad():
+            zero = torch.zeros_like(z)
+            step = action_map(self(proprio, z)) - action_map(self(proprio, zero))
+            s_n = self.normalize(proprio[:jacobian_states])
+            mu = self.prior(s_n)[..., : self.latent_dim]
+        scale = action_map.scale.to(proprio.device)
+
+        def decode(s: torch.Tensor, m: torch.Tensor, dz: torch.Tensor) -> torch.Tensor:
+            return self.decoder(torch.cat([s, m + dz], dim=-1))
+
+        jac = torch.func.vmap(torch.func.jacfwd(decode, argnums=2))(s_n, mu, torch.zeros_like(mu))  # [K, A, latent]
+        top = torch.linalg.svdvals(jac)[:, 0]
+        top_rad = torch.linalg.svdvals(scale[:, None] * jac)[:, 0]
+        return {
+            "states": int(proprio.shape[0]),
+            "sigma": float(sigma),
+            "pd_step_rad": float(step.abs().mean()),
+            "pd_step_rms_rad": float(step.square().mean().sqrt()),
+            "jacobian_top_sv": float(top.median()),
+            "jacobian_top_sv_rad": float(top_rad.median()),
+            "jacobian_top_sv_rad_max": float(top_rad.max()),
+        }
+
     def forward(self, policy_obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
         """Normalised actions [B, action_dim] for latent residual actions [B, latent_dim]."""
         with torch.no_grad():

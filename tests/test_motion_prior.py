@@ -350,6 +350,30 @@ def test_cli_trains_imitation_then_distillation(imitation_env, tmp_path):
     assert main(["train", "distill", *common, "--teacher", str(state), "--resume", str(dstate), "--run-dir",
                  str(tmp_path / "di2"), "--compact-checkpoint", str(dstate)]) == 0
     assert torch.load(dstate, weights_only=True)["iter"] == 1
+    # the student's own imitation numbers, in the teacher's table
+    assert main(["train", "distill", "--device", "cpu", "--evaluate", str(dstate), "--max-clips", "1", "--out",
+                 str(tmp_path / "ev")]) == 0
+    ev = json.loads((tmp_path / "ev" / "pulsex_eval.json").read_text())
+    assert ev["overall"]["clips"] == 1 and 0.0 <= ev["overall"]["success"] <= 1.0
+    assert ev["clips"] == imitation_env.motion_lib.names[:1]
+
+
+def test_cli_evaluates_on_held_out_clips(tmp_path, capsys):
+    from omnigrasp.cli import main
+
+    run = tmp_path / "im"
+    assert main(["train", "imitate", "--device", "cpu", "--envs", "1", "--max-iterations", "1", "--horizon", "2",
+                 "--small-net", "--clips", "1", "--run-dir", str(run)]) == 0
+    ckpt = latest_checkpoint(run)
+    assert main(["train", "imitate", "--device", "cpu", "--evaluate", str(ckpt), "--split", "heldout"]) == 0
+    ev = json.loads((run / "imitation_eval_heldout.json").read_text())
+    assert ev["clips"][0].startswith("proc_1_")  # seed 1's clip: the checkpoint trained on seed 0's
+    assert "heldout split: procedural seed 1 (1 clips)" in capsys.readouterr().out
+    motions = tmp_path / "m.pt"
+    MotionLib(generate_procedural_motions(ProceduralMotionCfg(clip_count=1, duration_range=(1.0, 1.2)))).save(motions)
+    assert main(["train", "imitate", "--device", "cpu", "--evaluate", str(ckpt), "--split", "heldout", "--motions",
+                 str(motions)]) == 2
+    assert "--split heldout plays procedural clips of another seed" in capsys.readouterr().err
 
 
 def test_cli_refuses_a_state_over_one_file_before_any_work(tmp_path, capsys, monkeypatch):

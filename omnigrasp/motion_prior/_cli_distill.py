@@ -19,6 +19,19 @@ def _check(args) -> None:
     from ._imitation import read_imitation_checkpoint
     from ._pulse import PulseXCfg
 
+    if args.evaluate:
+        try:
+            data = torch.load(args.evaluate, map_location="cpu", weights_only=True)
+        except Exception:  # missing, not a torch file, truncated, or pickled objects
+            data = None
+        if not isinstance(data, dict) or data.get("format") != "omnigrasp.pulsex_distill":
+            raise CliError(f"--evaluate {args.evaluate} is not a PULSE-X distillation checkpoint; pass a "
+                           "model_<it>.pt or state file written by `omnigrasp train distill`")
+        args.trained = data.get("cfg") or {}
+        return
+    if not args.teacher:
+        raise CliError("train distill needs --teacher CKPT (a PHC-X checkpoint of `omnigrasp train imitate`), or "
+                       "--evaluate STATE to evaluate a distillation")
     try:
         args.teacher_cfg = read_imitation_checkpoint(args.teacher)[0]
     except (FileNotFoundError, ValueError) as err:
@@ -57,6 +70,14 @@ def _check(args) -> None:
 
 def _run(args) -> int:
     import contextlib
+
+    if args.evaluate:
+        from ._cli_imitate import evaluate_clips
+        from ._distill import load_pulsex, pulsex_policy
+
+        checkpoint = Path(args.evaluate)
+        return evaluate_clips(args, lambda e: pulsex_policy(load_pulsex(checkpoint, device=args.device)),
+                              args.trained.get("env", {}), Path(args.out or checkpoint.parent), what="pulsex")
 
     from ..cli._run_folder import discard_if_unstarted, new_run_dir
     from ..rl.imitation_env import ImitationEnvCfg
@@ -112,7 +133,8 @@ def register(tasks) -> None:
         "distill", help="distil PHC-X into the PULSE-X motion prior",
         description="Online distillation (DAgger) of a PHC-X checkpoint into PULSE-X: encoder, prior, decoder.",
     )
-    p.add_argument("--teacher", required=True, metavar="CKPT", help="PHC-X checkpoint (omnigrasp train imitate)")
+    p.add_argument("--teacher", default=None, metavar="CKPT",
+                   help="PHC-X checkpoint or state file (omnigrasp train imitate); needed to train")
     p.add_argument("--envs", type=positive_int, default=4096, help="parallel worlds")
     add_device_argument(p, "device of the simulation and the networks", load=lambda a: (
         a.envs, a.envs * a.horizon * a.max_iterations, "--envs 4 --small-net --max-iterations 5"))
@@ -152,5 +174,14 @@ def register(tasks) -> None:
     p.add_argument("--run-dir", default=None, help="run folder (default runs/distill/<date_time>)")
     p.add_argument("--resume", default=None, help='checkpoint to continue from, or "auto": the latest model_<iteration>.pt in --run-dir; '
                         "--max-iterations N then runs N more iterations")
-    p.add_argument("--out", default=None, help="also copy the prior file here (e.g. assets/priors/mine.pt)")
+    p.add_argument("--out", default=None,
+                   help="also copy the prior file here (e.g. assets/priors/mine.pt); --evaluate: the output folder "
+                        "(default: next to the checkpoint)")
+    p.add_argument("--evaluate", metavar="CKPT", default=None,
+                   help="evaluate this distillation checkpoint's encoder → decoder over the clips (success, E_g-mpjpe, "
+                        "E_mpjpe, E_acc, E_vel; the teacher's numbers come from train imitate --evaluate) instead of "
+                        "training")
+    p.add_argument("--split", choices=["train", "heldout"], default="train",
+                   help="--evaluate on the run's own clips (train) or on as many procedural clips of another seed "
+                        "(heldout)")
     p.set_defaults(func=_run, check=_check)

@@ -131,6 +131,17 @@ def _run(args) -> int:
 
 
 def _evaluate(args, checkpoint: Path, env=None) -> int:
+    from ._imitation import load_imitation_policy
+
+    return evaluate_clips(args, lambda e: load_imitation_policy(checkpoint, e), args.trained.get("env", {}),
+                          Path(args.out or checkpoint.parent), env=env)
+
+
+def evaluate_clips(args, policy_factory, trained: dict, out: Path, *, env=None, what: str = "imitation") -> int:
+    """Play ``--split``'s clips once each with the policy ``policy_factory(env)`` builds and write
+    ``<out>/<what>_eval[_heldout].json|md`` (shared by ``train imitate`` and ``train distill --evaluate``).
+    ``trained``: the env config the policy was trained on (its data is the default); ``env``: a built env whose
+    clips are the train split."""
     from ..rl.imitation_env import load_motion_lib
     from ._evaluate import (
         ImitationEvalCfg,
@@ -139,13 +150,11 @@ def _evaluate(args, checkpoint: Path, env=None) -> int:
         imitation_results_markdown,
         write_imitation_results,
     )
-    from ._imitation import load_imitation_policy
 
-    trained = args.trained.get("env", {})
     motions = args.motions or trained.get("motions", "procedural")  # default: the checkpoint's own data
     seed = trained.get("motion_seed", 0)
     if args.split == "heldout":
-        if motions != "procedural" or args.motions:
+        if motions != "procedural":
             raise CliError("--split heldout plays procedural clips of another seed than the checkpoint's; for "
                            "other data pass the held-out clips themselves (--motions FOLDER_OR_PT, --split train)")
         seed = heldout_motion_seed(seed)
@@ -155,11 +164,11 @@ def _evaluate(args, checkpoint: Path, env=None) -> int:
     else:
         lib = load_motion_lib(motions, device=args.device, procedural_clips=clips, seed=seed)
     cfg = ImitationEvalCfg(device=args.device, max_clips=args.max_clips, max_worlds=args.envs)
-    result = evaluate_imitation(lambda e: load_imitation_policy(checkpoint, e), lib, cfg)
+    result = evaluate_imitation(policy_factory, lib, cfg)
     data = f"procedural seed {seed}" if motions == "procedural" else motions
     title = f"{args.split} split: {data} ({result['overall']['clips']} clips)"
-    name = "imitation_eval" if args.split == "train" else f"imitation_eval_{args.split}"
-    js, md = write_imitation_results(result, Path(args.out or checkpoint.parent), title, name=name)
+    name = f"{what}_eval" if args.split == "train" else f"{what}_eval_{args.split}"
+    js, md = write_imitation_results(result, out, title, name=name)
     print(imitation_results_markdown(result, title))
     print(f"wrote {js} and {md}")
     return 0

@@ -2,6 +2,7 @@
 prior file (read in a fresh interpreter without the training code), latent actions in the grasp env, and the
 shipped prior."""
 
+import hashlib
 import json
 import math
 import subprocess
@@ -39,7 +40,15 @@ from omnigrasp.motion_prior._state import module_state_bytes
 from omnigrasp.objects._asset import box_asset
 from omnigrasp.rl.grasp_env import GraspEnv, GraspEnvCfg
 from omnigrasp.rl.imitation_env import ImitationEnv, ImitationEnvCfg
-from omnigrasp.rl.train import PPOCfg, TrainCfg, latest_checkpoint, load_policy, train_grasp
+from omnigrasp.rl.train import (
+    PPOCfg,
+    TrainCfg,
+    check_prior_of_checkpoint,
+    checkpoint_action_decoder,
+    latest_checkpoint,
+    load_policy,
+    train_grasp,
+)
 
 TINY = PulseXCfg(latent_dim=8, encoder_hidden_dims=(32,), prior_hidden_dims=(32,), decoder_hidden_dims=(32, 32))
 
@@ -314,6 +323,42 @@ def test_shipped_prior():
     assert json.loads(path.with_suffix(".json").read_text())["created"] == rec["created"]  # the record of this file
     out = dec(torch.zeros(2, 778), torch.zeros(2, 48))
     assert out.shape == (2, 153) and torch.isfinite(out).all()
+
+
+def _grasp_checkpoint(path, cfg):
+    torch.save({"actor_state_dict": {}, "iter": 0, "infos": {"omnigrasp": cfg}}, path)
+    return path
+
+
+def test_old_grasp_checkpoints_refuse_a_replaced_prior(tmp_path, monkeypatch):
+    import omnigrasp.motion_prior._decoder as decoder_module
+
+    # the shipped prior, as a grasp checkpoint trained through it recorded it
+    shipped = tmp_path / "assets" / "pulsex_small.pt"
+    shipped.parent.mkdir()
+    shipped.write_bytes(default_prior_path().read_bytes())
+    monkeypatch.setattr(decoder_module, "default_prior_path", lambda: shipped)
+    before = hashlib.sha256(shipped.read_bytes()).hexdigest()
+    old = _grasp_checkpoint(tmp_path / "old.pt", {"action": "latent", "prior": None, "prior_fingerprint": before})
+    assert checkpoint_action_decoder(old, "cpu").fingerprint == before  # the same prior: accepted
+    # a new prior replaces the shipped file (same path, other weights)
+    data = torch.load(shipped, weights_only=True)
+    data["decoder"]["layers.0.bias"] = data["decoder"]["layers.0.bias"] + 0.01
+    torch.save(data, shipped)
+    with pytest.raises(ValueError, match=r"old\.pt was trained through the motion prior the shipped prior .*"
+                                         r"pass the prior file it was trained with \(--prior FILE"):
+        checkpoint_action_decoder(old, "cpu")
+    decoder = latent_action_decoder(shipped)
+    with pytest.raises(ValueError, match=before[:12]):
+        check_prior_of_checkpoint(old, decoder)
+    # a checkpoint that names its prior file is held to it the same way
+    named = _grasp_checkpoint(tmp_path / "named.pt", {"action": "latent", "prior": str(shipped),
+                                                      "prior_fingerprint": before})
+    with pytest.raises(ValueError, match=f"through the motion prior {shipped}"):
+        checkpoint_action_decoder(named, "cpu")
+    # checkpoints written before fingerprints, and joint-action ones, are not checked
+    check_prior_of_checkpoint(_grasp_checkpoint(tmp_path / "older.pt", {"action": "latent", "prior": None}), decoder)
+    assert checkpoint_action_decoder(_grasp_checkpoint(tmp_path / "joint.pt", {"action": "joint"}), "cpu") is None
 
 
 def test_cli_registers_imitate_and_distill():

@@ -128,7 +128,7 @@ def test_goal_kernel_by_hand():
 
 @pytest.fixture(scope="module")
 def motion_lib():
-    cfg = ProceduralMotionCfg(clip_count=3, duration_range=(1.0, 1.5), kind_weights=(1, 1, 0, 0, 0, 0, 0))
+    cfg = ProceduralMotionCfg(clip_count=3, duration_range=(1.0, 1.5), kind_weights=(1, 1, 0, 0, 0, 0, 0, 0, 0))
     return MotionLib(generate_procedural_motions(cfg))
 
 

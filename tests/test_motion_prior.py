@@ -163,7 +163,7 @@ def test_latent_authority_by_hand():
 
 @pytest.fixture(scope="module")
 def imitation_env():
-    cfg = ProceduralMotionCfg(clip_count=2, duration_range=(1.0, 1.5), kind_weights=(1, 1, 0, 0, 0, 0, 0))
+    cfg = ProceduralMotionCfg(clip_count=2, duration_range=(1.0, 1.5), kind_weights=(1, 1, 0, 0, 0, 0, 0, 0, 0))
     return ImitationEnv(ImitationEnvCfg(num_envs=4), motion_lib=MotionLib(generate_procedural_motions(cfg)))
 
 

@@ -1,4 +1,5 @@
-"""The procedural dexterous motion set and its plausibility checks, grasp synergies, geometry helpers."""
+"""The procedural dexterous motion set and its plausibility checks, its coverage of the grasp task, grasp synergies,
+geometry helpers."""
 
 import dataclasses
 import math
@@ -14,7 +15,9 @@ from omnigrasp.motion import (
     MotionLib,
     ProceduralMotionCfg,
     check_motion_lib,
+    fit_synergy,
     generate_procedural_motions,
+    grasp_coverage,
     hand_dof_indices,
     mirror_angles,
     segment_distance,
@@ -23,8 +26,8 @@ from omnigrasp.motion import (
 from omnigrasp.rotations import quat_apply, quat_to_matrix
 from omnigrasp.sim import HumanoidKinematics, load_humanoid_spec
 
-SUBSET = ProceduralMotionCfg(seed=3, clip_count=7, duration_range=(7.0, 8.0), kinds=MOTION_KINDS)
-"""One clip of each kind (walking clips last 8 s)."""
+SUBSET = ProceduralMotionCfg(seed=3, clip_count=len(MOTION_KINDS), duration_range=(7.0, 8.0), kinds=MOTION_KINDS)
+"""One clip of each kind (walking and pick-and-carry clips last 8 s)."""
 
 
 @pytest.fixture(scope="module")
@@ -144,3 +147,31 @@ def test_matrix_kinematics_matches_the_simulator_kinematics(spec):
     pos_m, mat = MatrixKinematics(spec).forward(root_pos, quat_to_matrix(root_rot), q)
     assert torch.allclose(pos, pos_m, atol=1e-5)
     assert torch.allclose(quat_to_matrix(rot), mat, atol=1e-5)
+
+
+def test_synergy_fit_by_hand():
+    t = synergy_templates()
+    k, g = fit_synergy(t, t)
+    assert k[1:].tolist() == [1, 2, 3, 4] and torch.allclose(g, torch.tensor([0.0, 1.0, 1.0, 1.0, 1.0]), atol=1e-5)
+    # halfway from open to pinch: closure 0.5 along pinch's line, which passes through it
+    k, g = fit_synergy((0.5 * (t[0] + t[2]))[None], t)
+    assert k.item() == 2 and g.item() == pytest.approx(0.5, abs=1e-5)
+
+
+def test_pick_clips_cover_the_grasp_task(spec):
+    picks = generate_procedural_motions(
+        ProceduralMotionCfg(seed=4, clip_count=4, duration_range=(9.0, 10.0), kinds=("pick", "pick_carry")), spec=spec
+    )
+    c = grasp_coverage(MotionLib(picks, spec=spec))
+    assert {k: v["clips"] for k, v in c["kinds"].items()} == {"pick": 2, "pick_carry": 2}
+    # every clip reaches the table top from rest and lifts what it closed a hand on there
+    assert c["at_table_share"]["either"] > 0.1
+    assert sum(c["reaches_from_rest"][s] for s in ("left", "right")) >= 4
+    assert c["lifts_after_table_grasp"] >= 4
+    assert sum(c["closed_at_table_share"].values()) > 0.02
+    # standing still: nothing at the table, no lift, no reach
+    still = grasp_coverage(MotionLib(generate_procedural_motions(
+        ProceduralMotionCfg(seed=4, clip_count=1, duration_range=(5.0, 5.0), kinds=("stand",)), spec=spec), spec=spec))
+    assert still["at_table_share"]["either"] == 0.0 and still["lifts_after_table_grasp"] == 0
+    assert still["reaches_from_rest"] == {"left": 0, "right": 0, "both": 0}
+    assert still["moving_share"]["walking"] == 0.0

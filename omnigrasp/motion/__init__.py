@@ -6,7 +6,8 @@ batched motion library on the device.
 * :func:`generate_procedural_motions` writes about an hour of standing, reaching, bending, squatting,
   stepping, walking and carrying motion with grasp-synergy hands, by seeded code on the CPU.
 * :class:`MotionLib` holds clips as flat tensors and samples reference frames for thousands of worlds.
-* :func:`check_motion_lib` measures a library against physical plausibility criteria.
+* :func:`check_motion_lib` measures a library against physical plausibility criteria, :func:`grasp_coverage`
+  against what the grasp task needs of the prior (reaches to the table, closed hands, holding while moving).
 * :class:`ReachSolver` puts the standing humanoid's wrists at given 6-D poses (trunk and arms by inverse kinematics).
 """
 
@@ -23,6 +24,7 @@ from ._amass import (
 )
 from ._checks import PlausibilityReport, check_motion_lib
 from ._clip import MotionClip, RetargetReport, resample_clip
+from ._coverage import GraspCoverageCfg, coverage_lines, fit_synergy, grasp_coverage
 from ._geometry import BodyGeometry, segment_distance
 from ._ik import MatrixKinematics
 from ._motion_lib import MotionFrame, MotionLib
@@ -47,6 +49,7 @@ __all__ = [
     "AmassFormatError",
     "AmassReadCfg",
     "BodyGeometry",
+    "GraspCoverageCfg",
     "MatrixKinematics",
     "MotionClip",
     "MotionFrame",
@@ -56,8 +59,11 @@ __all__ = [
     "ReachSolver",
     "RetargetReport",
     "check_motion_lib",
+    "coverage_lines",
+    "fit_synergy",
     "generate_procedural_motions",
     "generator_fingerprint",
+    "grasp_coverage",
     "hand_dof_indices",
     "humanoid_to_smplx",
     "mirror_angles",

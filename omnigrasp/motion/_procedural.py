@@ -1,10 +1,14 @@
-"""A procedural dexterous motion set: standing, reaching, bending, squatting, stepping, walking, carrying.
+"""A procedural dexterous motion set: standing, reaching, bending, squatting, stepping, walking, carrying, and
+picking objects off a table.
 
 Every clip is written by seeded code as task-space tracks (feet, weight on each foot, trunk posture,
 hand targets, gaze, finger synergies; see :mod:`._posing`) and solved into the humanoid's hinges by
-inverse kinematics with the centre of mass kept over the support feet. Hand motion comes from grasp
-synergies blended over time and is paired at random with the body motion, as the paper pairs AMASS
-bodies with GRAB hands. Clip ``i`` depends only on ``(seed, i)``.
+inverse kinematics with the centre of mass kept over the support feet. In most kinds hand motion comes from
+grasp synergies blended over time and is paired at random with the body motion, as the paper pairs AMASS
+bodies with GRAB hands. The two pick kinds are the grasp task's own motion, hands and body together: from a
+standing start one hand or both reach a grasp point on a table top (0.685–0.785 m high, 0.30–0.45 m ahead of the
+standing pelvis), close in one synergy, lift, perhaps turn away and back, and put the object back ("pick"), or lift
+it and turn, step or walk holding it ("pick_carry"). Clip ``i`` depends only on ``(seed, i)``.
 """
 
 from __future__ import annotations
@@ -22,7 +26,9 @@ from ._posing import PoseChannels, Poser
 from ._synergies import GRASP_SYNERGIES, hand_dof_indices, synergy_templates
 from ._tracks import Footsteps, Keys, wrap_angle
 
-MOTION_KINDS: tuple[str, ...] = ("stand", "reach", "bimanual", "bend_squat", "step", "walk", "carry")
+MOTION_KINDS: tuple[str, ...] = (
+    "stand", "reach", "bimanual", "bend_squat", "step", "walk", "carry", "pick", "pick_carry",
+)
 """What a procedural clip shows, in :attr:`ProceduralMotionCfg.kind_weights` order."""
 
 _D = math.pi / 180.0
@@ -36,7 +42,7 @@ _ARM_REACH = 0.5
 
 @dataclass(frozen=True, kw_only=True)
 class ProceduralMotionCfg:
-    """What :func:`generate_procedural_motions` makes. Walking clips last at least 8 s."""
+    """What :func:`generate_procedural_motions` makes. Walking and pick-and-carry clips last at least 8 s."""
 
     seed: int = 0
     """Seed of the whole set (clip i uses the generator seeded with (seed, i))."""
@@ -46,8 +52,11 @@ class ProceduralMotionCfg:
     """Shortest and longest clip [s]."""
     fps: float = 30.0
     """Frame rate [Hz]."""
-    kind_weights: tuple[float, ...] = (0.08, 0.22, 0.14, 0.14, 0.14, 0.18, 0.10)
-    """Relative frequency of each of :data:`MOTION_KINDS`."""
+    kind_weights: tuple[float, ...] = (0.06, 0.18, 0.10, 0.12, 0.10, 0.14, 0.08, 0.11, 0.11)
+    """Relative frequency of each of :data:`MOTION_KINDS` (the pick kinds: 22 % of the clips, 2026-12-24; before
+    them the table top saw a closed hand in 1.8 % of the hand-frames, benchmarks/prior_coverage.py)."""
+    table_noise: tuple[float, float] = (-0.075, 0.025)
+    """Range of the pick kinds' table top around ``table_height`` [m] (the grasp task's ``object_z_range``)."""
     kinds: tuple[str, ...] | None = None
     """If set, clip i is of kind ``kinds[i % len(kinds)]`` instead of a draw by ``kind_weights``."""
     table_height: float = 0.76
@@ -371,10 +380,14 @@ class _ClipScript:
             side = 1 - side
 
     # ---- upper-body programs --------------------------------------------------------------------
-    def reach_one(self, s: int, t: float, t_end: float, target, *, two: tuple | None = None, look: bool = True) -> float:
+    def reach_one(
+        self, s: int, t: float, t_end: float, target, *, two: tuple | None = None, look: bool = True,
+        wrist: np.ndarray | None = None,
+    ) -> float:
         """Reach with side ``s`` (or both, ``two`` = (left target, right target)) to a target; returns time.
 
-        Two hands hold an object between their palms (palms facing in)."""
+        Two hands hold an object between their palms (palms facing in). ``wrist``: keep this wrist pose (a hand that
+        holds something) instead of drawing one."""
         rng = self.rng
         sides = (0, 1) if two else (s,)
         targets = two if two else (target,)
@@ -387,7 +400,8 @@ class _ClipScript:
         self.posture.hold(t).to(t + move, posture)
         if look:
             self.gaze.hold(t).to(t + 0.5 * move, np.mean(targets, 0))
-        wrist = np.array([_u(rng, -15, 15), _u(rng, -95, -65), _u(rng, -10, 10)]) * _D if two else _reach_wrist(rng)
+        if wrist is None:
+            wrist = np.array([_u(rng, -15, 15), _u(rng, -95, -65), _u(rng, -10, 10)]) * _D if two else _reach_wrist(rng)
         for k, tt in zip(sides, targets):
             r = self.arm[k].last[0]
             if r < 0.5:
@@ -528,6 +542,142 @@ class _ClipScript:
             t = self.release((0, 1), t) + _u(rng, 0.3, 1.2)
             self.hold_all(t)
 
+    def table_grasp(self, t: float, t1: float) -> tuple[float, tuple[int, ...], tuple[np.ndarray, ...]]:
+        """Reach from where the arms are to a grasp point on a table top with one hand or both, the reaching hands
+        opening on the way and closing there in one synergy each; returns (the time the hands are closed, the
+        sides, their targets in the base frame)."""
+        rng, cfg = self.rng, self.cfg
+        top = cfg.table_height + _u(rng, *cfg.table_noise)
+        x, y = _u(rng, 0.30, 0.45), _u(rng, -0.05, 0.05)  # object ahead of the standing pelvis
+        z = top + _u(rng, 0.03, 0.12)
+        u = rng.random()
+        if u < 0.35:
+            sides: tuple[int, ...] = (0, 1)
+            two = _pair(math.atan2(y, x), math.hypot(x, y), z, _u(rng, 0.07, 0.14))
+            arrive = self.reach_one(0, t, t1, None, two=two)
+            targets = two
+        else:
+            sides = (0,) if u < 0.675 else (1,)
+            sign = 1.0 if sides[0] == 0 else -1.0
+            target = np.array([_BODY_AHEAD + x, y + sign * _u(rng, 0.0, 0.05), z])
+            arrive = self.reach_one(sides[0], t, t1, target)
+            targets = (self.arm[sides[0]].last[1:],)
+        for k in sides:  # open during the approach, close once there
+            self.hands[k].hold(t).to(t + 0.6 * (arrive - t), self.hand_pose(0))
+            self.hands[k].hold(arrive).to(arrive + _u(rng, 0.3, 0.6),
+                                          self.hand_pose(int(rng.integers(1, len(GRASP_SYNERGIES))), _u(rng, 0.75, 1.0)))
+        closed = max(self.hands[k].times[-1] for k in sides)
+        for k in sides:
+            self.hands[k].hold(closed)
+        return closed, sides, targets
+
+    def lift(self, t: float, t1: float, sides: tuple[int, ...], targets: tuple[np.ndarray, ...]) -> tuple[float, tuple]:
+        """Lift what the hands of ``sides`` hold from ``targets`` (base frame), wrists kept; returns (the time,
+        the new targets)."""
+        rng = self.rng
+        up = np.array([-_u(self.rng, 0.0, 0.1), 0.0, _u(rng, 0.12, 0.35)])
+        lifted = tuple(tt + up for tt in targets)
+        wrist = self.wrist[sides[0]].last
+        if len(sides) == 2:
+            t = self.reach_one(0, t, t1, None, two=lifted, wrist=wrist)
+        else:
+            t = self.reach_one(sides[0], t, t1, lifted[0], wrist=wrist)
+        for k in sides:
+            self.hands[k].hold(t)
+        return t, lifted
+
+    def carry_point(self, target: np.ndarray, side: int, both: bool) -> np.ndarray:
+        """Where a held object goes to be carried (base frame): as the carry kind holds one, at least 0.28 m ahead
+        of the trunk axis and 0.95–1.2 m high, a one-hand grasp at least 0.12 m out to its own side (nearer, the
+        upper arm crosses the chest)."""
+        rng = self.rng
+        x = max(target[0] - _u(rng, 0.0, 0.1), _BODY_AHEAD + 0.28)
+        z = min(max(target[2], 0.95) + _u(rng, 0.0, 0.1), 1.2)
+        y = target[1]
+        if not both:
+            sign = 1.0 if side == 0 else -1.0
+            y = sign * max(sign * y, 0.12)
+        return np.array([x, y, z])
+
+    def relax_hand(self, k: int, t0: float, t1: float) -> None:
+        """A hand that does not grasp: a relaxed, slightly closed pose that changes now and then over [t0, t1]."""
+        t = t0
+        self.hands[k].hold(t0)
+        while t < t1 - 1.0:
+            t = min(t + _u(self.rng, 0.6, 1.0), t1)
+            self.hands[k].to(t, self.hand_pose(int(self.rng.integers(1, len(GRASP_SYNERGIES))), _u(self.rng, 0.0, 0.35)))
+            t = min(t + _u(self.rng, 1.5, 4.0), t1)
+            self.hands[k].hold(t)
+
+    def pick(self, t0: float, t1: float) -> None:
+        """From standing: grasp something on the table, lift it, hold it, move it or turn away with it and back,
+        put it back and let go; again while there is time."""
+        rng = self.rng
+        t = t0 + _u(rng, 0.4, 1.0)
+        self.hold_all(t)
+        busy = [t0, t0]  # when each hand last grasped
+        while t < t1 - 5.0:
+            closed, sides, targets = self.table_grasp(t, t1)
+            t, lifted = self.lift(closed + _u(rng, 0.05, 0.25), t1, sides, targets)
+            t += _u(rng, 0.3, 1.2)
+            self.hold_all(t)
+            if rng.random() < 0.5 and t < t1 - 5.5:  # turn away holding it, and back to the table
+                turn = float(rng.choice([-1, 1])) * _u(rng, 30, 90) * _D
+                t = self.turn(t, turn) + _u(rng, 0.3, 1.0)
+                t = self.turn(t, -turn) + _u(rng, 0.2, 0.5)
+                self.hold_all(t)
+            elif rng.random() < 0.4 and t < t1 - 3.5:  # move it a little before putting it down
+                shift = np.array([_u(rng, -0.05, 0.05), _u(rng, -0.12, 0.12), _u(rng, -0.05, 0.1)])
+                wrist = self.wrist[sides[0]].last
+                moved = tuple(tt + shift for tt in lifted)
+                t = self.reach_one(0 if len(sides) == 2 else sides[0], t, t1, None if len(sides) == 2 else moved[0],
+                                   two=moved if len(sides) == 2 else None, wrist=wrist) + _u(rng, 0.2, 0.8)
+                self.hold_all(t)
+            wrist = self.wrist[sides[0]].last
+            back = tuple(tt + np.array([0.0, _u(rng, -0.04, 0.04), 0.0]) for tt in targets)
+            t = self.reach_one(0 if len(sides) == 2 else sides[0], t, t1, None if len(sides) == 2 else back[0],
+                               two=back if len(sides) == 2 else None, wrist=wrist)
+            for k in sides:  # let go
+                self.hands[k].hold(t).to(t + _u(rng, 0.3, 0.5), self.hand_pose(0))
+                busy[k] = t
+            t = self.release(sides, t + 0.5) + _u(rng, 0.3, 1.0)
+            self.hold_all(t)
+        for k in range(2):
+            self.relax_hand(k, max(busy[k], self.hands[k].times[-1]), t1)
+
+    def pick_carry(self, t0: float, t1: float) -> None:
+        """From standing: grasp something on the table, lift it and, holding it, walk off or turn and step."""
+        rng = self.rng
+        t = t0 + _u(rng, 0.4, 1.0)
+        self.hold_all(t)
+        closed, sides, targets = self.table_grasp(t, t1)
+        t, lifted = self.lift(closed + _u(rng, 0.05, 0.25), t1, sides, targets)
+        walking = t1 - t >= 8.5 and rng.random() < 0.7
+        if walking or len(sides) == 2 or rng.random() < 0.5:  # carried in front, upright, clear of the chest
+            wrist = self.wrist[sides[0]].last
+            near = tuple(self.carry_point(tt, k, len(sides) == 2) for tt, k in zip(lifted, sides, strict=True))
+            t = self.reach_one(0 if len(sides) == 2 else sides[0], t, t1, None if len(sides) == 2 else near[0],
+                               two=near if len(sides) == 2 else None, wrist=wrist, look=False)
+        self.hold_all(t, look=False)
+        for k in sides:
+            self.hands[k].hold(t1)
+        if walking:
+            self.walk(t, t1)
+            self.look_around(t, t1)
+        else:
+            t += _u(rng, 0.2, 0.6)
+            while t < t1 - 3.0:
+                if rng.random() < 0.6:
+                    t = self.turn(t, float(rng.choice([-1, 1])) * _u(rng, 30, 150) * _D)
+                else:
+                    t = self.side_step(t, float(rng.choice([-1, 1])) * _u(rng, 0.1, 0.25))
+                t += _u(rng, 0.4, 1.2)
+            self.gaze.hold(t1)
+        for k in range(2):
+            if k not in sides:
+                self.relax_hand(k, 0.0, t1)
+        self.hold_all(t1, look=False)
+
     def idle_arms(self, t1: float) -> None:
         """Slow random changes of the idle arm pose (seen wherever an arm does not reach)."""
         for k in range(2):
@@ -647,6 +797,14 @@ def _script(kind: str, script: _ClipScript) -> None:
     """Write the tracks of one clip of ``kind``."""
     rng, t1 = script.rng, script.T
     script.idle_arms(t1)
+    if kind in ("pick", "pick_carry"):  # hands and body together, written by the program
+        relaxed = [script.hand_pose(int(rng.integers(1, len(GRASP_SYNERGIES))), _u(rng, 0.0, 0.3)) for _ in range(2)]
+        script.hands = [Keys(h) for h in relaxed]
+        if kind == "pick":
+            script.pick(0.0, t1)
+        else:
+            script.pick_carry(0.0, t1)
+        return
     script.hand_motion(t1)
     if kind == "walk":
         script.walk(0.0, t1)
@@ -731,7 +889,8 @@ def _generate(cfg: ProceduralMotionCfg, spec: HumanoidSpec | None, progress: boo
         kind = MOTION_KINDS[int(rng.choice(len(MOTION_KINDS), p=p))]
         if cfg.kinds:
             kind = cfg.kinds[i % len(cfg.kinds)]
-        duration = _u(rng, max(lo_d, 8.0) if kind == "walk" else lo_d, max(hi_d, 8.0) if kind == "walk" else hi_d)
+        long = kind in ("walk", "pick_carry")
+        duration = _u(rng, max(lo_d, 8.0) if long else lo_d, max(hi_d, 8.0) if long else hi_d)
         script = _ClipScript(rng, duration, cfg, templates, lim[:, 0], lim[:, 1])
         _script(kind, script)
         scripts.append((f"proc_{cfg.seed}_{i:04d}_{kind}", kind, script))

@@ -161,6 +161,19 @@ def test_latent_authority_by_hand():
     assert a["pd_step_rms_rad"] == pytest.approx(float(step.square().mean().sqrt()), rel=1e-5)
 
 
+def test_prior_latent_reports_the_shipped_prior_authority(tmp_path, capsys):
+    from benchmarks.prior_latent import main as prior_latent
+
+    out = prior_latent(["--clips", "2", "--envs", "2", "--states", "4", "--out", str(tmp_path / "a.json")])
+    a = out["authority"]
+    assert out["prior"] == str(default_prior_path()) and a["states"] == 4
+    # the shipped prior's small gain (0.0064 rad per step, 0.084 per unit z on 64 states): positive, far below 0.05
+    assert 0.0 < a["pd_step_rad"] < a["pd_step_rms_rad"] < 0.05
+    assert 0.0 < a["jacobian_top_sv"] < a["jacobian_top_sv_rad"] <= a["jacobian_top_sv_rad_max"] < 1.0
+    assert json.loads((tmp_path / "a.json").read_text())["authority"] == a
+    assert "a latent step of σ 0.36 moves the PD targets by" in capsys.readouterr().out
+
+
 @pytest.fixture(scope="module")
 def imitation_env():
     cfg = ProceduralMotionCfg(clip_count=2, duration_range=(1.0, 1.5), kind_weights=(1, 1, 0, 0, 0, 0, 0, 0, 0))

@@ -55,7 +55,7 @@ def _check(args) -> None:
             dims = {}
             for part in ("encoder", "prior", "decoder"):
                 given = getattr(args, f"{part}_hidden")
-                fallback = base or (getattr(saved, f"{part}_hidden_dims") if saved else PulseXCfg().encoder_hidden_dims)
+                fallback = base or getattr(saved or PulseXCfg(), f"{part}_hidden_dims")
                 dims[part] = _dims(given) if given else tuple(fallback)
         latent = args.latent_dim or (saved.latent_dim if saved else 48)
         args.pulse = PulseXCfg(latent_dim=latent, encoder_hidden_dims=dims["encoder"],

@@ -2,6 +2,7 @@
 prior file (read in a fresh interpreter without the training code), latent actions in the grasp env, and the
 shipped prior."""
 
+import hashlib
 import json
 import math
 import subprocess
@@ -15,24 +16,39 @@ from omnigrasp.motion import MotionLib, ProceduralMotionCfg, generate_procedural
 from omnigrasp.motion_prior import (
     PRIOR_FORMAT,
     PRIOR_VERSION,
+    STATE_FILE_LIMIT,
     DistillCfg,
     ImitationPPOCfg,
     ImitationTrainCfg,
+    LatentActionDecoder,
+    PulseX,
     PulseXCfg,
     RunningNorm,
     action_fit,
+    bounded_pulsex_cfg,
     dagger_memory_iterations,
     default_prior_path,
+    distillation_state_bytes,
     gaussian_kl,
     latent_action_decoder,
     load_pulsex,
     train_distillation,
     train_imitation,
 )
+from omnigrasp.motion_prior._distill import check_distillation_state
+from omnigrasp.motion_prior._state import module_state_bytes
 from omnigrasp.objects._asset import box_asset
 from omnigrasp.rl.grasp_env import GraspEnv, GraspEnvCfg
 from omnigrasp.rl.imitation_env import ImitationEnv, ImitationEnvCfg
-from omnigrasp.rl.train import PPOCfg, TrainCfg, latest_checkpoint, load_policy, train_grasp
+from omnigrasp.rl.train import (
+    PPOCfg,
+    TrainCfg,
+    check_prior_of_checkpoint,
+    checkpoint_action_decoder,
+    latest_checkpoint,
+    load_policy,
+    train_grasp,
+)
 
 TINY = PulseXCfg(latent_dim=8, encoder_hidden_dims=(32,), prior_hidden_dims=(32,), decoder_hidden_dims=(32, 32))
 
@@ -111,9 +127,56 @@ def test_latent_decoder_by_hand(tmp_path):
         latent_action_decoder(tmp_path / "bad.pt")
 
 
+class _ScaleMap:
+    """A PD action map by hand: target = scale·a, no limits."""
+
+    def __init__(self, scale):
+        self.scale = torch.tensor(scale)
+
+    def __call__(self, a):
+        return a * self.scale
+
+
+def test_latent_authority_by_hand():
+    # proprio 1, latent 2, actions 2, linear: a = s + W z with W = [[3, 0], [0, 2]] (the prior adds a constant
+    # 0.7 to z, which a linear decoder turns into a constant: it cancels in every difference)
+    data = {
+        "format": PRIOR_FORMAT, "version": PRIOR_VERSION,
+        "config": {"proprio_dim": 1, "action_dim": 2, "latent_dim": 2, "prior_hidden_dims": [],
+                   "decoder_hidden_dims": [], "activation": "silu", "obs_clip": 5.0, "norm_eps": 0.0},
+        "proprio_mean": torch.zeros(1), "proprio_std": torch.ones(1),
+        "prior": {"layers.0.weight": torch.zeros(4, 1), "layers.0.bias": torch.tensor([0.7, 0.7, 0.0, 0.0])},
+        "decoder": {"layers.0.weight": torch.tensor([[1.0, 3.0, 0.0], [1.0, 0.0, 2.0]]), "layers.0.bias": torch.zeros(2)},
+    }
+    dec = LatentActionDecoder(data)
+    states = torch.linspace(-1.0, 1.0, 8)[:, None]
+    a = dec.latent_authority(states, _ScaleMap([0.5, 3.0]), sigma=0.5, generator=torch.Generator().manual_seed(3))
+    # ∂a/∂z = W: top singular value 3; for the targets diag(0.5, 3)·W = diag(1.5, 6): 6 rad per unit z
+    assert a["jacobian_top_sv"] == pytest.approx(3.0) and a["jacobian_top_sv_rad"] == pytest.approx(6.0)
+    assert a["jacobian_top_sv_rad_max"] == pytest.approx(6.0) and a["states"] == 8
+    # the step: z = 0.5·ε with the same draws, Δtarget = (1.5 z₀, 6 z₁)
+    z = 0.5 * torch.randn(8, 2, generator=torch.Generator().manual_seed(3))
+    step = torch.stack([1.5 * z[:, 0], 6.0 * z[:, 1]], dim=-1)
+    assert a["pd_step_rad"] == pytest.approx(float(step.abs().mean()), rel=1e-5)
+    assert a["pd_step_rms_rad"] == pytest.approx(float(step.square().mean().sqrt()), rel=1e-5)
+
+
+def test_prior_latent_reports_the_shipped_prior_authority(tmp_path, capsys):
+    from benchmarks.prior_latent import main as prior_latent
+
+    out = prior_latent(["--clips", "2", "--envs", "2", "--states", "4", "--out", str(tmp_path / "a.json")])
+    a = out["authority"]
+    assert out["prior"] == str(default_prior_path()) and a["states"] == 4
+    # the shipped prior's small gain (0.0064 rad per step, 0.084 per unit z on 64 states): positive, far below 0.05
+    assert 0.0 < a["pd_step_rad"] < a["pd_step_rms_rad"] < 0.05
+    assert 0.0 < a["jacobian_top_sv"] < a["jacobian_top_sv_rad"] <= a["jacobian_top_sv_rad_max"] < 1.0
+    assert json.loads((tmp_path / "a.json").read_text())["authority"] == a
+    assert "a latent step of σ 0.36 moves the PD targets by" in capsys.readouterr().out
+
+
 @pytest.fixture(scope="module")
 def imitation_env():
-    cfg = ProceduralMotionCfg(clip_count=2, duration_range=(1.0, 1.5), kind_weights=(1, 1, 0, 0, 0, 0, 0))
+    cfg = ProceduralMotionCfg(clip_count=2, duration_range=(1.0, 1.5), kind_weights=(1, 1, 0, 0, 0, 0, 0, 0, 0))
     return ImitationEnv(ImitationEnvCfg(num_envs=4), motion_lib=MotionLib(generate_procedural_motions(cfg)))
 
 
@@ -137,8 +200,9 @@ def test_distillation_writes_checkpoints_and_a_prior(distilled, imitation_env):
     cfg, result = distilled
     run = result.run_dir
     assert [r["iteration"] for r in result.records] == [0, 1]
-    lines = (run / "distill.jsonl").read_text().splitlines()
-    assert [json.loads(x)["iteration"] for x in lines] == [0, 1]
+    lines = [json.loads(x) for x in (run / "curves.jsonl").read_text().splitlines()]
+    assert [r["iteration"] for r in lines] == [0, 1]
+    assert [r["samples"] for r in lines] == [16, 32]  # 4 worlds × 4 steps per iteration
     rec = result.records[-1]
     assert rec["beta"] == pytest.approx(cfg.beta(1)) and math.isfinite(rec["action_mse"]) and rec["kl"] >= 0.0
     # the pre-clip gradient norm is logged as its mean and peak over the iteration's steps
@@ -151,10 +215,47 @@ def test_distillation_writes_checkpoints_and_a_prior(distilled, imitation_env):
     dec = latent_action_decoder(result.prior_path)
     assert (dec.latent_dim, dec.proprio_dim, dec.action_dim) == (8, 778, 153)
     assert dec.training_record["iterations"] == 2
-    # resume continues the iteration count
+    # resume continues the iteration count and the totals
     resumed = train_distillation(DistillCfg(**{**cfg.__dict__, "resume": "auto", "max_iterations": 1}), env=imitation_env)
     assert [r["iteration"] for r in resumed.records] == [2]
+    assert resumed.records[0]["samples"] == 48 and resumed.records[0]["wall_s"] >= lines[-1]["wall_s"]
     assert latest_checkpoint(run).name == "model_2.pt"
+
+
+def test_distillation_resumes_from_its_compact_state(distilled, imitation_env, tmp_path):
+    cfg, _ = distilled
+    state = tmp_path / "state.pt"
+    first = DistillCfg(**{**cfg.__dict__, "run_dir": str(tmp_path / "a"), "resume": None, "max_iterations": 2,
+                          "save_interval": 1, "compact_checkpoint": str(state), "keep_checkpoints": 1})
+    a = train_distillation(first, env=imitation_env)
+    assert [p.name for p in a.run_dir.glob("model_*.pt")] == ["model_1.pt"]
+    data = torch.load(state, weights_only=True)  # plain tensors: loads without pickled classes
+    moments = [v for s in data["optimizer"]["state"].values() for v in s.values() if v.numel() > 1]
+    assert moments and all(v.dtype == torch.bfloat16 for v in moments)
+    assert data["iter"] == 1 and data["progress"]["samples"] == 32 and len(data["teacher_sha256"]) == 64
+    assert state.stat().st_size <= distillation_state_bytes(cfg.pulse)
+    # the next piece, in a fresh folder: the iteration count, the β schedule and the totals go on
+    b = train_distillation(DistillCfg(**{**first.__dict__, "run_dir": str(tmp_path / "b"), "resume": str(state),
+                                         "max_iterations": 1}), env=imitation_env)
+    rec = b.records[0]
+    assert rec["iteration"] == 2 and rec["beta"] == pytest.approx(cfg.beta(2)) and rec["samples"] == 48
+    assert rec["wall_s"] > a.records[-1]["wall_s"]
+    assert torch.load(state, weights_only=True)["iter"] == 2
+    # networks of another size are refused by name
+    other = DistillCfg(**{**first.__dict__, "run_dir": str(tmp_path / "c"), "resume": str(state),
+                          "pulse": PulseXCfg(latent_dim=8, encoder_hidden_dims=(16,), prior_hidden_dims=(32,),
+                                             decoder_hidden_dims=(32, 32))})
+    with pytest.raises(ValueError, match=r"encoder_hidden_dims \(32,\), this run builds encoder_hidden_dims \(16,\)"):
+        train_distillation(other, env=imitation_env)
+
+
+def test_distillation_state_size():
+    with pytest.raises(ValueError, match=r"281\.8 MiB, over the 16 MiB.*--encoder-hidden 384,256 --prior-hidden 256,256"):
+        check_distillation_state(PulseXCfg(), "checkpoints/prior_distill/state.pt")
+    assert 14 * 2**20 < distillation_state_bytes(bounded_pulsex_cfg()) <= STATE_FILE_LIMIT
+    # the model's own count: the same parameters; its normalisers' std is derived, count is float64 (8 bytes)
+    model = PulseX(778, 1248, 153, bounded_pulsex_cfg())
+    assert module_state_bytes([model]) == distillation_state_bytes(bounded_pulsex_cfg())
 
 
 def _manual_mlp(state: dict, x: torch.Tensor) -> torch.Tensor:
@@ -237,6 +338,42 @@ def test_shipped_prior():
     assert out.shape == (2, 153) and torch.isfinite(out).all()
 
 
+def _grasp_checkpoint(path, cfg):
+    torch.save({"actor_state_dict": {}, "iter": 0, "infos": {"omnigrasp": cfg}}, path)
+    return path
+
+
+def test_old_grasp_checkpoints_refuse_a_replaced_prior(tmp_path, monkeypatch):
+    import omnigrasp.motion_prior._decoder as decoder_module
+
+    # the shipped prior, as a grasp checkpoint trained through it recorded it
+    shipped = tmp_path / "assets" / "pulsex_small.pt"
+    shipped.parent.mkdir()
+    shipped.write_bytes(default_prior_path().read_bytes())
+    monkeypatch.setattr(decoder_module, "default_prior_path", lambda: shipped)
+    before = hashlib.sha256(shipped.read_bytes()).hexdigest()
+    old = _grasp_checkpoint(tmp_path / "old.pt", {"action": "latent", "prior": None, "prior_fingerprint": before})
+    assert checkpoint_action_decoder(old, "cpu").fingerprint == before  # the same prior: accepted
+    # a new prior replaces the shipped file (same path, other weights)
+    data = torch.load(shipped, weights_only=True)
+    data["decoder"]["layers.0.bias"] = data["decoder"]["layers.0.bias"] + 0.01
+    torch.save(data, shipped)
+    with pytest.raises(ValueError, match=r"old\.pt was trained through the motion prior the shipped prior .*"
+                                         r"pass the prior file it was trained with \(--prior FILE"):
+        checkpoint_action_decoder(old, "cpu")
+    decoder = latent_action_decoder(shipped)
+    with pytest.raises(ValueError, match=before[:12]):
+        check_prior_of_checkpoint(old, decoder)
+    # a checkpoint that names its prior file is held to it the same way
+    named = _grasp_checkpoint(tmp_path / "named.pt", {"action": "latent", "prior": str(shipped),
+                                                      "prior_fingerprint": before})
+    with pytest.raises(ValueError, match=f"through the motion prior {shipped}"):
+        checkpoint_action_decoder(named, "cpu")
+    # checkpoints written before fingerprints, and joint-action ones, are not checked
+    check_prior_of_checkpoint(_grasp_checkpoint(tmp_path / "older.pt", {"action": "latent", "prior": None}), decoder)
+    assert checkpoint_action_decoder(_grasp_checkpoint(tmp_path / "joint.pt", {"action": "joint"}), "cpu") is None
+
+
 def test_cli_registers_imitate_and_distill():
     from omnigrasp.cli import build_parser
 
@@ -244,19 +381,67 @@ def test_cli_registers_imitate_and_distill():
     a = p.parse_args(["train", "imitate", "--device", "cpu", "--envs", "4", "--small-net"])
     assert a.task == "imitate" and a.lr == 2e-5 and a.std == 0.05
     a = p.parse_args(["train", "distill", "--teacher", "x.pt", "--latent-dim", "16"])
-    assert a.task == "distill" and a.latent_dim == 16 and a.hidden == "3096,2048,1024"
+    assert a.task == "distill" and a.latent_dim == 16 and a.hidden is None  # None: the checkpoint's, or the paper's
 
 
 def test_cli_trains_imitation_then_distillation(imitation_env, tmp_path):
     from omnigrasp.cli import main
 
     motions = imitation_env.motion_lib.save(tmp_path / "motions.pt")
-    common = ["--device", "cpu", "--envs", "2", "--max-iterations", "1", "--horizon", "2", "--small-net"]
-    assert main(["train", "imitate", *common, "--motions", str(motions), "--run-dir", str(tmp_path / "im")]) == 0
+    common = ["--device", "cpu", "--envs", "2", "--max-iterations", "1", "--horizon", "2"]
+    state = tmp_path / "imitate_state.pt"
+    assert main(["train", "imitate", *common, "--small-net", "--motions", str(motions), "--run-dir",
+                 str(tmp_path / "im"), "--minutes", "5", "--compact-checkpoint", str(state), "--logger", "jsonl"]) == 0
     teacher = latest_checkpoint(tmp_path / "im")
-    assert teacher.name == "model_0.pt"
+    assert teacher.name == "model_0.pt" and state.is_file()
+    # the next piece: from the state alone, in a new folder; network and data are the checkpoint's
+    assert main(["train", "imitate", *common, "--resume", str(state), "--run-dir", str(tmp_path / "im2"),
+                 "--compact-checkpoint", str(state)]) == 0
+    assert latest_checkpoint(tmp_path / "im2").name == "model_1.pt"
+    assert torch.load(state, weights_only=False)["infos"]["omnigrasp"]["env"]["motions"] == str(motions)
     out = tmp_path / "mine.pt"
-    assert main(["train", "distill", *common, "--teacher", str(teacher), "--run-dir", str(tmp_path / "di"),
-                 "--out", str(out)]) == 0
+    dstate = tmp_path / "distill_state.pt"
+    assert main(["train", "distill", *common, "--small-net", "--teacher", str(state), "--run-dir", str(tmp_path / "di"),
+                 "--out", str(out), "--compact-checkpoint", str(dstate), "--minutes", "5"]) == 0
     dec = latent_action_decoder(out)
     assert dec.latent_dim == 48 and dec.training_record["motions"] == str(motions)  # the teacher's data by default
+    assert main(["train", "distill", *common, "--teacher", str(state), "--resume", str(dstate), "--run-dir",
+                 str(tmp_path / "di2"), "--compact-checkpoint", str(dstate)]) == 0
+    assert torch.load(dstate, weights_only=True)["iter"] == 1
+    # the student's own imitation numbers, in the teacher's table
+    assert main(["train", "distill", "--device", "cpu", "--evaluate", str(dstate), "--max-clips", "1", "--out",
+                 str(tmp_path / "ev")]) == 0
+    ev = json.loads((tmp_path / "ev" / "pulsex_eval.json").read_text())
+    assert ev["overall"]["clips"] == 1 and 0.0 <= ev["overall"]["success"] <= 1.0
+    assert ev["clips"] == imitation_env.motion_lib.names[:1]
+
+
+def test_cli_evaluates_on_held_out_clips(tmp_path, capsys):
+    from omnigrasp.cli import main
+
+    run = tmp_path / "im"
+    assert main(["train", "imitate", "--device", "cpu", "--envs", "1", "--max-iterations", "1", "--horizon", "2",
+                 "--small-net", "--clips", "1", "--run-dir", str(run)]) == 0
+    ckpt = latest_checkpoint(run)
+    assert main(["train", "imitate", "--device", "cpu", "--evaluate", str(ckpt), "--split", "heldout"]) == 0
+    ev = json.loads((run / "imitation_eval_heldout.json").read_text())
+    assert ev["clips"][0].startswith("proc_1_")  # seed 1's clip: the checkpoint trained on seed 0's
+    assert "heldout split: procedural seed 1 (1 clips)" in capsys.readouterr().out
+    motions = tmp_path / "m.pt"
+    MotionLib(generate_procedural_motions(ProceduralMotionCfg(clip_count=1, duration_range=(1.0, 1.2)))).save(motions)
+    assert main(["train", "imitate", "--device", "cpu", "--evaluate", str(ckpt), "--split", "heldout", "--motions",
+                 str(motions)]) == 2
+    assert "--split heldout plays procedural clips of another seed" in capsys.readouterr().err
+
+
+def test_cli_refuses_a_state_over_one_file_before_any_work(tmp_path, capsys, monkeypatch):
+    from omnigrasp.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    assert main(["train", "imitate", "--device", "cpu", "--envs", "1", "--compact-checkpoint", "s.pt"]) == 2
+    err = capsys.readouterr().err
+    assert "164.1 MiB, over the 16 MiB" in err and "--hidden 512,512,256 --critic-hidden 256,128" in err
+    assert main(["train", "imitate", "--device", "cpu", "--envs", "1", "--hidden", "512,512,256", "--critic-hidden",
+                 "256,128", "--resume", "gone.pt"]) == 2
+    assert "--resume gone.pt: no such checkpoint" in capsys.readouterr().err
+    assert not (tmp_path / "runs").exists()

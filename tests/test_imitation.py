@@ -69,7 +69,8 @@ def test_reward_matches_hand_computation():
         body_pos=ref_pos, body_rot=ref_rot, body_vel=zeros, body_ang_vel=zeros,
         ref_pos=ref_pos, ref_rot=ref_rot, ref_vel=zeros, ref_ang_vel=zeros,
     )
-    assert perfect.total.item() == pytest.approx(w.w_pos + w.w_rot + w.w_vel + w.w_ang_vel)
+    assert perfect.total.item() == pytest.approx(sum(t.weight for t in w.terms.values()))
+    assert sum(t.weight for t in w.terms.values()) == pytest.approx(1.0)  # 0.5 + 0.3 + 0.1 + 0.1
 
 
 def test_goal_kernel_by_hand():

@@ -248,8 +248,8 @@ def test_grasp_reward_checks_inputs():
         grasp_reward(**common, cfg=RewardCfg(power_coef=0.001))
     with pytest.raises(ValueError, match=r"pregrasp_used has shape \(1, 3\), expected \(1, 2\)"):
         grasp_reward(**{**common, "pregrasp_used": T([[True, True, True]])})
-    assert RewardCfg().grasp_frame == 30 and paper_reward_cfg().grasp_frame == 45
-    assert math.isclose(RewardCfg().w_hp + RewardCfg().w_hr, 1.0)
+    assert RewardCfg().grasp_step(1 / 30) == 30 and paper_reward_cfg().grasp_step(1 / 30) == 45
+    assert math.isclose(RewardCfg().weight("pregrasp_pos") + RewardCfg().weight("pregrasp_rot"), 1.0)
     with pytest.raises(ValueError, match=r"RewardCfg\.form must be one of"):
         RewardCfg(form="l2")
     with pytest.raises(ValueError, match="approach_clamp"):

@@ -124,7 +124,7 @@ def test_the_timeline_is_checked_when_the_env_is_built():
         GraspEnvCfg(reward=RewardCfg(grasp_time_s=1.5)).check_timeline()
     with pytest.raises(ValueError, match=r"after the table leaves"):
         GraspEnvCfg(trajectory=TrajectoryCfg(still_time_s=1.6)).check_timeline()
-    with pytest.raises(ValueError, match=r"policy rate"):
-        GraspEnvCfg(reward=RewardCfg(policy_dt=1.0 / 60.0)).check_timeline()
+    with pytest.raises(ValueError, match=r"TrajectoryCfg\.fps = 60.0 Hz differs from the policy rate"):
+        GraspEnvCfg(trajectory=TrajectoryCfg(fps=60.0)).check_timeline()
     GraspEnvCfg().check_timeline()  # λ 1.0 s < still 1.25 s < table 1.5 s
     assert math.isclose(GraspEnvCfg().reward.grasp_time_s, 1.0)

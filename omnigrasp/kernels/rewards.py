@@ -18,22 +18,15 @@ PHASE_FOLLOW = wp.constant(2)
 """t ≥ λ: object trajectory following."""
 
 NUM_TERMS = wp.constant(9)
-"""Columns of the terms output of :func:`combine_grasp_reward_kernel`."""
+"""Columns of the signals output of :func:`compute_grasp_signals_kernel`."""
 
 
 @wp.struct
-class RewardWeights:
-    """Weights and gates of the stepwise reward (see ``omnigrasp.rl.RewardCfg``)."""
+class RewardGates:
+    """The stepwise switch of the grasp reward: the grasp phase's end and the hands' close distance."""
 
-    grasp_frame: int
+    grasp_step: int
     close_distance: float
-    w_hp: float
-    w_hr: float
-    w_op: float
-    w_or: float
-    w_ov: float
-    w_oav: float
-    w_contact: float
 
 
 @wp.func
@@ -161,7 +154,7 @@ def compute_power_penalty_kernel(
 
 
 @wp.kernel(enable_backward=False)
-def combine_grasp_reward_kernel(
+def compute_grasp_signals_kernel(
     step: wp.array[wp.int32],
     contact: wp.array[wp.bool],
     hand_dist: wp.array[wp.float32],
@@ -173,36 +166,31 @@ def combine_grasp_reward_kernel(
     r_ov: wp.array[wp.float32],
     r_oav: wp.array[wp.float32],
     power: wp.array[wp.float32],
-    weights: RewardWeights,
+    gates: RewardGates,
     # output
-    terms: wp.array2d[wp.float32],
-    total: wp.array[wp.float32],
+    signals: wp.array2d[wp.float32],
     phase: wp.array[wp.int32],
 ):
-    """Pick approach, pre-grasp or object following by time and hand distance; add power; sum the terms."""
-    # terms columns: approach, pregrasp_pos, pregrasp_rot, object_pos, object_rot, object_vel,
-    # object_ang_vel, contact, power — each weighted and gated, so that they sum to total
+    """Gate the terms by phase (approach, pre-grasp or object following, by time and hand distance) and contact."""
+    # signal columns: approach, pregrasp_pos, pregrasp_rot, object_pos, object_rot, object_vel, object_ang_vel,
+    # contact, power — each gated, none weighted (the reward table weighs them)
     w = wp.tid()
     for c in range(NUM_TERMS):
-        terms[w, c] = 0.0
+        signals[w, c] = 0.0
     ph = PHASE_FOLLOW
-    if step[w] < weights.grasp_frame:
-        if hand_dist[w] > weights.close_distance:
+    if step[w] < gates.grasp_step:
+        if hand_dist[w] > gates.close_distance:
             ph = PHASE_APPROACH
-            terms[w, 0] = approach[w]
+            signals[w, 0] = approach[w]
         else:
             ph = PHASE_PREGRASP
-            terms[w, 1] = weights.w_hp * r_hp[w]
-            terms[w, 2] = weights.w_hr * r_hr[w]
+            signals[w, 1] = r_hp[w]
+            signals[w, 2] = r_hr[w]
     elif contact[w]:
-        terms[w, 3] = weights.w_op * r_op[w]
-        terms[w, 4] = weights.w_or * r_or[w]
-        terms[w, 5] = weights.w_ov * r_ov[w]
-        terms[w, 6] = weights.w_oav * r_oav[w]
-        terms[w, 7] = weights.w_contact
-    terms[w, 8] = power[w]
-    s = wp.float32(0.0)
-    for c in range(NUM_TERMS):
-        s += terms[w, c]
-    total[w] = s
+        signals[w, 3] = r_op[w]
+        signals[w, 4] = r_or[w]
+        signals[w, 5] = r_ov[w]
+        signals[w, 6] = r_oav[w]
+        signals[w, 7] = 1.0
+    signals[w, 8] = power[w]
     phase[w] = ph

@@ -20,13 +20,15 @@ from ..grasps import PreGrasp, PreGraspBank, attach_pregrasps, geometric_pregras
 from ..objects._asset import ObjectAsset
 from ..rotations import quat_from_yaw
 from ..sim import Scene, SceneCfg
-from ._vec_env import VecEnvBase
 from .actions import DeltaActionMap, JointActionCfg, PDActionMap
 from .contact_sensor import ContactCfg, HandContactSensor
+from .managers import RewardManager, TerminationManager, TerminationTerm
 from .metrics import METRIC_NAMES, EpisodeMetrics, MetricsAggregator, MetricsCfg
 from .observations import ObsLayout, compute_policy_obs, heading_frame_vectors
-from .rewards import RewardCfg, grasp_reward, pregrasp_used_mask
+from .rewards import GraspRewardState, RewardCfg, grasp_reward_state, pregrasp_used_mask
 from .start_states import StartCfg, build_start_bank, plain_start_pose
+from .task_env import TaskEnv
+from .terminations import episode_time_out, object_strayed
 from .trajectories import TrajectoryCfg, TrajectoryGenerator
 
 __all__ = ["GraspEnv", "GraspEnvCfg", "PDActionMap", "eval_grasp_env_cfg"]
@@ -69,6 +71,9 @@ class GraspEnvCfg:
     """The table leaves the scene at this time [s] (None keeps it)."""
     terminate_distance: float = 0.12
     """Early termination when the object is farther than this from its reference [m] (evaluation: 0.25)."""
+    terminations: dict[str, TerminationTerm] | None = None
+    """The termination table, name → :class:`TerminationTerm` of a :class:`GraspRewardState`; None: the object
+    strayed ``terminate_distance`` from its reference, or the episode's time is up."""
     object_xy_range: float = 0.05
     """Start position noise of the object, uniform ±range in x and y [m] (ref impl)."""
     object_z_range: tuple[float, float] = (-0.075, 0.025)
@@ -87,14 +92,14 @@ class GraspEnvCfg:
         return self.trajectory.episode_length_s
 
     def check_timeline(self) -> None:
-        """Raise unless the episode's clock is consistent: one policy rate (scene, reward and trajectory agree),
-        and the grasp phase ends (λ) no later than the reference starts moving, which is no later than the table
-        leaves."""
+        """Raise unless the episode's clock is consistent: one policy rate (``SceneCfg.policy_dt``; the reference
+        and the metrics count frames at it), and the grasp phase ends (λ) no later than the reference starts
+        moving, which is no later than the table leaves."""
         dt = self.scene.policy_dt
-        for name, value in (("RewardCfg.policy_dt", self.reward.policy_dt), ("1 / TrajectoryCfg.fps", 1.0 / self.trajectory.fps)):
-            if abs(value - dt) > 1e-9:
-                raise ValueError(f"{name} = {value:.6f} s differs from SceneCfg.policy_dt = {dt:.6f} s: the policy rate "
-                                 "must be the same everywhere")
+        for name, fps in (("TrajectoryCfg.fps", self.trajectory.fps), ("MetricsCfg.fps", self.metrics.fps)):
+            if abs(1.0 / fps - dt) > 1e-9:
+                raise ValueError(f"{name} = {fps} Hz differs from the policy rate 1 / SceneCfg.policy_dt = {1.0 / dt:.6g} "
+                                 f"Hz: set {name} = {1.0 / dt:.6g}")
         lam, still = self.reward.grasp_time_s, self.trajectory.still_time_s
         if lam > still + 1e-9:
             raise ValueError(f"RewardCfg.grasp_time_s (λ = {lam} s) is after the reference starts moving "
@@ -111,7 +116,7 @@ def eval_grasp_env_cfg(**overrides) -> GraspEnvCfg:
     return GraspEnvCfg(**{"terminate_distance": 0.25, **overrides})
 
 
-class GraspEnv(VecEnvBase):
+class GraspEnv(TaskEnv):
     """rsl-rl ``VecEnv`` of the grasp-and-carry task (duck-typed: rsl-rl checks attributes, not the base).
 
     Observation groups: ``policy`` (what the paper's policy sees, ``ObsLayout.policy`` values) and
@@ -154,6 +159,11 @@ class GraspEnv(VecEnvBase):
         else:
             self.num_actions = self.action_map.num_actions if self.delta_actions else self.spec.dof_count
         self.max_episode_length = round(cfg.episode_length_s / scene_cfg.policy_dt)
+        self.rewards = RewardManager(cfg.reward.terms, n)
+        self.terminations = TerminationManager(cfg.terminations or {
+            "object_strayed": TerminationTerm(func=object_strayed, params={"distance": cfg.terminate_distance}),
+            "time_out": TerminationTerm(func=episode_time_out, time_out=True, params={"max_steps": self.max_episode_length}),
+        }, n)  # fmt: skip
         self._rng = torch.Generator(device=self.device)
         self._rng.manual_seed(cfg.seed)
 
@@ -170,9 +180,6 @@ class GraspEnv(VecEnvBase):
         self._rest_height = torch.tensor([o.rest_height for o in self.objects], device=dev)[self.world_object]
         self._hand_of_slot = torch.tensor([0] * 15 + [1] * 15 + [0, 1], device=dev)
         """Which hand (0 left, 1 right) each of the 32 hand slots belongs to."""
-        kp, kd = self.spec.dof_gains()
-        self._kp = torch.tensor(kp, dtype=torch.float32, device=dev)
-        self._kd = torch.tensor(kd, dtype=torch.float32, device=dev)
         if pregrasps is None:
             # synthesised, lift-validated pre-grasps from the cache (omnigrasp objects pregrasp SET) where they
             # exist, the geometric palm-above-top generator elsewhere, said loudly
@@ -242,20 +249,21 @@ class GraspEnv(VecEnvBase):
             None if cfg.table_remove_time_s is None else round(cfg.table_remove_time_s / scene_cfg.policy_dt)
         )
         self.reset_worlds(torch.ones(n, dtype=torch.bool, device=dev))
-        self._obs = self._compute_obs()
+        self._obs = self.compute_observations()
 
     # ------------------------------------------------------------------------------------------
-    # rsl-rl VecEnv contract (episode_length_buf, get_observations: VecEnvBase)
-    def step(self, actions: torch.Tensor) -> tuple[TensorDict, torch.Tensor, torch.Tensor, dict]:
-        scene = self.scene
+    # the step's hooks (TaskEnv.step: targets → Scene.step → after_physics → terminations → rewards → end_step
+    # → resets → observations)
+    def pd_targets(self, actions: torch.Tensor) -> torch.Tensor:
         if self.action_decoder is not None:
-            targets = self.action_map(self.action_decoder(self._obs["policy"], actions))
-        elif self.delta_actions:
-            targets = self.action_map(actions, scene.pd_targets)
-        else:
-            targets = self.action_map(actions)
-        scene.pd_targets.copy_(targets)
-        scene.simulate()
+            return self.action_map(self.action_decoder(self._obs["policy"], actions))
+        if self.delta_actions:
+            return self.action_map(actions, self.scene.pd_targets)
+        return self.action_map(actions)
+
+    def after_physics(self) -> GraspRewardState:
+        """Sensors, the episode clock and the table, then the step's state with its stepwise reward signals."""
+        scene = self.scene
         self.schedule_steps += 1
         self.sensor.update()
         self._episode_length += 1
@@ -266,45 +274,39 @@ class GraspEnv(VecEnvBase):
             leave = (step == self._table_remove_step) & self.table_present
             self.table_present &= ~leave
             scene.set_table(leave, present=False)
-
-        contact = self.sensor.in_contact()
         ref = self.trajectories.current(self._frame)
-        hand_pos = scene.body_pos[:, self._slot_bodies]
-        hand_rot = scene.body_rot[:, self._slot_bodies]
-        obj_pos, obj_rot = scene.object_pose[:, :3], scene.object_pose[:, 3:]
-        torques = joint_vel = None
-        if self.cfg.reward.power_coef != 0.0:
-            kp, kd = self._kp, self._kd
-            joint_vel = scene.joint_qd
-            torques = kp * (scene.pd_targets - scene.joint_q) - kd * joint_vel
-        reward = grasp_reward(
+        self._ref = ref
+        power = self.cfg.reward.power_coef != 0.0
+        return grasp_reward_state(
             step=step,
-            hand_pos=hand_pos,
+            hand_pos=scene.body_pos[:, self._slot_bodies],
             hand_pos_prev=self._hand_pos_prev,
-            hand_rot=hand_rot,
+            hand_rot=scene.body_rot[:, self._slot_bodies],
             pregrasp_pos=self.pregrasp_pos,
             pregrasp_rot=self.pregrasp_rot,
             pregrasp_used=self.pregrasp_used,
-            obj_pos=obj_pos,
-            obj_rot=obj_rot,
+            obj_pos=scene.object_pose[:, :3],
+            obj_rot=scene.object_pose[:, 3:],
             obj_lin_vel=scene.object_vel[:, :3],
             obj_ang_vel=scene.object_vel[:, 3:],
             ref_pos=ref.positions,
             ref_rot=ref.quaternions,
             ref_lin_vel=ref.lin_vel,
             ref_ang_vel=ref.ang_vel,
-            contact=contact,
-            torques=torques,
-            joint_vel=joint_vel,
+            contact=self.sensor.in_contact(),
+            torques=scene.actuator_torques if power else None,
+            joint_vel=scene.joint_qd if power else None,
             cfg=self.cfg.reward,
+            policy_dt=scene.cfg.policy_dt,
         )
-        self._hand_pos_prev.copy_(hand_pos)
-        self.metrics.update(
-            obj_pos=obj_pos, obj_rot=obj_rot, ref_pos=ref.positions, ref_rot=ref.quaternions, contact=contact, step=step
-        )
-        strayed = (obj_pos - ref.positions).norm(dim=-1) > self.cfg.terminate_distance
-        time_out = step >= self.max_episode_length
-        done = strayed | time_out
+
+    def end_step(self, state: GraspRewardState, reward: torch.Tensor, done: torch.Tensor, terminated: torch.Tensor,
+                 time_out: torch.Tensor) -> dict:
+        """The episodes' metrics (per world, per object, per start kind) and the task's log entries."""
+        scene = self.scene
+        self._hand_pos_prev.copy_(state.hand_pos)
+        self.metrics.update(obj_pos=state.obj_pos, obj_rot=state.obj_rot, ref_pos=state.ref_pos,
+                            ref_rot=state.ref_rot, contact=state.contact, step=state.step)
         finished = self.metrics.finish(done, completed=time_out)
         self.last_done = done
         """Which worlds' episodes ended in the last step [N]."""
@@ -314,19 +316,14 @@ class GraspEnv(VecEnvBase):
         self._log_window.add(finished, done, self.pregrasp_start.long())
         self.episodes_finished += done.sum()
 
-        log = {f"/reward/{k}": v.mean() for k, v in reward.terms.items()}
-        log["/reward/total"] = reward.total.mean()
-        log["/task/contact_rate"] = contact.float().mean()
-        log["/task/pregrasp_start_share"] = self.pregrasp_start.float().mean()
-        log["/task/object_error_m"] = (obj_pos - ref.positions).norm(dim=-1).mean()
-        # outliers a mean hides: a world whose physics blew up while staying finite, a reward term without bound
-        log["/health/max_body_speed"] = scene.body_qd[..., :3].norm(dim=-1).amax()
-        log["/health/max_abs_reward"] = reward.total.abs().amax()
-        health = scene.last_health
-        if health is not None:
-            log["/health/overflow_worlds"] = float(health["overflow_worlds"])
-            log["/health/nonfinite_resets"] = float(health["nonfinite_resets"])
-            scene.last_health = None
+        log = {
+            "/task/contact_rate": state.contact.float().mean(),
+            "/task/pregrasp_start_share": self.pregrasp_start.float().mean(),
+            "/task/object_error_m": (state.obj_pos - state.ref_pos).norm(dim=-1).mean(),
+            # outliers a mean hides: a world whose physics blew up while staying finite, a reward term without bound
+            "/health/max_body_speed": scene.body_qd[..., :3].norm(dim=-1).amax(),
+            "/health/max_abs_reward": reward.abs().amax(),
+        }
         self._steps_since_log += 1
         if self._steps_since_log >= self.cfg.log_interval:
             window = self._log_window.summary()
@@ -340,11 +337,7 @@ class GraspEnv(VecEnvBase):
                 log[f"/metrics/episodes_{suffix}"] = window.per_object["succ_traj"].count[start].float()
             self._log_window.clear()
             self._steps_since_log = 0
-
-        self.reset_worlds(done)
-        self._obs = self._compute_obs()
-        extras = {"time_outs": time_out, "log": log}
-        return self._obs, reward.total, done, extras
+        return log
 
     # ------------------------------------------------------------------------------------------
     # episodes
@@ -443,7 +436,7 @@ class GraspEnv(VecEnvBase):
 
     # ------------------------------------------------------------------------------------------
     # observations
-    def _compute_obs(self) -> TensorDict:
+    def compute_observations(self) -> TensorDict:
         scene, n = self.scene, self.num_envs
         bpw = scene.bodies_per_world
         body_q = scene.state_0.body_q.reshape((n, bpw))
@@ -473,7 +466,7 @@ class GraspEnv(VecEnvBase):
         root_rot = scene.body_rot[:, 0]
         tips = scene.body_pos[:, self._priv_bodies]
         to_pre = heading_frame_vectors(root_rot, self.pregrasp_pos[:, self._priv_slots] - tips).reshape(n, -1)
-        phase = (self._episode_length.float() / max(self.cfg.reward.grasp_frame, 1)).clamp(0.0, 2.0)[:, None]
+        phase = (self._episode_length.float() / max(self.cfg.reward.grasp_step(self.scene.cfg.policy_dt), 1)).clamp(0.0, 2.0)[:, None]
         critic = torch.cat(
             [policy, phase, self.table_present.float()[:, None], self.sensor.in_contact().float()[:, None], to_pre],
             dim=-1,

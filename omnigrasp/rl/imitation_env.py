@@ -37,9 +37,11 @@ from ..kernels.imitation import GOAL_VALUES_PER_BODY, compute_imitation_goal_ker
 from ..kernels.observations import compute_proprioception_kernel
 from ..rotations import quat_apply, quat_conjugate, quat_mul, quat_to_axis_angle
 from ..sim import Scene, SceneCfg
-from ._vec_env import VecEnvBase
 from .actions import PDActionMap
+from .managers import RewardManager, RewardTerm, TerminationManager, TerminationTerm
 from .observations import ObsLayout
+from .task_env import TaskEnv
+from .terminations import body_drift, clip_end
 
 __all__ = [
     "IMITATION_ERROR_NAMES",
@@ -47,9 +49,13 @@ __all__ = [
     "ImitationEnvCfg",
     "ImitationReward",
     "ImitationRewardCfg",
+    "ImitationState",
     "eval_imitation_env_cfg",
     "imitation_reward",
+    "imitation_reward_terms",
     "load_motion_lib",
+    "tracking_errors",
+    "tracking_exp",
 ]
 
 IMITATION_ERROR_NAMES = ("e_g_mpjpe", "e_mpjpe", "e_acc", "e_vel")
@@ -58,26 +64,30 @@ global body position error ‖p − p̂‖, root-relative ‖(p − p_root) − 
 finite differences a_t = p_t − 2p_{t−1} + p_{t−2} and v_t = p_t − p_{t−1} of simulation minus reference."""
 
 
+def tracking_exp(state: ImitationState, *, error: str, scale: float) -> torch.Tensor:
+    """Reward term: e^{−scale·ē} of one of the step's mean squared tracking errors ``error`` ("pos" [m²], "rot"
+    [rad²], "vel" [m²/s²], "ang_vel" [rad²/s²], :class:`ImitationState`) [N]."""
+    return torch.exp(-scale * state.squared_errors[error])
+
+
+def imitation_reward_terms(*, w_pos: float = 0.5, w_rot: float = 0.3, w_vel: float = 0.1, w_ang_vel: float = 0.1,
+                           k_pos: float = 100.0, k_rot: float = 10.0, k_vel: float = 0.1,
+                           k_ang_vel: float = 0.1) -> dict[str, RewardTerm]:
+    """PHC's reward table: weights w and sharpness k [1/m², 1/rad², s²/m², s²/rad²] of the four tracking terms."""
+    return {
+        "pos": RewardTerm(func=tracking_exp, weight=w_pos, params={"error": "pos", "scale": k_pos}),
+        "rot": RewardTerm(func=tracking_exp, weight=w_rot, params={"error": "rot", "scale": k_rot}),
+        "vel": RewardTerm(func=tracking_exp, weight=w_vel, params={"error": "vel", "scale": k_vel}),
+        "ang_vel": RewardTerm(func=tracking_exp, weight=w_ang_vel, params={"error": "ang_vel", "scale": k_ang_vel}),
+    }
+
+
 @dataclass(kw_only=True)
 class ImitationRewardCfg:
-    """Weights and sharpness of the imitation reward terms (PHC / PULSE ref impl values)."""
+    """The imitation reward as a table of weighted terms (PHC / PULSE ref impl values)."""
 
-    w_pos: float = 0.5
-    """Weight of the body position term."""
-    w_rot: float = 0.3
-    """Weight of the body rotation term."""
-    w_vel: float = 0.1
-    """Weight of the linear velocity term."""
-    w_ang_vel: float = 0.1
-    """Weight of the angular velocity term."""
-    k_pos: float = 100.0
-    """Sharpness of the position term [1/m²]."""
-    k_rot: float = 10.0
-    """Sharpness of the rotation term [1/rad²]."""
-    k_vel: float = 0.1
-    """Sharpness of the linear velocity term [s²/m²]."""
-    k_ang_vel: float = 0.1
-    """Sharpness of the angular velocity term [s²/rad²]."""
+    terms: dict[str, RewardTerm] = field(default_factory=imitation_reward_terms)
+    """name → :class:`RewardTerm` of an :class:`ImitationState`; each logged as ``/reward/<name>``."""
 
 
 @dataclass(kw_only=True)
@@ -106,6 +116,9 @@ class ImitationEnvCfg:
     """Episode ends when a body is farther than this from its reference [m] (None: never)."""
     terminate_on: str = "max"
     """"max": the farthest body decides (training, PHC); "mean": the mean body distance (evaluation)."""
+    terminations: dict[str, TerminationTerm] | None = None
+    """The termination table, name → :class:`TerminationTerm` of an :class:`ImitationState`; None: a body drifted
+    ``terminate_distance`` (``terminate_on``), or the clip or the episode's time is up."""
     max_episode_length_s: float = 10.0
     """Longest episode [s] (PHC: 300 steps at 30 Hz); a clip's end ends its episode sooner."""
     start_margin_s: float = 2.0 / 30.0
@@ -125,41 +138,59 @@ def eval_imitation_env_cfg(**overrides) -> ImitationEnvCfg:
 
 @dataclass(frozen=True)
 class ImitationReward:
-    """Total reward [N] and its weighted terms {pos, rot, vel, ang_vel: [N]}."""
+    """Total reward [N] and its weighted terms {name: [N]}."""
 
     total: torch.Tensor
     terms: dict[str, torch.Tensor]
 
 
-def imitation_reward(
-    *,
-    body_pos: torch.Tensor,
-    body_rot: torch.Tensor,
-    body_vel: torch.Tensor,
-    body_ang_vel: torch.Tensor,
-    ref_pos: torch.Tensor,
-    ref_rot: torch.Tensor,
-    ref_vel: torch.Tensor,
-    ref_ang_vel: torch.Tensor,
-    cfg: ImitationRewardCfg | None = None,
-) -> ImitationReward:
-    """PHC's imitation reward of N worlds from body states [N, B, 3|4] and their references (module doc).
+@dataclass(kw_only=True)
+class ImitationState:
+    """What the imitation task's terms read in one step (N worlds, B bodies)."""
+
+    squared_errors: dict[str, torch.Tensor]
+    """Mean squared tracking errors [N]: "pos" (over bodies and axes [m²]), "rot" (squared angles [rad²]), "vel",
+    "ang_vel" (like "pos", [m²/s²], [rad²/s²]); world frame."""
+    body_error: torch.Tensor
+    """[N, B] each body's distance from its reference [m]."""
+    step: torch.Tensor
+    """[N] the episode step."""
+    clip_ended: torch.Tensor
+    """[N] bool: the reference clip has no frame after the next step."""
+
+    @property
+    def device(self) -> torch.device:
+        return self.body_error.device
+
+
+def tracking_errors(
+    *, body_pos, body_rot, body_vel, body_ang_vel, ref_pos, ref_rot, ref_vel, ref_ang_vel
+) -> dict[str, torch.Tensor]:
+    """The mean squared tracking errors of :attr:`ImitationState.squared_errors` from body states [N, B, 3|4] and
+    their references."""
+    angle = quat_to_axis_angle(quat_mul(ref_rot, quat_conjugate(body_rot))).norm(dim=-1)
+    return {
+        "pos": (ref_pos - body_pos).square().mean(dim=(-1, -2)),
+        "rot": angle.square().mean(dim=-1),
+        "vel": (ref_vel - body_vel).square().mean(dim=(-1, -2)),
+        "ang_vel": (ref_ang_vel - body_ang_vel).square().mean(dim=(-1, -2)),
+    }
+
+
+def imitation_reward(*, cfg: ImitationRewardCfg | None = None, **states: torch.Tensor) -> ImitationReward:
+    """PHC's imitation reward of N worlds from body states [N, B, 3|4] and their references (module doc; keyword
+    inputs as :func:`tracking_errors`), weighed by ``cfg.terms``.
 
     Velocities are body-origin linear velocities [m/s] and angular velocities [rad/s], world frame.
     """
     cfg = cfg or ImitationRewardCfg()
-    dp2 = (ref_pos - body_pos).square().mean(dim=(-1, -2))
-    angle = quat_to_axis_angle(quat_mul(ref_rot, quat_conjugate(body_rot))).norm(dim=-1)
-    dth2 = angle.square().mean(dim=-1)
-    dv2 = (ref_vel - body_vel).square().mean(dim=(-1, -2))
-    dw2 = (ref_ang_vel - body_ang_vel).square().mean(dim=(-1, -2))
-    terms = {
-        "pos": cfg.w_pos * torch.exp(-cfg.k_pos * dp2),
-        "rot": cfg.w_rot * torch.exp(-cfg.k_rot * dth2),
-        "vel": cfg.w_vel * torch.exp(-cfg.k_vel * dv2),
-        "ang_vel": cfg.w_ang_vel * torch.exp(-cfg.k_ang_vel * dw2),
-    }
-    return ImitationReward(total=terms["pos"] + terms["rot"] + terms["vel"] + terms["ang_vel"], terms=terms)
+    errors = tracking_errors(**states)
+    n = errors["pos"].shape[0]
+    state = ImitationState(squared_errors=errors, body_error=torch.zeros(n, 1, device=errors["pos"].device),
+                           step=torch.zeros(n, dtype=torch.long), clip_ended=torch.zeros(n, dtype=torch.bool))
+    manager = RewardManager(cfg.terms, n)
+    total = manager.compute(state)
+    return ImitationReward(total=total, terms=manager.values)
 
 
 def load_motion_lib(
@@ -215,7 +246,7 @@ def load_motion_lib(
     return MotionLib(clips, device=device)
 
 
-class ImitationEnv(VecEnvBase):
+class ImitationEnv(TaskEnv):
     """rsl-rl ``VecEnv`` of motion imitation (duck-typed like :class:`~omnigrasp.rl.grasp_env.GraspEnv`).
 
     Attributes read by tools: ``motion_lib``, ``clip_ids`` / ``clip_start_time`` [N] (the clip each world
@@ -252,6 +283,12 @@ class ImitationEnv(VecEnvBase):
         self.num_actions = self.spec.dof_count
         self.dt = scene_cfg.policy_dt
         self.max_episode_length = max(1, round(cfg.max_episode_length_s / self.dt))
+        self.rewards = RewardManager(cfg.reward.terms, n)
+        self.terminations = TerminationManager(cfg.terminations or {
+            "body_drift": TerminationTerm(func=body_drift, params={"distance": cfg.terminate_distance,
+                                                                   "reduce": cfg.terminate_on}),
+            "clip_end": TerminationTerm(func=clip_end, time_out=True, params={"max_steps": self.max_episode_length}),
+        }, n)  # fmt: skip
         self._rng = torch.Generator(device=dev)
         self._rng.manual_seed(cfg.seed)
 
@@ -290,54 +327,48 @@ class ImitationEnv(VecEnvBase):
         self._steps_since_log = 0
         self.episodes_finished = torch.zeros((), dtype=torch.long, device=dev)
         self.reset_worlds(every)
-        self._load_reference(self.clip_start_time + self.dt)
-        self._obs = self._compute_obs()
+        self._obs = self.compute_observations()
 
     # ------------------------------------------------------------------------------------------
-    # rsl-rl VecEnv contract (episode_length_buf, get_observations: VecEnvBase)
-    def step(self, actions: torch.Tensor) -> tuple[TensorDict, torch.Tensor, torch.Tensor, dict]:
-        cfg, scene = self.cfg, self.scene
-        scene.pd_targets.copy_(self.action_map(actions))
-        scene.simulate()
+    # the step's hooks (TaskEnv.step)
+    def pd_targets(self, actions: torch.Tensor) -> torch.Tensor:
+        return self.action_map(actions)
+
+    def after_physics(self) -> ImitationState:
+        """The episode clock, then the tracking errors against the reference frame the goal aimed at."""
+        scene = self.scene
         self._episode_length += 1
         steps = self._episode_length
-
-        # the reference frame the goal aimed at is the reference now
-        pos, rot = scene.body_pos, scene.body_rot
-        reward = imitation_reward(
-            body_pos=pos,
-            body_rot=rot,
-            body_vel=self.body_origin_velocity(),
-            body_ang_vel=scene.body_ang_vel,
-            ref_pos=self._ref_pos,
-            ref_rot=self._ref_rot,
-            ref_vel=self._ref_vel,
-            ref_ang_vel=self._ref_ang_vel,
-            cfg=cfg.reward,
-        )
-        dist = (pos - self._ref_pos).norm(dim=-1)
-        errors = self._frame_errors(pos, dist)
-        self.last_errors = errors
-
-        if cfg.terminate_distance is None:
-            terminated = torch.zeros_like(steps, dtype=torch.bool)
-        else:
-            d = dist.amax(dim=-1) if cfg.terminate_on == "max" else dist.mean(dim=-1)
-            terminated = d > cfg.terminate_distance
+        pos = scene.body_pos
+        errors = tracking_errors(
+            body_pos=pos, body_rot=scene.body_rot, body_vel=self.body_origin_velocity(), body_ang_vel=scene.body_ang_vel,
+            ref_pos=self._ref_pos, ref_rot=self._ref_rot, ref_vel=self._ref_vel, ref_ang_vel=self._ref_ang_vel,
+        )  # fmt: skip
         t_now = self.clip_start_time + steps.float() * self.dt
         clip_end = t_now + self.dt > self.motion_lib.clip_duration[self.clip_ids] + 1e-4
-        time_out = (clip_end | (steps >= self.max_episode_length)) & ~terminated
-        done = terminated | time_out
-        self._finish_episodes(done, terminated)
+        return ImitationState(squared_errors=errors, body_error=(pos - self._ref_pos).norm(dim=-1), step=steps,
+                              clip_ended=clip_end)
 
-        log = {f"/reward/{k}": v.mean() for k, v in reward.terms.items()}
-        log["/reward/total"] = reward.total.mean()
-        log["/imitation/e_g_mpjpe_mm"] = errors["e_g_mpjpe"].mean()
-        log["/imitation/e_mpjpe_mm"] = errors["e_mpjpe"].mean()
-        log["/imitation/max_body_error_m"] = dist.amax(dim=-1).mean()
-        log["/imitation/terminated_rate"] = terminated.float().mean()
+    def end_step(self, state: ImitationState, reward: torch.Tensor, done: torch.Tensor, terminated: torch.Tensor,
+                 time_out: torch.Tensor) -> dict:
+        """Per-episode tracking errors and success, the motion history the next errors need, the task's logs."""
+        pos, dist = self.scene.body_pos, state.body_error
+        errors = self._frame_errors(pos, dist)
+        self.last_errors = errors
+        self._finish_episodes(done, terminated)
+        # the last two frames of every running episode (a reset world restarts its history)
+        self._prev_pos[:, 1].copy_(torch.where(done[:, None, None], self._prev_pos[:, 1], self._prev_pos[:, 0]))
+        self._prev_pos[:, 0].copy_(torch.where(done[:, None, None], self._prev_pos[:, 0], pos))
+        self._prev_ref[:, 1].copy_(torch.where(done[:, None, None], self._prev_ref[:, 1], self._prev_ref[:, 0]))
+        self._prev_ref[:, 0].copy_(torch.where(done[:, None, None], self._prev_ref[:, 0], self._ref_pos))
+        log = {
+            "/imitation/e_g_mpjpe_mm": errors["e_g_mpjpe"].mean(),
+            "/imitation/e_mpjpe_mm": errors["e_mpjpe"].mean(),
+            "/imitation/max_body_error_m": dist.amax(dim=-1).mean(),
+            "/imitation/terminated_rate": terminated.float().mean(),
+        }
         self._steps_since_log += 1
-        if self._steps_since_log >= cfg.log_interval:
+        if self._steps_since_log >= self.cfg.log_interval:
             s = self._log_sums
             episodes = s[0].clamp_min(1.0)
             log["/imitation/episodes"] = s[0].clone()
@@ -347,16 +378,7 @@ class ImitationEnv(VecEnvBase):
             log["/imitation/episode_e_mpjpe_mm"] = s[3] / episodes
             s.zero_()
             self._steps_since_log = 0
-
-        self.reset_worlds(done)
-        self._prev_pos[:, 1].copy_(torch.where(done[:, None, None], self._prev_pos[:, 1], self._prev_pos[:, 0]))
-        self._prev_pos[:, 0].copy_(torch.where(done[:, None, None], self._prev_pos[:, 0], pos))
-        self._prev_ref[:, 1].copy_(torch.where(done[:, None, None], self._prev_ref[:, 1], self._prev_ref[:, 0]))
-        self._prev_ref[:, 0].copy_(torch.where(done[:, None, None], self._prev_ref[:, 0], self._ref_pos))
-        self._load_reference(self.clip_start_time + (self._episode_length.float() + 1.0) * self.dt)
-        self._obs = self._compute_obs()
-        extras = {"time_outs": time_out, "log": log}
-        return self._obs, reward.total, done, extras
+        return log
 
     # ------------------------------------------------------------------------------------------
     # episodes
@@ -412,8 +434,7 @@ class ImitationEnv(VecEnvBase):
         clip_ids = torch.as_tensor(clip_ids, dtype=torch.long, device=self.device)
         times = torch.zeros(self.num_envs, device=self.device) if times is None else times.to(self.device)
         self.reset_worlds(every, clip_ids, times)
-        self._load_reference(self.clip_start_time + self.dt)
-        self._obs = self._compute_obs()
+        self._obs = self.compute_observations()
 
     def _load_reference(self, times: torch.Tensor) -> None:
         """The reference frame every world's goal aims at (the state one policy step ahead)."""
@@ -486,7 +507,12 @@ class ImitationEnv(VecEnvBase):
         tracker: the target of a behaviour-cloning warm start, not a balancing controller)."""
         return self.action_map.inverse(self._ref_dof)
 
-    def _compute_obs(self) -> TensorDict:
+    def compute_observations(self) -> TensorDict:
+        """The reference frame one step ahead (the goal), then the observation groups."""
+        self._load_reference(self.clip_start_time + (self._episode_length.float() + 1.0) * self.dt)
+        return self._observations()
+
+    def _observations(self) -> TensorDict:
         scene, n = self.scene, self.num_envs
         bpw = scene.bodies_per_world
         body_q = scene.state_0.body_q.reshape((n, bpw))

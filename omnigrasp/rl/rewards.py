@@ -21,7 +21,7 @@ Definitions (documented choices where the paper leaves room):
   with no used body gets no pre-grasp guidance (approach and pre-grasp terms 0, phase "approach").
 * Approach: r = the mean over used bodies of the per-body progress ‖p̂_pre − p_{t−1}‖ − ‖p̂_pre − p_t‖,
   each clamped to [0, 0.1] m first (ref impl; the paper's text: unclamped, ``approach_clamp=None``).
-* Pre-grasp: w_hp·e^{−k_hp·ē_pos} + w_hr·e^{−k_hr·ē_rot}, ē the mean error over the used bodies (mean₃(Δ²)
+* Pre-grasp: 0.9·e^{−k_hp·ē_pos} + 0.1·e^{−k_hr·ē_rot}, ē the mean error over the used bodies (mean₃(Δ²)
   and θ² in the reference form, ‖Δ‖ and θ in the paper's).
 * Rotation distance: the angle of the relative rotation q̂ ⊗ q⁻¹, in [0, π] rad.
 * Switch: step < λ·fps and d_t > 0.2 m → approach; step < λ·fps and d_t ≤ 0.2 m → pre-grasp; else
@@ -29,33 +29,47 @@ Definitions (documented choices where the paper leaves room):
   C = the hands touch the object; weights 0.5 / 0.3 / 0.05 / 0.05 and 0.1.
 * λ = 1.0 s (ref impl: grasp start frame 30 at 30 Hz), before the reference starts moving (1.25 s) and the
   table leaves (1.5 s); the paper's text says 1.5 s.
-* Power penalty (ref impl, off by default): clamp(−0.0005·Σ|τ·q̇|, −1, 1), added in every phase.
+* Power penalty (ref impl, off by default): clamp(−0.0005·Σ|τ·q̇|, −1, 1) of the applied torques, in every phase.
+
+The fused kernels compute these as gated, unweighted *signals* (:data:`REWARD_TERMS`); the reward is a table of
+weighted terms (``RewardCfg.terms``, :class:`omnigrasp.rl.managers.RewardTerm`) whose defaults weigh each signal with
+the paper's weight (:data:`DEFAULT_WEIGHTS`). A term of one's own is a function of :class:`GraspRewardState`.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import torch
 import warp as wp
 
 from ..kernels.rewards import (
-    RewardWeights,
-    combine_grasp_reward_kernel,
+    RewardGates,
+    compute_grasp_signals_kernel,
     compute_hand_terms_kernel,
     compute_object_terms_kernel,
     compute_power_penalty_kernel,
 )
+from ..sim import SceneCfg
+from .managers import RewardManager, RewardTerm
 from .trajectories import warp_device
 
+DEFAULT_POLICY_DT = SceneCfg.policy_dt
+"""The default policy step [s] of the pure functions below (``SceneCfg.policy_dt``; envs pass their scene's)."""
+
 __all__ = [
+    "DEFAULT_WEIGHTS",
     "REWARD_FORMS",
     "REWARD_TERMS",
     "GraspReward",
+    "GraspRewardState",
     "RewardCfg",
     "approach_reward",
     "grasp_reward",
+    "grasp_reward_state",
+    "grasp_reward_terms",
+    "grasp_signal",
     "object_following_reward",
     "paper_reward_cfg",
     "power_penalty",
@@ -76,7 +90,8 @@ REWARD_TERMS = (
     "contact",
     "power",
 )
-"""Names of the reward terms, in the order of :attr:`GraspReward.terms`."""
+"""The stepwise signals the fused kernels compute (gated by phase and contact, not weighted), in column order; the
+default reward table weighs each of them as a term of the same name."""
 
 PHASE_NAMES = ("approach", "pregrasp", "follow")
 """Meaning of :attr:`GraspReward.phase` values 0, 1, 2."""
@@ -86,40 +101,46 @@ REWARD_FORMS = ("reference", "paper")
 """Values of :attr:`RewardCfg.form`."""
 
 
+def grasp_signal(state: GraspRewardState, *, name: str) -> torch.Tensor:
+    """Reward term: one of the stepwise signals of :data:`REWARD_TERMS` (gated, unweighted) [K]."""
+    return state.signals[name]
+
+
+DEFAULT_WEIGHTS = {
+    "approach": 1.0, "pregrasp_pos": 0.9, "pregrasp_rot": 0.1, "object_pos": 0.5, "object_rot": 0.3,
+    "object_vel": 0.05, "object_ang_vel": 0.05, "contact": 0.1, "power": 1.0,
+}  # fmt: skip
+"""The paper's weights of the stepwise signals (the power penalty carries its coefficient itself)."""
+
+
+def grasp_reward_terms(**weights: float) -> dict[str, RewardTerm]:
+    """The default reward table: each stepwise signal as a term with the paper's weight (``weights`` overrides,
+    e.g. ``object_pos=0.25``)."""
+    unknown = set(weights) - set(DEFAULT_WEIGHTS)
+    if unknown:
+        raise ValueError(f"no stepwise signal named {sorted(unknown)}; the signals are {list(DEFAULT_WEIGHTS)}")
+    w = {**DEFAULT_WEIGHTS, **weights}
+    return {name: RewardTerm(func=grasp_signal, weight=w[name], params={"name": name}) for name in REWARD_TERMS}
+
+
 @dataclass(kw_only=True)
 class RewardCfg:
-    """Weights and gates of the stepwise reward; the defaults are the authors' code (SPEC §7), the paper's text is
-    :func:`paper_reward_cfg`."""
+    """The stepwise reward: the signals' settings (form, gates, scales) and the table of weighted terms; the defaults
+    are the authors' code (SPEC §7), the paper's text is :func:`paper_reward_cfg`."""
 
     form: str = "reference"
     """"reference": squared errors averaged over the axes (and hand bodies), squared angles (the authors' code);
     "paper": e^{−k·‖Δ‖} and e^{−k·θ} (the paper's text)."""
     grasp_time_s: float = 1.0
     """λ [s]: before it, approach / pre-grasp rewards; from it on, object following (paper's text: 1.5)."""
-    policy_dt: float = 1.0 / 30.0
-    """Policy step [s]; λ becomes the step index round(λ / policy_dt)."""
     close_distance: float = 0.2
     """Hand–pre-grasp distance [m] under which the pre-grasp reward replaces the approach reward."""
-    w_hp: float = 0.9
-    """Weight of the pre-grasp hand position term."""
-    w_hr: float = 0.1
-    """Weight of the pre-grasp hand rotation term."""
     k_hp: float = 100.0
     """Scale of the pre-grasp position exp [1/m²] (paper form: [1/m])."""
     k_hr: float = 10.0
     """Scale of the pre-grasp rotation exp [1/rad²] (paper form: [1/rad])."""
     approach_clamp: tuple[float, float] | None = (0.0, 0.1)
     """(lo, hi) [m]: each body's approach progress per step is clamped to it (ref impl); None: raw progress."""
-    w_op: float = 0.5
-    """Weight of the object position term."""
-    w_or: float = 0.3
-    """Weight of the object rotation term."""
-    w_ov: float = 0.05
-    """Weight of the object linear velocity term."""
-    w_oav: float = 0.05
-    """Weight of the object angular velocity term."""
-    w_contact: float = 0.1
-    """Reward for hand–object contact during following."""
     k_op: float = 100.0
     """Scale of the object position exp [1/m²] (paper form: [1/m])."""
     k_or: float = 10.0
@@ -129,9 +150,12 @@ class RewardCfg:
     k_oav: float = 0.1
     """Scale of the object angular velocity exp [s²/rad²] (paper form: [s/rad])."""
     power_coef: float = 0.0
-    """Power penalty coefficient [1/W]; 0 turns it off, ref impl 0.0005."""
+    """Power penalty coefficient [1/W] on the applied torques; 0 turns it off, ref impl 0.0005."""
     power_limit: float = 1.0
     """The power penalty is clamped to [−power_limit, power_limit]."""
+    terms: dict[str, RewardTerm] = field(default_factory=grasp_reward_terms)
+    """The reward's terms, name → :class:`RewardTerm` (``func(state, **params)`` of a :class:`GraspRewardState`,
+    weight); each is logged as ``/reward/<name>``. Adding a term: one function and one entry here."""
 
     def __post_init__(self):
         if self.form not in REWARD_FORMS:
@@ -142,25 +166,26 @@ class RewardCfg:
                 raise ValueError(f"RewardCfg.approach_clamp must be (lo, hi) with lo <= hi [m], got {self.approach_clamp!r}")
             self.approach_clamp = (float(lo), float(hi))  # a YAML list reads back as a tuple
 
-    @property
-    def grasp_frame(self) -> int:
-        """λ as a policy step index."""
-        return round(self.grasp_time_s / self.policy_dt)
+    def grasp_step(self, policy_dt: float) -> int:
+        """λ as a policy step index at the policy rate ``policy_dt`` [s] (``SceneCfg.policy_dt``)."""
+        return round(self.grasp_time_s / policy_dt)
 
     @property
     def squared(self) -> bool:
         """Whether errors enter the exps squared (the reference form)."""
         return self.form == "reference"
 
-    def weights(self) -> RewardWeights:
-        """The kernel's struct of weights and gates."""
-        w = RewardWeights()
-        w.grasp_frame = self.grasp_frame
-        w.close_distance = self.close_distance
-        w.w_hp, w.w_hr = self.w_hp, self.w_hr
-        w.w_op, w.w_or, w.w_ov, w.w_oav = self.w_op, self.w_or, self.w_ov, self.w_oav
-        w.w_contact = self.w_contact
-        return w
+    def weight(self, name: str) -> float:
+        """The weight of term ``name`` (0 where the table has no such term)."""
+        term = self.terms.get(name)
+        return term.weight if term is not None else 0.0
+
+    def gates(self, policy_dt: float) -> RewardGates:
+        """The kernel's struct of the stepwise switch."""
+        g = RewardGates()
+        g.grasp_step = self.grasp_step(policy_dt)
+        g.close_distance = self.close_distance
+        return g
 
 
 def paper_reward_cfg(**overrides) -> RewardCfg:
@@ -176,10 +201,44 @@ def ref_impl_reward_cfg(**overrides) -> RewardCfg:
     return RewardCfg(**{"power_coef": 0.0005, **overrides})
 
 
+@dataclass(kw_only=True)
+class GraspRewardState:
+    """What the grasp reward's terms read in one step (K worlds, H hand bodies): the stepwise ``signals``
+    {name: [K]} and ``phase`` [K] (0 approach, 1 pre-grasp, 2 follow) the fused kernels computed, and the step's
+    inputs, for terms of one's own."""
+
+    signals: dict[str, torch.Tensor]
+    phase: torch.Tensor
+    step: torch.Tensor
+    """[K] the episode step."""
+    contact: torch.Tensor
+    """[K] bool: the hands touch the object."""
+    hand_pos: torch.Tensor
+    """[K, H, 3] hand body positions [m]."""
+    hand_rot: torch.Tensor
+    """[K, H, 4] hand body rotations (xyzw)."""
+    obj_pos: torch.Tensor
+    """[K, 3] object position [m]."""
+    obj_rot: torch.Tensor
+    """[K, 4] object rotation (xyzw)."""
+    ref_pos: torch.Tensor
+    """[K, 3] the object's reference position [m]."""
+    ref_rot: torch.Tensor
+    """[K, 4] the object's reference rotation (xyzw)."""
+    torques: torch.Tensor | None = None
+    """[K, D] the applied hinge torques [N·m] (None where not given)."""
+    joint_vel: torch.Tensor | None = None
+    """[K, D] hinge velocities [rad/s]."""
+
+    @property
+    def device(self) -> torch.device:
+        return self.phase.device
+
+
 @dataclass
 class GraspReward:
-    """The stepwise reward of one step: ``total`` [K], each weighted and gated term [K] (they sum to
-    ``total``; names in :data:`REWARD_TERMS`), and the phase [K] int32 (0 approach, 1 pre-grasp, 2 follow)."""
+    """The stepwise reward of one step: ``total`` [K], each weighted term [K] (they sum to ``total``; the table's
+    names, :data:`REWARD_TERMS` by default), and the phase [K] int32 (0 approach, 1 pre-grasp, 2 follow)."""
 
     total: torch.Tensor
     terms: dict[str, torch.Tensor]
@@ -337,7 +396,7 @@ def pregrasp_reward(
         hand_pos, None, hand_rot, pregrasp_pos, pregrasp_rot, pregrasp_used,
         k_hp=cfg.k_hp, k_hr=cfg.k_hr, squared=cfg.squared, clamp=None,
     )  # fmt: skip
-    return cfg.w_hp * r_hp + cfg.w_hr * r_hr
+    return cfg.weight("pregrasp_pos") * r_hp + cfg.weight("pregrasp_rot") * r_hr
 
 
 def _object_terms(
@@ -399,7 +458,9 @@ def object_following_reward(
         obj_pos, obj_rot, obj_lin_vel, obj_ang_vel, ref_pos, ref_rot, ref_lin_vel, ref_ang_vel, cfg
     )
     c = _bool("contact", contact, (obj_pos.shape[0],), obj_pos.device).float()
-    return (cfg.w_op * r_op + cfg.w_or * r_or + cfg.w_ov * r_ov + cfg.w_oav * r_oav) * c + cfg.w_contact * c
+    w = cfg.weight
+    return (w("object_pos") * r_op + w("object_rot") * r_or + w("object_vel") * r_ov + w("object_ang_vel") * r_oav
+            + w("contact")) * c
 
 
 def power_penalty(
@@ -424,7 +485,7 @@ def power_penalty(
     return out
 
 
-def grasp_reward(
+def grasp_reward_state(
     *,
     step: torch.Tensor,
     hand_pos: torch.Tensor,
@@ -445,18 +506,20 @@ def grasp_reward(
     torques: torch.Tensor | None = None,
     joint_vel: torch.Tensor | None = None,
     cfg: RewardCfg | None = None,
-) -> GraspReward:
-    """The whole stepwise reward of one step, every term separately and the total.
+    policy_dt: float = DEFAULT_POLICY_DT,
+) -> GraspRewardState:
+    """The stepwise signals of one step (three fused kernels) and the inputs, as the reward's terms read them.
 
     Args:
-        step: [K] int, the episode step index of the current state (0 after a reset); the grasp
-            phase ends at step round(λ / policy_dt).
+        step: [K] int, the episode step index of the current state (0 after a reset); the grasp phase ends at
+            step round(λ / policy_dt).
         hand_pos, hand_pos_prev: [K, H, 3] hand body positions now and one step ago.
         hand_rot: [K, H, 4] xyzw. pregrasp_pos [K, H, 3], pregrasp_rot [K, H, 4], pregrasp_used [K, H] bool.
         obj_*, ref_*: the object's state and its reference at this step (see :func:`object_following_reward`).
         contact: [K] bool, the hands touch the object.
-        torques, joint_vel: [K, D], needed when ``cfg.power_coef`` is nonzero.
-        cfg: weights and gates (paper defaults when None).
+        torques, joint_vel: [K, D] applied hinge torques and velocities, needed when ``cfg.power_coef`` is nonzero.
+        cfg: the signals' settings (the authors' defaults when None).
+        policy_dt: the policy step [s] (``SceneCfg.policy_dt``; the env passes its scene's).
     """
     cfg = cfg if cfg is not None else RewardCfg()
     device = obj_pos.device
@@ -476,13 +539,12 @@ def grasp_reward(
     if tuple(step32.shape) != (k,):
         raise ValueError(f"step has shape {tuple(step.shape)}, expected ({k},)")
     contact_b = _bool("contact", contact, (k,), device)
-    terms = torch.empty((k, len(REWARD_TERMS)), dtype=torch.float32, device=device)
-    total = torch.empty(k, dtype=torch.float32, device=device)
+    signals = torch.empty((k, len(REWARD_TERMS)), dtype=torch.float32, device=device)
     phase = torch.empty(k, dtype=torch.int32, device=device)
     if k:
         wd = warp_device(device)
         wp.launch(
-            combine_grasp_reward_kernel,
+            compute_grasp_signals_kernel,
             dim=k,
             inputs=[
                 wp.from_torch(step32),
@@ -490,9 +552,23 @@ def grasp_reward(
                 *(wp.from_torch(x) for x in hand),
                 *(wp.from_torch(x) for x in obj),
                 wp.from_torch(power),
-                cfg.weights(),
+                cfg.gates(policy_dt),
             ],
-            outputs=[wp.from_torch(terms), wp.from_torch(total), wp.from_torch(phase)],
+            outputs=[wp.from_torch(signals), wp.from_torch(phase)],
             device=wd,
         )
-    return GraspReward(total=total, terms=dict(zip(REWARD_TERMS, terms.unbind(1))), phase=phase)
+    return GraspRewardState(
+        signals=dict(zip(REWARD_TERMS, signals.unbind(1))), phase=phase, step=step, contact=contact_b,
+        hand_pos=hand_pos, hand_rot=hand_rot, obj_pos=obj_pos, obj_rot=obj_rot, ref_pos=ref_pos, ref_rot=ref_rot,
+        torques=torques, joint_vel=joint_vel,
+    )  # fmt: skip
+
+
+def grasp_reward(*, cfg: RewardCfg | None = None, policy_dt: float = DEFAULT_POLICY_DT, **inputs) -> GraspReward:
+    """The whole stepwise reward of one step: the signals (:func:`grasp_reward_state`, same keyword inputs), weighed
+    and summed by ``cfg.terms``; every weighted term separately and the total."""
+    cfg = cfg if cfg is not None else RewardCfg()
+    state = grasp_reward_state(cfg=cfg, policy_dt=policy_dt, **inputs)
+    manager = RewardManager(cfg.terms, state.phase.shape[0])
+    total = manager.compute(state)
+    return GraspReward(total=total, terms=manager.values, phase=state.phase)

@@ -481,13 +481,16 @@ def latest_checkpoint(run_dir: str | Path) -> Path | None:
 
 
 def to_yaml_dict(obj) -> dict:
-    """A dataclass config as plain YAML-able data (tuples become lists)."""
+    """A dataclass config as plain YAML-able data: tuples become lists, functions (a reward or termination term's
+    ``func``) their ``module:qualname``."""
 
     def clean(x):
         if isinstance(x, dict):
             return {k: clean(v) for k, v in x.items()}
         if isinstance(x, (list, tuple)):
             return [clean(v) for v in x]
+        if callable(x):
+            return f"{getattr(x, '__module__', '?')}:{getattr(x, '__qualname__', repr(x))}"
         return x
 
     return clean(dataclasses.asdict(obj))

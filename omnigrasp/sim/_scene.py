@@ -206,7 +206,8 @@ class Scene:
         self._graph = None
         self._step_count = 0
         self.last_health: dict | None = None
-        """The report of the latest periodic health check (set every ``health_check_interval`` steps)."""
+        """The report of the latest periodic health check (every ``health_check_interval`` steps; :meth:`step`
+        also returns it on the step that made it)."""
         if self.device.is_cuda and cfg.cuda_graph:
             self._capture()
 
@@ -378,6 +379,11 @@ class Scene:
         """Object pose [N, 7] (position, xyzw quaternion)."""
         self.object_vel = self.body_qd[:, self.object_body, :]
         """Object velocity [N, 6] (COM linear, angular) [m/s, rad/s]."""
+        self.actuator_torques = wp.to_torch(self.solver.mjw_data.qfrc_actuator).view(n, self.dofs_per_world)[
+            :, self.dof_qd_slice
+        ]
+        """The PD torques the solver applied to the hinges in the last integrator step [N, 153] [N·m], after the
+        humanoid table's effort limit."""
 
     # ---------------------------------------------------------------------------------------------
     # stepping
@@ -450,15 +456,19 @@ class Scene:
             self._graph = capture.graph
         self.reset_worlds(torch.ones(self.cfg.num_worlds, dtype=torch.bool, device=self.torch_device))
 
-    def step(self, pd_targets: torch.Tensor) -> None:
-        """Advance all worlds by one policy step with the given PD targets [N, 153] [rad]."""
+    def step(self, pd_targets: torch.Tensor) -> dict[str, int] | None:
+        """Advance all worlds by one policy step with the given PD targets [N, 153] [rad].
+
+        Returns the health report (:meth:`check_health`) on the steps that run the periodic check (every
+        ``health_check_interval`` steps), None on the others."""
         if pd_targets.shape != self.pd_targets.shape:
             raise ValueError(f"pd_targets has shape {tuple(pd_targets.shape)}, expected {tuple(self.pd_targets.shape)}")
         self.pd_targets.copy_(pd_targets)
-        self.simulate()
+        return self.simulate()
 
-    def simulate(self, *, use_graph: bool = True) -> None:
-        """Advance one policy step with the PD targets already in :attr:`pd_targets`.
+    def simulate(self, *, use_graph: bool = True) -> dict[str, int] | None:
+        """Advance one policy step with the PD targets already in :attr:`pd_targets`; returns the step's health
+        report as :meth:`step` does.
 
         ``use_graph=False`` launches the kernels one by one even where the step was captured in a CUDA graph
         (for per-kernel profiling); the result is the same."""
@@ -471,6 +481,8 @@ class Scene:
         k = self.cfg.health_check_interval
         if k > 0 and self._step_count % k == 0:
             self.last_health = self.check_health()
+            return self.last_health
+        return None
 
     # ---------------------------------------------------------------------------------------------
     # resets and the table

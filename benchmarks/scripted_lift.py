@@ -122,7 +122,7 @@ def main(argv=None) -> None:
         cfg = eval_grasp_env_cfg(
             num_envs=args.envs, device=args.device, protocol="lift", max_objects=args.objects, seed=args.seed,
             scene=SceneCfg(on_overflow="warn", cone=cone, impratio=float(impratio)),
-            start=StartCfg(pregrasp_share=1.0, retract_max=0.0),
+            start=StartCfg(pregrasp_share=1.0, retract_max=0.0, pregrasp_lead_s=None),  # episodes from step 0
         )
         env = GraspEnv(cfg)
         t = time.perf_counter()

@@ -128,3 +128,15 @@ def test_the_timeline_is_checked_when_the_env_is_built():
         GraspEnvCfg(trajectory=TrajectoryCfg(fps=60.0)).check_timeline()
     GraspEnvCfg().check_timeline()  # λ 1.0 s < still 1.25 s < table 1.5 s
     assert math.isclose(GraspEnvCfg().reward.grasp_time_s, 1.0)
+
+
+def test_pregrasp_starts_begin_half_a_second_before_the_grasp_phase_ends(reach_env):
+    """StartCfg.pregrasp_lead_s (0.5 s, the authors' code's at most 0.5 s before contact): a pre-grasp start's clock
+    begins at step 30 − 15 = 15, a plain start's at 0; the reference still holds the start pose there."""
+    env = reach_env
+    env.reset_worlds(torch.ones(2, dtype=torch.bool))
+    assert env.pregrasp_start.all() and env.episode_length_buf.tolist() == [15, 15]
+    plain = GraspEnv(GraspEnvCfg(num_envs=1, protocol="lift"), objects=[box_asset((0.06, 0.06, 0.06))])
+    assert not plain.pregrasp_start.any() and plain.episode_length_buf.tolist() == [0]
+    with pytest.raises(ValueError, match="pregrasp_lead_s"):
+        StartCfg(pregrasp_lead_s=-1.0)

@@ -388,8 +388,14 @@ class GraspEnv(TaskEnv):
         self.pregrasp_used.copy_(self._pregrasp_used())  # unchanged in the worlds that keep their episode
         hand_pos = scene.body_pos[:, self._slot_bodies]
         self._hand_pos_prev.copy_(torch.where(m[..., None], hand_pos, self._hand_pos_prev))
-        self._episode_length.masked_fill_(mask, 0)
-        self._frame.masked_fill_(mask, 0)
+        lead = cfg.start.pregrasp_lead_s
+        first_step = torch.zeros(n, dtype=torch.long, device=dev)
+        if lead is not None:  # a pre-grasp start begins shortly before the grasp phase ends
+            grasp_step = cfg.reward.grasp_step(sc.policy_dt)
+            first_step.masked_fill_(reach, max(0, grasp_step - round(lead / sc.policy_dt)))
+        self._episode_length.copy_(torch.where(mask, first_step, self._episode_length))
+        frame = first_step.clamp(max=self.trajectories.num_frames - 1).to(torch.int32)
+        self._frame.copy_(torch.where(mask, frame, self._frame))
         self.sensor.hand_force.masked_fill_(m[..., None], 0.0)
         self.sensor.hand_object_force.masked_fill_(m[..., None], 0.0)
 

@@ -42,6 +42,10 @@ class StartCfg:
     """Policy steps per world over which the share goes from ``pregrasp_share`` to ``pregrasp_share_end``."""
     retract_max: float = 0.05
     """A pre-grasp start puts the wrists up to this far back from the pre-grasp, along wrist → object [m]."""
+    pregrasp_lead_s: float | None = 0.5
+    """A pre-grasp start begins its episode this long before the grasp phase ends (λ) [s], its clock advanced:
+    the authors' code starts at most 0.5 s before contact, so the episode spends its steps on closing and lifting
+    rather than on holding still; None: at the episode's start, like the plain start."""
     candidates_per_object: int = 64
     """Object poses (each with a reachable pre-grasp) drawn per object when the bank is built."""
     max_position_error: float = 0.01
@@ -58,6 +62,8 @@ class StartCfg:
             v = getattr(self, name)
             if v is not None and not 0.0 <= v <= 1.0:
                 raise ValueError(f"StartCfg.{name} must be in [0, 1], got {v!r}")
+        if self.pregrasp_lead_s is not None and self.pregrasp_lead_s < 0.0:
+            raise ValueError(f"StartCfg.pregrasp_lead_s must be >= 0 [s] or None, got {self.pregrasp_lead_s!r}")
         if self.anneal_steps < 0 or self.candidates_per_object < 1 or self.retract_max < 0.0:
             raise ValueError("StartCfg.anneal_steps and retract_max must be >= 0 and candidates_per_object >= 1")
 

@@ -207,12 +207,6 @@ def integrators(call: Call) -> None:
         keep=r"^\{|Error", out="physics.jsonl")
 
 
-def dense(call: Call) -> None:
-    """Physics at 4096 worlds with the dense mass-matrix factorisation, time-boxed to 240 s."""
-    run(call, _physics(call, "--steps", "60", "--envs", "4096", "--dense-mass-matrix"), keep=r"^\{|Error",
-        out="physics.jsonl", timeout=240)
-
-
 def factorisation(call: Call) -> None:
     """The gather factorisation against MuJoCo-Warp's at 4096 worlds: physics, then env and training fp32/TF32."""
     run(call, _physics(call, "--steps", "30", "--envs", "4096"), keep=r"^\{|Error", out="physics_factorisation.jsonl")
@@ -271,11 +265,10 @@ def train_states(call: Call) -> None:
 
 
 def ppo_update(call: Call) -> None:
-    """PPO's update at 4096 worlds: HostLightPPO, packed trajectories, those with bf16, and rsl-rl's PPO."""
+    """PPO's update at 4096 worlds: HostLightPPO (the default) against rsl-rl's PPO."""
     run(call, _env(call, "--envs", "64", "--steps", "5", "--objects", "16", "--train-envs", "4096",
-                   "--train-iterations", "3", "--train-ppo", "", "--train-ppo", "recurrent_update=packed",
-                   "--train-ppo", "recurrent_update=packed,mixed_precision=true", "--train-ppo",
-                   "host_light_update=false", "--out", str(call.out / "env_ppo_update.jsonl")), show_chars=400)
+                   "--train-iterations", "3", "--train-ppo", "", "--train-ppo", "host_light_update=false",
+                   "--out", str(call.out / "env_ppo_update.jsonl")), show_chars=400)
 
 
 def objects_rest(call: Call) -> None:
@@ -341,7 +334,7 @@ def scaling(call: Call) -> None:
 
 
 SUITES = {f.__name__.replace("_", "-"): f for f in (
-    kernels, kernels_count, smoke, physics, physics_variants, integrators, dense, factorisation,
+    kernels, kernels_count, smoke, physics, physics_variants, integrators, factorisation,
     factorisation_profile, env, train, train_rnn, train_states, ppo_update, objects_rest, lift_test, mark_timed,
     ablation, prior, mining, scaling,
 )}

@@ -152,7 +152,6 @@ def bench_env(
         "iterations": env.scene.cfg.iterations,
         "ls_iterations": env.scene.cfg.ls_iterations,
         **solver_load(env.scene),
-        "dense_mass_matrix": env.scene.cfg.dense_mass_matrix,
         "gather_factorisation": env.scene.gather_factorisation,
         "build_s": build_s,
         "env_steps_per_s": env_sps,
@@ -179,12 +178,8 @@ def bench_training(
 
     env = GraspEnv(GraspEnvCfg(num_envs=num_envs, device=device, scene=scene or SceneCfg()), objects=objects)
     ppo = ppo or PPOCfg()
-    compile_mode = ppo.torch_compile_mode
-    # the runner sets the process's matmul precision from it and wraps the networks in torch.compile
-    runner = grasp_training_runner(env, ppo)
-    # warm-up: allocations, cuBLAS/cuDNN handles; compiled networks also meet the minibatch shapes that vary
-    # (recurrent minibatches are padded to their longest trajectory) and recompile for dynamic shapes
-    runner.learn(1 if compile_mode is None else 3)
+    runner = grasp_training_runner(env, ppo)  # sets the process's matmul precision from ppo.tf32_matmul
+    runner.learn(1)  # warm-up: allocations, cuBLAS/cuDNN handles
     split = []  # rsl-rl's own host-timed rollout and update times of each iteration, and its update's losses
     on_ppo_iteration(runner, lambda kw: split.append((kw["collect_time"], kw["learn_time"], kw["loss_dict"])))
     torch.cuda.synchronize() if device.startswith("cuda") else None
@@ -200,9 +195,10 @@ def bench_training(
         "num_envs": num_envs,
         "iterations": iterations,
         "horizon": ppo.num_steps_per_env,
-        "network": f"GRU {ppo.rnn_hidden_dim} + MLP {list(ppo.mlp_hidden_dims)}",
-        **{k: getattr(ppo, k) for k in ("tf32_matmul", "mixed_precision", "host_light_update", "recurrent_update",
-                                         "torch_compile_mode", "schedule", "learning_rate")},
+        "network": (f"{ppo.rnn_type.upper()} {ppo.rnn_hidden_dim} + " if ppo.rnn_type else "")
+        + f"MLP {list(ppo.mlp_hidden_dims)}, critic {list(ppo.critic_hidden_dims or ppo.mlp_hidden_dims)}",
+        **{k: getattr(ppo, k) for k in ("tf32_matmul", "host_light_update", "recurrent_update", "schedule",
+                                         "learning_rate")},
         "samples_per_s": samples / elapsed,
         "seconds_per_iteration": elapsed / iterations,
         # host clocks without a device sync between the two: GPU work of the rollout may spill into the update
@@ -292,10 +288,9 @@ def main() -> None:
     p.add_argument("--train-envs", type=int, default=0, help="also time PPO training at this many worlds (0: skip)")
     p.add_argument("--train-iterations", type=int, default=3)
     p.add_argument("--out", default=None, help="append JSON lines here as results come")
-    p.add_argument("--dense-mass-matrix", action="store_true", help="factorise the mass matrix densely (tile Cholesky)")
     p.add_argument("--train-ppo", action="append", default=None, metavar="FIELD=VALUE[,FIELD=VALUE]",
                    help="time training once per use, with these PPOCfg fields changed (e.g. tf32_matmul=false or"
-                        " recurrent_update=packed,mixed_precision=true; values in YAML); not given: the defaults")
+                        " recurrent_update=masked,rnn_type=gru; values in YAML); not given: the defaults")
     p.add_argument("--train-profile", action="store_true",
                    help="after the timed iterations, profile one more iteration's PPO update (torch profiler)")
     p.add_argument("--gather-factorisation", action=argparse.BooleanOptionalAction, default=SceneCfg.gather_factorisation,
@@ -313,7 +308,7 @@ def main() -> None:
                    help="frictional-to-normal impedance ratio (default: the grasp env's)")
     args = p.parse_args()
     train_variants = [ppo_overrides(v) for v in args.train_ppo or [""]]  # bad fields fail before any build
-    scene = SceneCfg(dense_mass_matrix=args.dense_mass_matrix, gather_factorisation=args.gather_factorisation,
+    scene = SceneCfg(gather_factorisation=args.gather_factorisation,
                      iterations=args.iterations, ls_iterations=args.ls_iterations, substeps=args.substeps,
                      cone=args.cone, impratio=args.impratio)
     from omnigrasp._warp import quiet_warp
@@ -331,7 +326,7 @@ def main() -> None:
     for n in args.envs:
         emit({"bench": "env", "cone": args.cone, "impratio": args.impratio, **bench_env(n, args.steps, args.device, objects, scene, args.profile if n == args.envs[0] else 0)})
     for overrides in train_variants if args.train_envs else []:
-        emit({"bench": "train", "dense_mass_matrix": args.dense_mass_matrix, "ppo_overrides": overrides,
+        emit({"bench": "train", "ppo_overrides": overrides,
               "gather_factorisation": args.gather_factorisation,
               "solver_iteration_limit": args.iterations, "ls_iterations": args.ls_iterations,
               **bench_training(args.train_envs, args.train_iterations, args.device, objects, scene,

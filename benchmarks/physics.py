@@ -80,7 +80,6 @@ def run_physics_bench(
         "iterations": cfg.iterations,
         "ls_iterations": cfg.ls_iterations,
         "self_collision": cfg.self_collision,
-        "dense_mass_matrix": cfg.dense_mass_matrix,
         "gather_factorisation": scene.gather_factorisation and _ldl.LAUNCH,
         "gather_factor_discrepancy": discrepancy,
         "cuda_graph": scene.summary()["cuda_graph"],
@@ -159,7 +158,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="most line-search iterations per solver iteration (default: SceneCfg's 5)")
     p.add_argument("--no-self-collision", action="store_true", help="disable humanoid self-collision")
     p.add_argument("--nconmax", type=positive_int, default=None, help="contacts per world (default: derived from the model)")
-    p.add_argument("--dense-mass-matrix", action="store_true", help="factorise the mass matrix densely (tile Cholesky)")
     # default None: SceneCfg's (the gather), without importing the simulator to build the CLI
     p.add_argument("--gather-factorisation", action=argparse.BooleanOptionalAction, default=None,
                    help="factorise the mass matrix with omnigrasp's gather-form LDL kernels (SceneCfg.gather_factorisation,"
@@ -185,8 +183,6 @@ def run_from_args(args) -> list[dict]:
         overrides["nconmax"] = args.nconmax
     if args.njmax is not None:
         overrides["njmax"] = args.njmax
-    if args.dense_mass_matrix:
-        overrides["dense_mass_matrix"] = True
     if args.gather_factorisation is not None:
         overrides["gather_factorisation"] = args.gather_factorisation
     results = []

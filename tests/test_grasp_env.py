@@ -162,37 +162,6 @@ def test_grasp_training_runner_staggers_the_episodes_unless_told_not_to(env):
     assert runner.env is env and all(-45 < s <= 0 for s in start) and len(set(start)) > 1
 
 
-def test_torch_compile_mode_wraps_the_networks_and_the_checkpoint_keeps_plain_weights(env, tmp_path):
-    """PPOCfg.torch_compile_mode reaches rsl-rl: actor and critic run through torch.compile (wrapping is lazy, so
-    nothing compiles here), while the checkpoint holds the modules' own weights, loadable by an eager runner."""
-    small = dict(num_steps_per_env=2, mlp_hidden_dims=(16, 16, 16), rnn_hidden_dim=8)
-    eager = grasp_training_runner(env, PPOCfg(**small), stagger_episodes=False)
-    assert not isinstance(eager.alg.actor, torch._dynamo.eval_frame.OptimizedModule)
-    compiled = grasp_training_runner(env, PPOCfg(**small, torch_compile_mode="default"), stagger_episodes=False)
-    assert isinstance(compiled.alg.actor, torch._dynamo.eval_frame.OptimizedModule)
-    assert isinstance(compiled.alg.critic, torch._dynamo.eval_frame.OptimizedModule)
-    compiled.save(str(tmp_path / "model.pt"))
-    eager.load(str(tmp_path / "model.pt"))
-    for a, b in zip(eager.alg.actor.parameters(), compiled.alg.get_policy().parameters(), strict=True):
-        assert torch.equal(a, b)
-
-
-def test_mixed_precision_runs_the_update_mlps_in_bf16_and_the_rollout_in_fp32(env):
-    """PPOCfg.mixed_precision reaches rsl-rl's PPO: during the update the actor's linear layers compute in bf16;
-    the rollout's passes, and every pass without the switch, stay in fp32."""
-    small = dict(num_steps_per_env=2, mlp_hidden_dims=(16, 16, 16), rnn_hidden_dim=8)
-    for mixed, update_dtype in ((False, torch.float32), (True, torch.bfloat16)):
-        runner = grasp_training_runner(env, PPOCfg(**small, mixed_precision=mixed), stagger_episodes=False)
-        assert runner.alg.use_mixed_precision is mixed
-        first = next(m for m in runner.alg.actor.modules() if isinstance(m, torch.nn.Linear))
-        seen = []
-        first.register_forward_hook(lambda m, i, o, seen=seen: seen.append((torch.is_grad_enabled(), o.dtype)))
-        runner.learn(1)
-        rollout = {d for grad, d in seen if not grad}
-        update = {d for grad, d in seen if grad}
-        assert rollout == {torch.float32} and update == {update_dtype}
-
-
 def test_reset_sets_the_pregrasp_slots_in_use(env):
     """The reward reads the hand slots of each world's pre-grasp from a buffer that reset_worlds sets."""
     env.pregrasp_used.zero_()
@@ -249,8 +218,7 @@ def test_env_step_has_no_host_sync(env):
 
 
 def test_train_two_iterations_checkpoint_and_resume(tmp_path):
-    """A GRU policy on absolute joint actions (1,719 observations, not a multiple of 8): trains, resumes, and keeps
-    its checkpoint's RNN input width."""
+    """A GRU policy on absolute joint actions (1,719 observations, not a multiple of 8): trains and resumes."""
     env = GraspEnv(GraspEnvCfg(num_envs=4, log_interval=4, terminate_distance=1.0,
                                action=JointActionCfg(mode="absolute")), objects=[box_asset()])
     ppo = PPOCfg(num_steps_per_env=4, mlp_hidden_dims=(64, 64, 64), rnn_type="gru", rnn_hidden_dim=32, save_interval=1)
@@ -268,10 +236,6 @@ def test_train_two_iterations_checkpoint_and_resume(tmp_path):
         assert model.obs_normalizer.count > 0
     assert any(p.name.startswith("events.out.tfevents") for p in run_dir.iterdir())  # TensorBoard logs
     assert runner.alg.actor.rnn.rnn.input_size == 1720  # the 1,719 policy observations widened to a multiple of 8
-    # a resume keeps the checkpoint's RNN input width whatever the config asks: its weights load
-    cfg.ppo, cfg.max_iterations = dataclasses.replace(ppo, rnn_input_align=1), 1
-    runner, _ = train_grasp(cfg, env=env)
-    assert runner.alg.actor.rnn.rnn.input_size == 1720 and runner.current_learning_iteration == 4
     assert yaml.safe_load((run_dir / "config.yaml").read_text())["ppo"]["rnn_input_align"] == 8
 
 

@@ -61,13 +61,10 @@ def test_swapping_in_the_clip_keeps_statistics_and_in_range_outputs():
     assert alg.actor.get_latent(far).abs().max().item() == 5.0
 
 
-def test_old_checkpoints_load_without_the_clip_and_new_configs_have_it():
+def test_configs_clip_and_checkpoints_keep_their_clip():
     assert PPOCfg().obs_clip == 5.0 and PPOCfg().runner_dict(4)["obs_clip"] == 5.0
     assert PPOCfg(obs_normalization=False).runner_dict(4)["obs_clip"] is None  # nothing to clip
-    old = {"learning_rate": 5e-4, "mlp_hidden_dims": [64, 64]}  # written before PPOCfg.obs_clip existed
-    assert PPOCfg.from_checkpoint(old).obs_clip is None
-    assert PPOCfg.from_checkpoint(old).mlp_hidden_dims == (64, 64)
-    assert PPOCfg.from_checkpoint({**old, "obs_clip": 5.0}).obs_clip == 5.0
-    # the learning-rate schedule too: checkpoints written before PPOCfg.schedule trained with the fixed rate
-    assert PPOCfg().schedule == "adaptive" and PPOCfg.from_checkpoint(old).schedule == "fixed"
-    assert PPOCfg.from_checkpoint({**old, "schedule": "adaptive"}).schedule == "adaptive"
+    saved = {"learning_rate": 5e-4, "mlp_hidden_dims": [64, 64], "obs_clip": None, "schedule": "fixed"}
+    assert PPOCfg.from_checkpoint(saved).obs_clip is None and PPOCfg.from_checkpoint(saved).schedule == "fixed"
+    assert PPOCfg.from_checkpoint(saved).mlp_hidden_dims == (64, 64)
+    assert PPOCfg.from_checkpoint({**saved, "obs_clip": 5.0}).obs_clip == 5.0

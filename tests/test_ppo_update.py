@@ -136,7 +136,6 @@ def test_adaptive_rate_stays_under_its_bound():
     capped.update()
     assert capped.learning_rate == pytest.approx(3e-4)  # 1e-4 · 1.5³ = 3.4e-4 would pass it
     assert "max_learning_rate" not in PPOCfg(host_light_update=False).runner_dict(ENVS)["algorithm"]
-    assert PPOCfg.from_checkpoint({}).max_learning_rate == 1e-2  # written before the field: rsl-rl's bound
 
 
 @pytest.mark.parametrize("rnn_type", ["gru", None])
@@ -249,42 +248,17 @@ def test_pad_trajectories_matches_rsl_rl_s_split_and_pad():
             assert torch.equal(a, b)
 
 
-@pytest.mark.parametrize("rnn_type", ["gru", "lstm"])
-def test_packed_rnn_update_gives_rsl_rl_s_parameters(rnn_type):
-    """PackedRNNModel runs the update's RNN over packed trajectories: one HostLightPPO update with it lands on
-    rsl-rl's parameters (padded RNN, rsl-rl's update) to float rounding, and the rollout's passes are rsl-rl's."""
-    from omnigrasp.rl._rnn import PackedRNNModel
-
-    ppo = PPOCfg(num_steps_per_env=STEPS, minibatch_size=ENVS * STEPS // 4, num_learning_epochs=2,
-                 mlp_hidden_dims=(16, 16), rnn_type=rnn_type, rnn_hidden_dim=8)
-    packed_cfg = PPOCfg(rnn_type=rnn_type, recurrent_update="packed")
-    reference, packed = _filled_algorithm(ppo), _filled_algorithm(ppo, models=packed_cfg)
-    assert isinstance(packed.actor, PackedRNNModel) and isinstance(packed.critic, PackedRNNModel)
-    torch.testing.assert_close(reference.storage.actions, packed.storage.actions, rtol=0, atol=1e-6)  # same rollout
-    batch = next(recurrent_minibatches(packed.storage, 4, 1))
-    for ref_net, net, h in ((reference.actor, packed.actor, 0), (reference.critic, packed.critic, 1)):
-        a = ref_net.get_latent(batch.observations, batch.masks, batch.hidden_states[h])
-        b = net.get_latent(batch.observations, batch.masks, batch.hidden_states[h])
-        torch.testing.assert_close(a, b, rtol=0, atol=1e-6)
-    packed.__class__ = HostLightPPO
-    reference.update()
-    packed.update()
-    _assert_same_parameters(packed.actor, reference.actor, atol=1e-5)
-    _assert_same_parameters(packed.critic, reference.critic, atol=1e-5)
-
-
 def test_recurrent_update_selects_the_model():
     assert PPOCfg().runner_dict(4)["critic"]["class_name"] == "MLPModel"  # the default has no recurrent layer
     assert PPOCfg(rnn_type="gru").runner_dict(4)["critic"]["class_name"] == "omnigrasp.rl._rnn:IndexedRNNModel"
     assert PPOCfg(rnn_type="gru", recurrent_update="masked").runner_dict(4)["actor"]["class_name"] == "RNNModel"
-    packed = PPOCfg(rnn_type="gru", recurrent_update="packed").runner_dict(4)
-    assert packed["actor"]["class_name"] == "omnigrasp.rl._rnn:PackedRNNModel"
-    assert PPOCfg(rnn_type=None, recurrent_update="packed").runner_dict(4)["actor"]["class_name"] == "MLPModel"
+    assert PPOCfg(rnn_type=None, recurrent_update="masked").runner_dict(4)["actor"]["class_name"] == "MLPModel"
     with pytest.raises(ValueError, match="recurrent_update must be one of"):
-        PPOCfg(recurrent_update="padded")
-    # checkpoints written with the former flag
-    assert PPOCfg.from_checkpoint({"packed_rnn": True}).recurrent_update == "packed"
-    assert PPOCfg.from_checkpoint({"packed_rnn": False}).recurrent_update == "indexed"
+        PPOCfg(recurrent_update="packed")  # retired: slower on the GPU and no longer measured
+    # a checkpoint's settings: retired fields are dropped, missing ones take their defaults
+    saved = PPOCfg.from_checkpoint({"mixed_precision": False, "torch_compile_mode": None, "rnn_type": "gru",
+                                    "mlp_hidden_dims": [64, 32]})
+    assert saved.rnn_type == "gru" and saved.mlp_hidden_dims == (64, 32) and saved.max_learning_rate is None
 
 
 def test_benchmark_ppo_overrides_read_numbers_as_their_fields_type():
@@ -448,8 +422,7 @@ def test_widened_rnn_input_follows_input_align_and_old_checkpoints_keep_their_wi
         PPOCfg(rnn_input_align=0)
     assert PPOCfg(rnn_type="gru").runner_dict(4)["actor"]["input_align"] == 8
     assert "input_align" not in PPOCfg(rnn_type="gru", recurrent_update="masked").runner_dict(4)["actor"]
-    assert PPOCfg.from_checkpoint({}).rnn_input_align == 1  # written before the field: an unwidened network
-    assert PPOCfg.from_checkpoint({"rnn_input_align": 8}).rnn_input_align == 8
+    assert PPOCfg.from_checkpoint({"rnn_input_align": 1}).rnn_input_align == 1
 
 
 def test_widened_rnn_exports_give_the_model_s_actions(tmp_path):

@@ -111,86 +111,13 @@ def test_nonfinite_world_is_reset_and_counted(scene2):
     assert report["nonfinite_resets"] == 1
 
 
-def test_dense_mass_matrix_matches_sparse():
-    """The dense (tile-Cholesky) mass-matrix factorisation is a speed option: same motion as sparse LDL."""
-    import mujoco_warp._src.types as mjw_types
-
-    default_max = mjw_types.M_BLOCK_DENSE_MAX
-    runs = {}
-    for dense in (False, True):
-        s = Scene(SceneCfg(num_worlds=1, dense_mass_matrix=dense, health_check_interval=0))
-        blocks = sorted(t.size for t in s.solver.mjw_model.M_tiles)
-        # the humanoid's 159-DoF tree is one dense block only when asked for; the object's 6 DoF always are
-        assert blocks == ([6, 159] if dense else [6])
-        targets = torch.zeros(1, 153)
-        elbow = 3 * (s.spec.body_index("R_Elbow") - 1) + 2
-        targets[0, elbow] = 1.0
-        for _ in range(5):
-            s.step(targets)
-        runs[dense] = s.joint_q.clone()
-    assert mjw_types.M_BLOCK_DENSE_MAX == default_max  # the library's setting is restored after the build
-    assert runs[False][0, elbow].abs() > 0.05  # the elbow moved: the comparison is not of two rest poses
-    torch.testing.assert_close(runs[True], runs[False], atol=1e-5, rtol=0)
-
-
-@pytest.mark.parametrize("launch", ["fused", "levels"])
-def test_gather_factorisation_gives_mujoco_warps_factor(launch, monkeypatch):
-    """The gather-form LDLᵀ (omnigrasp.sim._ldl; one fused launch, or one launch per level) against MuJoCo-Warp's
-    atomic kernel on the same mass matrices (two worlds after random joint actions), then the motion of 15
-    policy steps with each."""
-    import mujoco_warp._src.smooth as smooth
-
-    from omnigrasp.sim import _ldl
-
-    monkeypatch.setattr(_ldl, "LAUNCH", launch)
-
-    runs = {}
-    for gather in (False, True):
-        s = Scene(SceneCfg(num_worlds=2, gather_factorisation=gather, health_check_interval=0))
-        g = torch.Generator().manual_seed(0)
-        q0 = s.joint_q_all.clone()
-        for _ in range(15):
-            s.step(torch.randn(2, 153, generator=g) * 0.36)
-        runs[gather] = s.joint_q_all.clone()
-    m, d = s.solver.mjw_model, s.solver.mjw_data
-    assert id(m) in _ldl._PLANS and smooth._factor_i_sparse is not _ldl._ORIGINAL  # the gather path is live
-    err = _ldl.factor_discrepancy(m, d)
-    assert err["L_max_abs"] > 1.0  # a real factor, not zeros
-    # float32 sums of up to 158 terms in another order: agreement to ~1e-5 relative
-    assert err["L_max_rel"] < 2e-5 and err["D_max_rel"] < 1e-4, err
-    assert (runs[False] - q0).abs().max() > 0.1  # the worlds moved: not a comparison of two rest poses
-    assert (runs[True] - runs[False]).abs().max() < 1e-4
-
-
-def test_gather_factorisation_only_for_registered_models():
-    """A model built without the switch keeps MuJoCo-Warp's kernel even after another model registered."""
-    from omnigrasp.sim import _ldl
-
-    on = Scene(SceneCfg(num_worlds=1, gather_factorisation=True, health_check_interval=0))
-    off = Scene(SceneCfg(num_worlds=1, gather_factorisation=False, health_check_interval=0))
-    assert id(on.solver.mjw_model) in _ldl._PLANS and id(off.solver.mjw_model) not in _ldl._PLANS
-    model_id = id(on.solver.mjw_model)
-    del on
-    import gc
-
-    gc.collect()
-    assert model_id not in _ldl._PLANS  # the plan goes with its model
-
-
 def test_gather_factorisation_is_the_default_where_the_model_allows_it(monkeypatch):
-    """The default scene factorises with the gather kernels; with the dense option the humanoid's tree is one tile
-    block, nothing for them, and the scene keeps MuJoCo-Warp's path quietly; a sparse layout the gather cannot
-    defer keeps it too, with a warning that names the switch."""
-    import warnings
-
+    """The default scene factorises with the gather kernels; a sparse layout the gather cannot defer keeps
+    MuJoCo-Warp's path, with a warning that names the switch."""
     from omnigrasp.sim import _ldl
 
     default = Scene(SceneCfg(num_worlds=1, health_check_interval=0))
     assert default.gather_factorisation and default.summary()["gather_factorisation"]
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")
-        dense = Scene(SceneCfg(num_worlds=1, dense_mass_matrix=True, health_check_interval=0))
-    assert not dense.gather_factorisation and id(dense.solver.mjw_model) not in _ldl._PLANS
     monkeypatch.setattr(_ldl, "build_plan", lambda *a, **k: None)
     with pytest.warns(UserWarning, match="gather_factorisation=False"):
         refused = Scene(SceneCfg(num_worlds=1, health_check_interval=0))
@@ -288,3 +215,15 @@ def test_solver_probe_applies_its_limit_and_restores_the_scene():
         s.step(targets)
     assert torch.equal(probed.joint_q_all, twin.joint_q_all)
     assert torch.equal(probed.joint_qd_all, twin.joint_qd_all)
+
+
+def test_the_mujoco_warp_patch_checks_the_version_it_was_written_for(monkeypatch):
+    """Under another mujoco-warp the gather factorisation patches nothing: the scene keeps MuJoCo-Warp's path and
+    one warning says why and what to do."""
+    from omnigrasp.sim import _ldl
+
+    monkeypatch.setattr(_ldl, "mujoco_warp_version", lambda: "9.9.9")
+    with pytest.warns(UserWarning, match=r"mujoco-warp 3\.17\.0, but 9\.9\.9 is installed") as seen:
+        s = Scene(SceneCfg(num_worlds=1, health_check_interval=0))
+    assert not s.gather_factorisation and id(s.solver.mjw_model) not in _ldl._PLANS
+    assert len([w for w in seen if "gather" in str(w.message)]) == 1

@@ -21,10 +21,6 @@ run python -m benchmarks.physics --envs 4 --steps 2 --device cpu --integrator im
 run python -m benchmarks.physics --envs 4 --steps 2 --device cpu --integrator implicitfast --substeps 4
 run python -m benchmarks.physics --envs 4 --steps 2 --device cpu --no-gather-factorisation
 OMNIGRASP_LDL_LAUNCH=levels run python -m benchmarks.physics --envs 4 --steps 2 --device cpu
-# the dense suite: the dense mass-matrix path's three 159-wide tile-Cholesky modules take 577 s to build for sm_90 here
-# (factorise 4.5 min, factorise-and-solve 4.8 min, solve 7 s; cubins of 5.9, 6.8 and 1.5 MB), longer than the
-# suite's 240 s on the GPU machine
-run python -m benchmarks.physics --envs 4 --steps 2 --device cpu --dense-mass-matrix
 run python -m benchmarks.env --envs 16 --steps 2 --objects 16 --train-envs 16 --train-iterations 1 --device cpu
 run python benchmarks/objects_rest.py --device cpu --duration 0.02 --settle 0.01
 run python benchmarks/pregrasp_holds.py --device cpu --limit 12 --workers 2

@@ -1,12 +1,10 @@
-"""rsl-rl's recurrent model with its update-time pass unpadded by index, or over packed trajectories.
+"""rsl-rl's recurrent model with its update-time pass unpadded by index.
 
 In PPO's update rsl-rl runs the RNN over the rollout cut into trajectories and zero-padded to the horizon: at 4096
 worlds and 32 steps about 7,800 trajectories of 32 steps each, against the 131,072 steps that hold data. The RNN's
 input projection and recurrence run over every padded step, then the padding is dropped. The RNN is causal and the
-padding follows each trajectory's last step, so the outputs of the valid steps do not depend on it.
-:class:`PackedRNNModel` hands the RNN the trajectories packed (``pack_padded_sequence``, cuDNN's variable-length
-path), which skips the padded steps. Its outputs are rsl-rl's to float rounding (``tests/test_ppo_update.py``). The
-rollout pass (one step of every world) is rsl-rl's own.
+padding follows each trajectory's last step, so the outputs of the valid steps do not depend on it. The rollout
+pass (one step of every world) is rsl-rl's own.
 
 :class:`IndexedRNNModel` (the default with HostLightPPO) runs the RNN over rsl-rl's padded trajectories and drops
 the padding by gathering the valid steps at indices that HostLightPPO computes once per update
@@ -28,10 +26,8 @@ import torch
 import torch.nn.functional as F
 from rsl_rl.models import MLPModel, RNNModel
 from rsl_rl.modules import HiddenState
-from rsl_rl.utils import unpad_trajectories
 from tensordict import TensorDict
 from torch import nn
-from torch.nn.utils.rnn import pack_padded_sequence, pad_packed_sequence
 
 
 def unpad_by_index(padded: torch.Tensor, index: torch.Tensor) -> torch.Tensor:
@@ -107,20 +103,3 @@ class IndexedRNNModel(RNNModel):
             export.obs_normalizer = nn.Sequential(export.obs_normalizer, ZeroPad(self.input_pad))
         return export
 
-
-class PackedRNNModel(RNNModel):
-    """:class:`rsl_rl.models.RNNModel` whose batch (update) pass runs the RNN on packed trajectories."""
-
-    def get_latent(
-        self, obs: TensorDict, masks: torch.Tensor | None = None, hidden_state: HiddenState = None
-    ) -> torch.Tensor:
-        if masks is None:  # the rollout's one step per world
-            return super().get_latent(obs, masks, hidden_state)
-        if hidden_state is None:
-            raise ValueError("Hidden states not passed to RNN module during policy update")
-        latent = MLPModel.get_latent(self, obs)  # the observation groups concatenated and normalised, [T, B, D]
-        lengths = masks.sum(dim=0).cpu()  # the pass's one host sync (rsl-rl's unpadding syncs as well)
-        packed = pack_padded_sequence(latent, lengths, enforce_sorted=False)
-        out, _ = self.rnn.rnn(packed, hidden_state)
-        out, _ = pad_packed_sequence(out, total_length=latent.shape[0])
-        return unpad_trajectories(out, masks).squeeze(0)

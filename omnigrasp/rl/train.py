@@ -23,7 +23,6 @@ from .mining import HardNegativeMiner, MiningCfg, failures_from_summary
 RECURRENT_MODELS = {
     "indexed": "omnigrasp.rl._rnn:IndexedRNNModel",
     "masked": "RNNModel",
-    "packed": "omnigrasp.rl._rnn:PackedRNNModel",
 }
 """rsl-rl model class of each ``PPOCfg.recurrent_update``."""
 
@@ -93,14 +92,10 @@ class PPOCfg:
     """"tensorboard", or "jsonl" (scalars.jsonl in the run folder; needs no TensorBoard install)."""
     tf32_matmul: bool = True
     """On CUDA, run the networks' fp32 matmuls on TF32 tensor cores (process-wide; False: full fp32)."""
-    mixed_precision: bool = False
-    """Run the PPO update's forward passes under bf16 autocast (rsl-rl's ``use_mixed_precision``; docs/training.md)."""
     host_light_update: bool = True
     """Run PPO's update as :class:`omnigrasp.rl._ppo.HostLightPPO` (rsl-rl's maths, less host work); False: rsl-rl's."""
     recurrent_update: str = "indexed"
-    """How the update drops the RNN's padding: "indexed" (needs ``host_light_update``), "masked" or "packed"."""
-    torch_compile_mode: str | None = None
-    """``torch.compile`` mode of the actor and critic ("default", "max-autotune-no-cudagraphs"), or None: eager."""
+    """How the update drops the RNN's padding: "indexed" (needs ``host_light_update``) or "masked" (rsl-rl's)."""
 
     def __post_init__(self):
         if self.schedule not in ("fixed", "adaptive"):
@@ -123,16 +118,10 @@ class PPOCfg:
 
     @classmethod
     def from_checkpoint(cls, ppo: dict):
-        """The settings stored in a checkpoint's ``infos["omnigrasp"]["ppo"]`` (YAML lists back to tuples). A field
-        the checkpoint predates takes its default, except ``obs_clip`` (None), ``schedule`` ("fixed"),
-        ``rnn_input_align`` (1), the network (GRU 512, MLP 2048-1024-512 for both) and ``max_learning_rate`` (1e-2):
-        as those networks were trained. The former ``packed_rnn`` flag becomes ``recurrent_update``."""
-        ppo = dict(ppo)
-        if ppo.pop("packed_rnn", False):
-            ppo.setdefault("recurrent_update", "packed")
-        before = {"obs_clip": None, "schedule": "fixed", "rnn_input_align": 1, "rnn_type": "gru",
-                  "mlp_hidden_dims": (2048, 1024, 512), "critic_hidden_dims": None, "max_learning_rate": 1e-2}
-        return cls(**{**before, **{k: tuple(v) if isinstance(v, list) else v for k, v in ppo.items()}})
+        """The settings stored in a checkpoint's ``infos["omnigrasp"]["ppo"]`` (YAML lists back to tuples); a field
+        it predates takes its default, one retired since is dropped."""
+        known = {f.name for f in dataclasses.fields(cls)}
+        return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in ppo.items() if k in known})
 
     def runner_dict(self, num_envs: int) -> dict:
         """The nested dict rsl-rl 5.5 takes (the typed config stays on our side)."""
@@ -157,7 +146,6 @@ class PPOCfg:
             "save_interval": self.save_interval,
             "check_for_nan": self.check_for_nan,
             "tf32_matmul": self.tf32_matmul,
-            "torch_compile_mode": self.torch_compile_mode,
             "obs_clip": self.obs_clip if self.obs_normalization else None,
             "obs_groups": {"actor": ["policy"], "critic": ["critic"]},
             "logger": "tensorboard" if self.logger == "tensorboard" else {"class_name": "omnigrasp.rl._log_writer:JsonlLogWriter"},
@@ -175,7 +163,6 @@ class PPOCfg:
                 "entropy_coef": self.entropy_coef,
                 "max_grad_norm": self.max_grad_norm,
                 "use_clipped_value_loss": True,
-                "use_mixed_precision": self.mixed_precision,
                 **({"bounds_loss_coef": self.bounds_loss_coef} if self.bounds_loss_coef else {}),
                 **({"value_normalization": True} if self.value_normalization else {}),
                 **({"max_learning_rate": self.max_learning_rate or self.learning_rate} if self.host_light_update else {}),
@@ -258,20 +245,6 @@ def _checkpoint_cfg(checkpoint: str | Path) -> dict:
     return (data.get("infos") or {}).get("omnigrasp") or {}
 
 
-def with_checkpoint_rnn_layout(cfg: TrainCfg, checkpoint_cfg: dict) -> TrainCfg:
-    """``cfg`` with the RNN input width of the network whose checkpoint carries ``checkpoint_cfg``
-    (:func:`_checkpoint_cfg`; ``PPOCfg.rnn_input_align``, 1 for checkpoints written before the field), so that a
-    resumed run loads its weights: the width is a layout detail, not a setting the user chose, and the network
-    computes the same function either way."""
-    saved = checkpoint_cfg.get("ppo")
-    if saved is None:
-        return cfg
-    align = PPOCfg.from_checkpoint(saved).rnn_input_align
-    if align == cfg.ppo.rnn_input_align:
-        return cfg
-    return dataclasses.replace(cfg, ppo=dataclasses.replace(cfg.ppo, rnn_input_align=align))
-
-
 def check_prior_of_checkpoint(checkpoint: str | Path, decoder, cfg: dict | None = None) -> None:
     """Raise if ``decoder`` is not the motion prior the latent-action ``checkpoint`` was trained with: its latent
     outputs would decode into other motions. Checkpoints record the prior file's SHA-256 (``prior_fingerprint``);
@@ -306,7 +279,7 @@ class Runner(OnPolicyRunner):
         self._keep_one_log_writer()
         if train_cfg.get("obs_clip") is not None:  # PPOCfg.obs_clip
             clip_normalized_observations(self.alg, train_cfg["obs_clip"])
-            self.alg.compile(train_cfg.get("torch_compile_mode"))  # rewrap the models, now with the clipped normaliser
+            self.alg.compile(None)  # rsl-rl's model wrappers again, now around the clipped normaliser (no compilation)
 
     def _keep_one_log_writer(self) -> None:
         """One log writer for the runner's life: rsl-rl's ``learn()`` opens a writer when it starts and stops it when
@@ -557,8 +530,6 @@ def train_grasp(cfg: TrainCfg, *, env: GraspEnv | None = None) -> tuple[Runner, 
         raise ValueError("distributed training needs an explicit run_dir shared by all ranks (--run-dir)")
     run_dir, resume = prepare_run_dir(cfg.run_dir, "grasp", cfg.resume)
     resume_cfg = _checkpoint_cfg(resume) if resume is not None else None
-    if resume_cfg is not None:
-        cfg = with_checkpoint_rnn_layout(cfg, resume_cfg)
     if rank == 0:
         (run_dir / "config.yaml").write_text(yaml.safe_dump(to_yaml_dict(cfg), sort_keys=False))
     torch.manual_seed(cfg.env.seed + rank)

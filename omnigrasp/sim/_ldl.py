@@ -21,11 +21,19 @@ run either in one launch, a thread block per world with a barrier between levels
 
 Only models passed to :func:`register` use it (``SceneCfg.gather_factorisation``, on by default); every other
 model in the process keeps MuJoCo-Warp's own code path.
+
+What it patches (the one place omnigrasp reaches into MuJoCo-Warp's internals): the first :func:`register` replaces
+``mujoco_warp._src.smooth._factor_i_sparse`` process-wide with a function that runs the gather kernels for the
+registered models and calls the original for every other model. It was written against mujoco-warp
+:data:`WRITTEN_FOR` (the signature ``(m, d, M, L, D)`` and the layout ``qLD_updates`` / ``M_rowadr`` /
+``M_rownnz``); under another version :func:`register` patches nothing and says so.
 """
 
 from __future__ import annotations
 
+import importlib.metadata
 import os
+import warnings
 import weakref
 from dataclasses import dataclass
 
@@ -75,6 +83,9 @@ BLOCK_DIM = 128
 """Threads per world of the fused launch."""
 CHUNK = 16
 """Descendant rows one thread sums (the critical path of a level, in loop iterations)."""
+
+WRITTEN_FOR = "3.17.0"
+"""The mujoco-warp version whose internal ``smooth._factor_i_sparse`` this module replaces."""
 
 _PLANS: dict[int, tuple[weakref.ref, _Plan]] = {}
 """id of a registered MuJoCo-Warp model -> (a weak reference to it, its plan); an entry goes with its model."""
@@ -226,10 +237,26 @@ def factor_discrepancy(mjw_model, mjw_data) -> dict[str, float]:
     }
 
 
+def mujoco_warp_version() -> str:
+    """The installed mujoco-warp's version."""
+    return importlib.metadata.version("mujoco-warp")
+
+
 def register(mjw_model) -> bool:
     """Factorise this MuJoCo-Warp model's sparse mass-matrix blocks with the gather kernels from now on.
-    False (and nothing changed) if the model has no sparse block or its layout fails the check."""
+    False (and nothing changed) if the model has no sparse block, its layout fails the check, or the installed
+    mujoco-warp is not the version the patch was written for (with a warning)."""
     global _ORIGINAL
+    version = mujoco_warp_version()
+    if version != WRITTEN_FOR:
+        warnings.warn(
+            f"omnigrasp's gather factorisation replaces mujoco_warp._src.smooth._factor_i_sparse of mujoco-warp "
+            f"{WRITTEN_FOR}, but {version} is installed: keeping MuJoCo-Warp's own factorisation (about half the "
+            f"physics speed on a GPU). Install mujoco-warp=={WRITTEN_FOR}, or pass SceneCfg(gather_factorisation="
+            "False) to ask for MuJoCo-Warp's path without this warning",
+            stacklevel=3,
+        )
+        return False
     import mujoco_warp._src.smooth as smooth
 
     updates = [u.numpy() for u in mjw_model.qLD_updates]

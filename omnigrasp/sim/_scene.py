@@ -7,7 +7,6 @@ once here and only ever written in place (``copy_``, kernels). Torch views (``jo
 
 from __future__ import annotations
 
-import contextlib
 import logging
 import math
 import warnings
@@ -102,8 +101,6 @@ class SceneCfg:
     """Export solver contacts with forces after each policy step (for hand–object contact sensing)."""
     gather_factorisation: bool = True
     """Factorise the mass matrix with the gather-form LDLᵀ of :mod:`omnigrasp.sim._ldl` (False: MuJoCo-Warp's)."""
-    dense_mass_matrix: bool = False
-    """Factorise the mass matrix as one dense tile-Cholesky block (experimental: no GPU timing; docs/simulation.md)."""
 
     @property
     def steps_per_policy_step(self) -> int:
@@ -120,21 +117,6 @@ class SceneCfg:
     @property
     def table_top(self) -> float:
         return 2.0 * self.table_half_extents[2]
-
-
-@contextlib.contextmanager
-def _mass_matrix_blocks(dense_max: int | None):
-    """Let MuJoCo-Warp factorise diagonal mass-matrix blocks of up to ``dense_max`` DoF densely while a solver
-    is built (the block layout is fixed when the model is put on the device); None keeps its default."""
-    import mujoco_warp._src.types as mjw_types
-
-    old = mjw_types.M_BLOCK_DENSE_MAX
-    if dense_max is not None:
-        mjw_types.M_BLOCK_DENSE_MAX = max(old, dense_max)
-    try:
-        yield
-    finally:
-        mjw_types.M_BLOCK_DENSE_MAX = old
 
 
 def contact_budget(spec: HumanoidSpec, max_hulls: int) -> dict[str, int]:
@@ -286,7 +268,7 @@ class Scene:
         rows_per_contact = 4 if cfg.cone == "pyramidal" else 3
         limited = int(np.sum(np.diff(self.spec.dof_limits(), axis=1)[:, 0] < 2 * math.pi - 1e-6))
         njmax = cfg.njmax if cfg.njmax is not None else rows_per_contact * nconmax + limited
-        with warnings.catch_warnings(), _mass_matrix_blocks(self.spec.dof_count + 6 if cfg.dense_mass_matrix else None):
+        with warnings.catch_warnings():
             warnings.filterwarnings("ignore", message=".*nconmax.*")
             self.solver = newton.solvers.SolverMuJoCo(
                 self.model,
@@ -304,7 +286,8 @@ class Scene:
             )
         self.gather_factorisation = bool(cfg.gather_factorisation and _ldl.register(self.solver.mjw_model))
         """Whether the gather kernels factorise this scene's mass matrix (``SceneCfg.gather_factorisation``)."""
-        if cfg.gather_factorisation and not self.gather_factorisation and self.solver.mjw_model.qLD_updates:
+        layout_refused = _ldl.mujoco_warp_version() == _ldl.WRITTEN_FOR and self.solver.mjw_model.qLD_updates
+        if cfg.gather_factorisation and not self.gather_factorisation and layout_refused:
             warnings.warn(
                 "gather_factorisation: this model's sparse mass-matrix layout does not allow the deferred scaling "
                 "(omnigrasp.sim._ldl.build_plan); it keeps MuJoCo-Warp's factorisation. Pass "

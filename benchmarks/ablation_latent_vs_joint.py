@@ -26,7 +26,7 @@ import torch
 import warp as wp
 
 from benchmarks.env import ppo_overrides
-from omnigrasp.rl.curves import Curve, extras_mean, on_ppo_iteration, ppo_state
+from omnigrasp.rl.ppo import Curve, extras_mean, on_ppo_iteration, ppo_state
 
 KEYS = {
     "reward": "/reward/total",
@@ -42,8 +42,8 @@ KEYS = {
 def train_mode(mode: str, args, objects, curve_path: Path) -> dict:
     """Train one action space for half the budget; returns its record list and timings."""
     from omnigrasp.motion_prior import latent_action_decoder
-    from omnigrasp.rl.grasp_env import GraspEnv, GraspEnvCfg
-    from omnigrasp.rl.train import PPOCfg, grasp_training_runner
+    from omnigrasp.rl.grasp import GraspEnv, GraspEnvCfg, grasp_training_runner
+    from omnigrasp.rl.ppo import PPOCfg
     from omnigrasp.sim import SceneCfg
 
     t_build = time.perf_counter()

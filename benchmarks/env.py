@@ -28,10 +28,8 @@ import warp as wp
 import yaml
 
 from benchmarks.physics import solver_load
-from omnigrasp.rl._ppo import UPDATE_DIAGNOSTICS
-from omnigrasp.rl.curves import on_ppo_iteration
-from omnigrasp.rl.grasp_env import GraspEnvCfg
-from omnigrasp.rl.train import PPOCfg
+from omnigrasp.rl.grasp import GraspEnvCfg
+from omnigrasp.rl.ppo import UPDATE_DIAGNOSTICS, PPOCfg, on_ppo_iteration
 from omnigrasp.sim import SceneCfg
 
 
@@ -100,7 +98,7 @@ def bench_env(
     """Time ``steps`` env steps under Gaussian joint actions (σ 0.36) against the physics of the same states;
     with ``profile_steps`` > 0 (CUDA), also the per-kernel time of that many physics steps on the state the env
     loop left (fallen, tangled humanoids: the states PPO trains on, not the standing ones of benchmarks.physics)."""
-    from omnigrasp.rl.grasp_env import GraspEnv, GraspEnvCfg
+    from omnigrasp.rl.grasp import GraspEnv, GraspEnvCfg
 
     t0 = time.perf_counter()
     env = GraspEnv(GraspEnvCfg(num_envs=num_envs, device=device, scene=scene or SceneCfg()), objects=objects)
@@ -140,9 +138,9 @@ def bench_env(
 
         extra["profile_training_states"] = kernel_profile(lambda: env.scene.simulate(use_graph=False), profile_steps)
     if env.scene.gather_factorisation:  # the gather factor against MuJoCo-Warp's, on these states and device
-        from omnigrasp.sim import _ldl
+        from omnigrasp.sim import mjwarp_patch
 
-        extra["gather_factor_discrepancy"] = _ldl.factor_discrepancy(env.scene.solver.mjw_model, env.scene.solver.mjw_data)
+        extra["gather_factor_discrepancy"] = mjwarp_patch.factor_discrepancy(env.scene.solver.mjw_model, env.scene.solver.mjw_data)
     return {
         "num_envs": num_envs,
         "steps": steps,
@@ -173,8 +171,7 @@ def bench_training(
 ) -> dict:
     """PPO training samples/s at ``num_envs`` worlds with ``ppo`` (a ``PPOCfg``; None: the defaults), timed over
     ``iterations`` after warm-up, with rsl-rl's rollout/update split; ``profile_update`` adds :func:`update_profile`."""
-    from omnigrasp.rl.grasp_env import GraspEnv, GraspEnvCfg
-    from omnigrasp.rl.train import grasp_training_runner
+    from omnigrasp.rl.grasp import GraspEnv, GraspEnvCfg, grasp_training_runner
 
     env = GraspEnv(GraspEnvCfg(num_envs=num_envs, device=device, scene=scene or SceneCfg()), objects=objects)
     ppo = ppo or PPOCfg()
@@ -311,7 +308,7 @@ def main() -> None:
     scene = SceneCfg(gather_factorisation=args.gather_factorisation,
                      iterations=args.iterations, ls_iterations=args.ls_iterations, substeps=args.substeps,
                      cone=args.cone, impratio=args.impratio)
-    from omnigrasp._warp import quiet_warp
+    from omnigrasp.warp_setup import quiet_warp
 
     quiet_warp()
     objects = _objects(args.objects, args.device)

@@ -18,10 +18,10 @@ from collections.abc import Callable
 
 import torch
 
-from omnigrasp._warp import quiet_warp
-from omnigrasp.rl.grasp_env import GraspEnv, GraspEnvCfg
-from omnigrasp.rl.train import action_decoder_for
+from omnigrasp.motion_prior import action_decoder_for
+from omnigrasp.rl.grasp import GraspEnv, GraspEnvCfg
 from omnigrasp.sim import SceneCfg
+from omnigrasp.warp_setup import quiet_warp
 
 
 def add_random_action_arguments(p: argparse.ArgumentParser, steps: int) -> None:

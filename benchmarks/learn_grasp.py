@@ -14,16 +14,17 @@ from pathlib import Path
 
 import torch
 
-from omnigrasp.rl.curves import Curve, extras_mean, on_ppo_iteration, ppo_state
+from omnigrasp.rl.ppo import Curve, extras_mean, on_ppo_iteration, ppo_state
 
 CURVE_KEYS = ("/reward/total", "/metrics/succ_grasp", "/metrics/succ_traj", "/task/contact_rate", "/metrics/episodes",
               "/health/max_body_speed", "/health/max_abs_reward")
 
 
 def run(args) -> dict:
+    from omnigrasp.motion_prior import action_decoder_for
     from omnigrasp.objects import load_objects
-    from omnigrasp.rl.grasp_env import GraspEnv, GraspEnvCfg
-    from omnigrasp.rl.train import PPOCfg, action_decoder_for, grasp_training_runner
+    from omnigrasp.rl.grasp import GraspEnv, GraspEnvCfg, grasp_training_runner
+    from omnigrasp.rl.ppo import PPOCfg
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -125,7 +126,7 @@ def main() -> None:
         title = f"grasp training, {s.get('envs', '?')} envs, {len(s.get('objects', []))} objects ({s.get('protocol', '')})"
         plot(records, d / "curve.png", title=title)
         return
-    from omnigrasp._warp import quiet_warp
+    from omnigrasp.warp_setup import quiet_warp
 
     quiet_warp()
     summary = run(args)

@@ -4,7 +4,7 @@
     python -m benchmarks.mining_rebuild --envs 4096 --objects 64 --device cuda:0
 
 Builds the env once, feeds the miner made-up failure counts (two objects fail), then times ``--repeats`` calls of
-:func:`omnigrasp.rl.train.remine` and prints one JSON line.
+:func:`omnigrasp.rl.grasp.train.remine` and prints one JSON line.
 """
 
 from __future__ import annotations
@@ -22,11 +22,9 @@ def main(argv=None) -> int:
     p.add_argument("--device", default="cpu")
     p.add_argument("--repeats", type=int, default=3)
     args = p.parse_args(argv)
-    from omnigrasp._warp import quiet_warp
     from omnigrasp.objects import load_objects
-    from omnigrasp.rl.grasp_env import GraspEnv, GraspEnvCfg
-    from omnigrasp.rl.mining import HardNegativeMiner
-    from omnigrasp.rl.train import remine
+    from omnigrasp.rl.grasp import GraspEnv, GraspEnvCfg, HardNegativeMiner, remine
+    from omnigrasp.warp_setup import quiet_warp
 
     quiet_warp()
     objects = load_objects("procedural", "train", limit=args.objects, device=args.device)

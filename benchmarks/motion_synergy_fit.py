@@ -23,12 +23,13 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from omnigrasp.motion._geometry import BodyGeometry, segment_distance
-from omnigrasp.motion._synergies import (
+from omnigrasp.motion import (
     FINGER_TEMPLATES,
     GRASP_SYNERGIES,
     THUMB_TEMPLATES,
+    BodyGeometry,
     hand_dof_indices,
+    segment_distance,
     synergy_templates,
 )
 from omnigrasp.rotations import quat_apply

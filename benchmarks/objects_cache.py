@@ -36,8 +36,7 @@ def run(args: argparse.Namespace) -> dict:
     os.environ["OMNIGRASP_CACHE"] = args.cache or tmp.name
     import numpy as np
 
-    from omnigrasp.objects import build_objects, object_sources
-    from omnigrasp.objects._sets import round_robin
+    from omnigrasp.objects import build_objects, object_sources, round_robin
 
     sources = object_sources(args.set, args.split)
     if args.limit:

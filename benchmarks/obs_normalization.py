@@ -17,10 +17,10 @@ import torch
 from rsl_rl.modules import EmpiricalNormalization
 
 from benchmarks.integrator_stability import add_random_action_arguments, random_action_env
-from omnigrasp._warp import quiet_warp
-from omnigrasp.rl.observations import ObsLayout
-from omnigrasp.rl.train import PPOCfg
+from omnigrasp.rl import ObsLayout
+from omnigrasp.rl.ppo import PPOCfg
 from omnigrasp.sim import SceneCfg
+from omnigrasp.warp_setup import quiet_warp
 
 
 def main(argv=None) -> None:

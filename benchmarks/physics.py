@@ -37,8 +37,8 @@ def run_physics_bench(
     **scene_overrides,
 ) -> dict:
     """Build the scene, step it ``steps`` policy steps with PD targets at the rest pose, and time it."""
-    from omnigrasp._warp import quiet_warp
-    from omnigrasp.sim import Scene, SceneCfg, _ldl
+    from omnigrasp.sim import Scene, SceneCfg, mjwarp_patch
+    from omnigrasp.warp_setup import quiet_warp
 
     quiet_warp()
     t0 = time.perf_counter()
@@ -63,7 +63,7 @@ def run_physics_bench(
         raise RuntimeError(f"benchmark workload invalid: finite={finite}, mean pelvis motion {moved} m")
     d = scene.solver.mjw_data
     # the gather kernels against MuJoCo-Warp's on this device and these states (a wrong factor is not fast)
-    discrepancy = _ldl.factor_discrepancy(scene.solver.mjw_model, d) if scene.gather_factorisation else None
+    discrepancy = mjwarp_patch.factor_discrepancy(scene.solver.mjw_model, d) if scene.gather_factorisation else None
     load = solver_load(scene)
     policy_sps = num_worlds * steps / elapsed
     return {
@@ -80,7 +80,7 @@ def run_physics_bench(
         "iterations": cfg.iterations,
         "ls_iterations": cfg.ls_iterations,
         "self_collision": cfg.self_collision,
-        "gather_factorisation": scene.gather_factorisation and _ldl.LAUNCH,
+        "gather_factorisation": scene.gather_factorisation and mjwarp_patch.LAUNCH,
         "gather_factor_discrepancy": discrepancy,
         "cuda_graph": scene.summary()["cuda_graph"],
         "nconmax_per_world": scene.nconmax,
@@ -121,8 +121,8 @@ def kernel_profile(step, steps: int, top: int = 15) -> dict:
 
 def profile_physics(num_worlds: int, steps: int, device: str, top: int = 15, **scene_overrides) -> dict:
     """Per-kernel GPU time of the physics step (run without the CUDA graph, so kernels are timed one by one)."""
-    from omnigrasp._warp import quiet_warp
     from omnigrasp.sim import Scene, SceneCfg
+    from omnigrasp.warp_setup import quiet_warp
 
     quiet_warp()
     scene = Scene(SceneCfg(num_worlds=num_worlds, device=device, cuda_graph=False, health_check_interval=0, **scene_overrides))
@@ -144,7 +144,7 @@ def format_result(r: dict) -> str:
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """The benchmark's options, except ``--device`` (its caller adds that: ``main`` here, or ``omnigrasp bench``)."""
-    from omnigrasp.cli._parser import positive_int
+    from omnigrasp.cli import positive_int
 
     p.add_argument("--envs", type=positive_int, nargs="+", default=[4], help="number of worlds (several: one run each)")
     p.add_argument("--steps", type=positive_int, default=20, help="policy steps (1/30 s each) to time")

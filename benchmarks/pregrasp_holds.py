@@ -209,7 +209,7 @@ def run(args: argparse.Namespace) -> dict:
 
 
 def main(argv=None) -> int:
-    from omnigrasp._warp import quiet_warp
+    from omnigrasp.warp_setup import quiet_warp
 
     quiet_warp()
     args = parse_args(argv)

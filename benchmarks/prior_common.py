@@ -8,7 +8,7 @@ from pathlib import Path
 
 import torch
 
-from omnigrasp.rl.curves import Curve, extras_mean, on_ppo_iteration, ppo_state
+from omnigrasp.rl.ppo import Curve, extras_mean, on_ppo_iteration, ppo_state
 
 
 def imitation_stage(
@@ -19,8 +19,8 @@ def imitation_stage(
 
     Returns (runner, info): info holds the iteration counts, samples, wall time and the last records.
     """
-    from omnigrasp.motion_prior import ImitationTrainCfg, behaviour_cloning_warmstart
-    from omnigrasp.rl.train import Runner, to_yaml_dict
+    from omnigrasp.motion_prior.training import ImitationTrainCfg, behaviour_cloning_warmstart
+    from omnigrasp.rl.ppo import Runner, to_yaml_dict
 
     t0 = time.perf_counter()
     cfg = ImitationTrainCfg(env=env.cfg, ppo=ppo, max_iterations=0, run_dir=str(run_dir), bc_iterations=bc_iterations)

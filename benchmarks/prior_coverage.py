@@ -29,7 +29,7 @@ def main(argv=None) -> dict:
     torch.set_num_threads(1)
 
     from omnigrasp.motion import check_motion_lib, coverage_lines, grasp_coverage
-    from omnigrasp.rl.imitation_env import load_motion_lib
+    from omnigrasp.rl.imitation import load_motion_lib
 
     t0 = time.perf_counter()
     lib = load_motion_lib("procedural", procedural_clips=args.clips, seed=args.seed)  # cached per generator code

@@ -21,23 +21,23 @@ import torch
 import warp as wp
 
 from benchmarks.prior_common import imitation_stage, plot_curves, shortest_clips
-from omnigrasp.rl.curves import Curve
+from omnigrasp.rl.ppo import Curve
 
 
 def run(args) -> dict:
-    from omnigrasp.motion_prior import (
+    from omnigrasp.motion_prior import PulseXCfg
+    from omnigrasp.motion_prior.training import (
         PHC_X_HIDDEN_DIMS,
         DistillCfg,
         ImitationEvalCfg,
         ImitationPPOCfg,
-        PulseXCfg,
         evaluate_imitation,
         load_imitation_policy,
         pulsex_policy,
         train_distillation,
     )
-    from omnigrasp.rl.imitation_env import ImitationEnv, ImitationEnvCfg, load_motion_lib
-    from omnigrasp.rl.train import latest_checkpoint
+    from omnigrasp.rl.imitation import ImitationEnv, ImitationEnvCfg, load_motion_lib
+    from omnigrasp.rl.ppo import latest_checkpoint
 
     t_start = time.perf_counter()
     out = Path(args.out)

@@ -158,17 +158,9 @@ def main(argv=None) -> dict:
     if args.device == "cpu":
         torch.set_num_threads(1)
 
-    from omnigrasp.motion_prior import (
-        DistillCfg,
-        LatentActionDecoder,
-        PulseXCfg,
-        default_prior_path,
-        latent_action_decoder,
-        load_imitation_policy,
-        load_pulsex,
-        train_distillation,
-    )
-    from omnigrasp.rl.imitation_env import ImitationEnv, ImitationEnvCfg
+    from omnigrasp.motion_prior import LatentActionDecoder, PulseXCfg, default_prior_path, latent_action_decoder
+    from omnigrasp.motion_prior.training import DistillCfg, load_imitation_policy, load_pulsex, train_distillation
+    from omnigrasp.rl.imitation import ImitationEnv, ImitationEnvCfg
 
     env_cfg = ImitationEnvCfg(
         num_envs=args.envs, device=args.device, seed=args.seed, motions="procedural", procedural_clips=args.clips

@@ -28,7 +28,7 @@ import torch
 import warp as wp
 
 from benchmarks.prior_common import imitation_stage, shortest_clips
-from omnigrasp.rl.curves import Curve
+from omnigrasp.rl.ppo import Curve
 
 
 def _dims(text: str) -> tuple[int, ...]:
@@ -36,18 +36,18 @@ def _dims(text: str) -> tuple[int, ...]:
 
 
 def run(args) -> dict:
-    from omnigrasp.motion_prior import (
+    from omnigrasp.motion_prior import PulseXCfg
+    from omnigrasp.motion_prior.training import (
         DistillCfg,
         ImitationEvalCfg,
         ImitationPPOCfg,
-        PulseXCfg,
         dagger_memory_iterations,
         evaluate_imitation,
         load_imitation_policy,
         train_distillation,
     )
-    from omnigrasp.rl.imitation_env import ImitationEnv, ImitationEnvCfg, load_motion_lib
-    from omnigrasp.rl.train import latest_checkpoint
+    from omnigrasp.rl.imitation import ImitationEnv, ImitationEnvCfg, load_motion_lib
+    from omnigrasp.rl.ppo import latest_checkpoint
 
     t_start = time.perf_counter()
     budget = 60.0 * args.minutes

@@ -21,8 +21,7 @@ import time
 import torch
 
 from omnigrasp.motion import ReachSolver
-from omnigrasp.rl.grasp_env import GraspEnv, eval_grasp_env_cfg
-from omnigrasp.rl.start_states import StartCfg
+from omnigrasp.rl.grasp import GraspEnv, StartCfg, eval_grasp_env_cfg
 from omnigrasp.rotations import quat_to_matrix
 from omnigrasp.sim import SceneCfg
 

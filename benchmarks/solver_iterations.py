@@ -21,8 +21,8 @@ import numpy as np
 import warp as wp
 
 from benchmarks.integrator_stability import add_random_action_arguments, random_action_env
-from omnigrasp._warp import quiet_warp
 from omnigrasp.sim import SceneCfg
+from omnigrasp.warp_setup import quiet_warp
 
 
 class OneStepProbe:

@@ -24,12 +24,12 @@ def _worker(args) -> None:
     import torch
     import torch.distributed as dist
 
-    from omnigrasp._warp import quiet_warp
+    from omnigrasp.warp_setup import quiet_warp
 
     quiet_warp()
     from omnigrasp.objects import load_objects
-    from omnigrasp.rl.grasp_env import GraspEnv, GraspEnvCfg
-    from omnigrasp.rl.train import PPOCfg, grasp_training_runner
+    from omnigrasp.rl.grasp import GraspEnv, GraspEnvCfg, grasp_training_runner
+    from omnigrasp.rl.ppo import PPOCfg
 
     rank, world, local = int(os.environ["RANK"]), int(os.environ["WORLD_SIZE"]), int(os.environ["LOCAL_RANK"])
     device = f"cuda:{local}" if args.device == "cuda" else "cpu"

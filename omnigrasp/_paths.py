@@ -19,6 +19,11 @@ def assets_dir() -> Path:
     )
 
 
+def shipped_prior_path() -> Path:
+    """The motion prior shipped with the package: ``assets/priors/pulsex_small.pt``."""
+    return assets_dir() / "priors" / "pulsex_small.pt"
+
+
 def cache_dir() -> Path:
     """Root of the on-disk cache (processed objects, ...): ``$OMNIGRASP_CACHE`` or ``~/.cache/omnigrasp``."""
     root = os.environ.get("OMNIGRASP_CACHE")

@@ -5,7 +5,7 @@ import os
 import pytest
 import warp as wp
 
-from omnigrasp._warp import quiet_warp
+from omnigrasp.warp_setup import quiet_warp
 
 quiet_warp()
 wp.init()

@@ -20,9 +20,8 @@ STEPS = 12
 
 def grasp_rollout() -> dict[str, np.ndarray]:
     """Two worlds, two boxes, lift protocol, one pre-grasp start and one plain start, seeded delta actions."""
-    from omnigrasp.objects._asset import box_asset
-    from omnigrasp.rl.grasp_env import GraspEnv, GraspEnvCfg
-    from omnigrasp.rl.start_states import StartCfg
+    from omnigrasp.objects import box_asset
+    from omnigrasp.rl.grasp import GraspEnv, GraspEnvCfg, StartCfg
 
     objects = [box_asset((0.06, 0.06, 0.06), name="cube"), box_asset((0.1, 0.05, 0.04), name="flat")]
     cfg = GraspEnvCfg(num_envs=2, seed=3, protocol="lift", log_interval=4, start=StartCfg(pregrasp_share=0.5))
@@ -45,7 +44,7 @@ def grasp_rollout() -> dict[str, np.ndarray]:
 def imitation_rollout() -> dict[str, np.ndarray]:
     """Two worlds on two short procedural clips, seeded actions."""
     from omnigrasp.motion import MotionLib, ProceduralMotionCfg, generate_procedural_motions
-    from omnigrasp.rl.imitation_env import ImitationEnv, ImitationEnvCfg
+    from omnigrasp.rl.imitation import ImitationEnv, ImitationEnvCfg
 
     lib = MotionLib(generate_procedural_motions(
         ProceduralMotionCfg(clip_count=2, duration_range=(1.0, 1.2), kind_weights=(1, 1, 0, 0, 0, 0, 0, 0, 0))))

@@ -38,11 +38,11 @@ def nothing_is_built(monkeypatch):
 
     import benchmarks.physics
     import omnigrasp.objects
-    import omnigrasp.rl.train
+    import omnigrasp.rl.grasp.train
 
     monkeypatch.setattr(omnigrasp.objects, "load_objects", built)
     monkeypatch.setattr(omnigrasp.objects, "build_objects", built)
-    monkeypatch.setattr(omnigrasp.rl.train, "GraspEnv", built)
+    monkeypatch.setattr(omnigrasp.rl.grasp.train, "GraspEnv", built)
     monkeypatch.setattr(benchmarks.physics, "run_physics_bench", built)
 
 
@@ -81,17 +81,18 @@ def test_a_cuda_device_this_machine_lacks_is_one_line(command, capsys, nothing_i
     assert f"--device {device}" in line and ("--device cpu" in line or "or --device auto" in line)
 
 
-def test_auto_device_says_which_it_took(capsys, monkeypatch):
-    import omnigrasp.cli._demo as demo
+def test_auto_device_says_which_it_took(capsys, monkeypatch, tmp_path):
+    import omnigrasp.rl.grasp
 
     seen = []
 
-    def run(args):
-        seen.append(args.device)
-        return 0
+    def train(cfg, **kwargs):
+        seen.append(cfg.env.device)
+        return None, tmp_path
 
-    monkeypatch.setattr(demo, "_run", run)
-    assert main(["demo"]) == 0
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(omnigrasp.rl.grasp, "train_grasp", train)
+    assert main(["train", "grasp", "--envs", "1", "--action", "joint"]) == 0
     expected = "cuda:0" if torch.cuda.is_available() else "cpu"
     assert seen == [expected]
     notes = [line for line in capsys.readouterr().err.splitlines() if line.startswith("device: ")]
@@ -99,12 +100,12 @@ def test_auto_device_says_which_it_took(capsys, monkeypatch):
 
 
 def test_no_cuda_driver_noise_but_other_native_output_passes():
-    from omnigrasp._warp import DRIVER_MISSING, drop_driver_missing
+    from omnigrasp.warp_setup import DRIVER_MISSING, drop_driver_missing
 
     text = f"Warp CUDA warning: {DRIVER_MISSING}. GPU execution will not be available.\nWarp CUDA error: other\n"
     assert drop_driver_missing(text) == "Warp CUDA error: other\n"
     # a fresh interpreter: Warp starts through quiet_warp, as every command does
-    code = "from omnigrasp._warp import quiet_warp; quiet_warp(); import warp; print(warp.get_devices())"
+    code = "from omnigrasp.warp_setup import quiet_warp; quiet_warp(); import warp; print(warp.get_devices())"
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True)
     assert DRIVER_MISSING not in run.stderr and "cpu" in run.stdout
 
@@ -146,10 +147,10 @@ def test_bench_reports_integrator_steps():
 
 
 def test_many_worlds_on_the_cpu_get_a_note_with_the_quick_run(capsys, monkeypatch, tmp_path):
-    import omnigrasp.rl.train
+    import omnigrasp.rl.grasp.train
 
     monkeypatch.chdir(tmp_path)
-    monkeypatch.setattr(omnigrasp.rl.train, "train_grasp", lambda cfg: (None, tmp_path))
+    monkeypatch.setattr(omnigrasp.rl.grasp, "train_grasp", lambda cfg, **kwargs: (None, tmp_path))
     assert main(["train", "grasp", "--device", "cpu", "--action", "joint", "--max-iterations", "2"]) == 0
     notes = [line for line in capsys.readouterr().err.splitlines() if line.startswith("note: ")]
     # 4096 worlds x 32 steps x 2 iterations at 190 world-steps/s: 1380 s = 23 min of physics

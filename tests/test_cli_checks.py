@@ -5,14 +5,15 @@ before its first iteration leaves no run folder behind."""
 import hashlib
 import os
 import shutil
+from pathlib import Path
 
 import pytest
 import torch
 
-import omnigrasp.rl.train
+import omnigrasp.rl.grasp.train
 from omnigrasp.cli import main
 from omnigrasp.motion_prior import default_prior_path
-from omnigrasp.rl.train import PPOCfg, to_yaml_dict
+from omnigrasp.rl.ppo import PPOCfg, to_yaml_dict
 
 
 def _checkpoint(path, *, action="joint", ppo=None, task=None, prior=None, fingerprint=None, iteration=0,
@@ -75,8 +76,8 @@ def nothing_is_built(monkeypatch):
 
     monkeypatch.setattr(omnigrasp.objects, "load_objects", built)
     monkeypatch.setattr(omnigrasp.objects, "build_objects", built)
-    monkeypatch.setattr(omnigrasp.rl.train, "GraspEnv", built)
-    monkeypatch.setattr(omnigrasp.rl.train, "train_grasp", built)
+    monkeypatch.setattr(omnigrasp.rl.grasp.train, "GraspEnv", built)
+    monkeypatch.setattr(omnigrasp.rl.grasp, "train_grasp", built)
 
 
 def _one_line(err: str) -> str:
@@ -145,11 +146,11 @@ def test_resume_says_first_that_max_iterations_adds(tmp_path, capsys, monkeypatc
     ckpt = _checkpoint(tmp_path / "model_5.pt", iteration=5)
     seen = []
 
-    def train(cfg):
+    def train(cfg, **kwargs):
         seen.append(cfg)
         return None, tmp_path / "run"
 
-    monkeypatch.setattr(omnigrasp.rl.train, "train_grasp", train)
+    monkeypatch.setattr(omnigrasp.rl.grasp, "train_grasp", train)
     argv = ["train", "grasp", "--device", "cpu", "--envs", "1", "--action", "joint", "--resume", str(ckpt),
             "--max-iterations", "3"]
     assert main(argv) == 0
@@ -168,7 +169,7 @@ def test_a_train_that_fails_before_its_first_iteration_leaves_no_folder(tmp_path
             assert len(made) == 1 and (made[0] / "config.yaml").is_file()  # the run had started its folder
             raise error
 
-        monkeypatch.setattr(omnigrasp.rl.train, "GraspEnv", env)
+        monkeypatch.setattr(omnigrasp.rl.grasp.train, "GraspEnv", env)
 
     fail_with(KeyboardInterrupt())
     assert main(argv) == 130
@@ -185,21 +186,30 @@ def test_a_train_that_fails_before_its_first_iteration_leaves_no_folder(tmp_path
     def env(*args, **kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(omnigrasp.rl.train, "GraspEnv", env)
+    monkeypatch.setattr(omnigrasp.rl.grasp.train, "GraspEnv", env)
     assert main([*argv, "--run-dir", str(mine)]) == 130
     assert (mine / "notes.txt").read_text() == "keep" and (mine / "config.yaml").is_file()
 
 
-def test_a_run_with_a_checkpoint_is_kept_when_it_fails_later(tmp_path):
-    from omnigrasp.cli._run_folder import discard_if_unstarted
+def test_a_run_with_a_checkpoint_is_kept_when_it_fails_later(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "runs").mkdir()  # the user's folder of runs, there before
 
-    run = tmp_path / "runs" / "grasp" / "stamp"
-    with pytest.raises(KeyboardInterrupt), discard_if_unstarted(run):
-        run.mkdir(parents=True)
-        (run / "model_0.pt").write_bytes(b"x")
+    def train(cfg, **kwargs):  # fails after its first iteration's checkpoint
+        Path(cfg.run_dir).mkdir(parents=True)
+        (Path(cfg.run_dir) / "model_0.pt").write_bytes(b"x")
         raise KeyboardInterrupt
-    assert (run / "model_0.pt").is_file()
-    with pytest.raises(KeyboardInterrupt), discard_if_unstarted(tmp_path / "runs" / "other"):
-        (tmp_path / "runs" / "other").mkdir()
+
+    monkeypatch.setattr(omnigrasp.rl.grasp, "train_grasp", train)
+    argv = ["train", "grasp", "--device", "cpu", "--envs", "1", "--max-objects", "1", "--action", "joint"]
+    assert main(argv) == 130
+    (run,) = (tmp_path / "runs" / "grasp").iterdir()
+    assert (run / "model_0.pt").is_file()  # it started: kept
+
+    def fail_at_once(cfg, **kwargs):
+        Path(cfg.run_dir).mkdir(parents=True)
         raise KeyboardInterrupt
-    assert not (tmp_path / "runs" / "other").exists() and run.is_dir()  # runs/ was there before: it stays
+
+    monkeypatch.setattr(omnigrasp.rl.grasp, "train_grasp", fail_at_once)
+    assert main([*argv, "--run-dir", "runs/grasp/second"]) == 130
+    assert list((tmp_path / "runs" / "grasp").iterdir()) == [run]  # the unstarted one is gone, runs/ stays

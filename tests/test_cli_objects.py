@@ -8,8 +8,7 @@ import pytest
 import trimesh
 
 from omnigrasp.cli import main
-from omnigrasp.objects import ProcessCfg, decompose_mesh
-from omnigrasp.objects._hulls import convex_excess
+from omnigrasp.objects import ProcessCfg, convex_excess, decompose_mesh
 
 
 @pytest.fixture(autouse=True)

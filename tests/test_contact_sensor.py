@@ -3,7 +3,7 @@
 import pytest
 import torch
 
-from omnigrasp.rl.contact_sensor import ContactCfg, HandContactSensor
+from omnigrasp.rl.grasp import ContactCfg, HandContactSensor
 from omnigrasp.sim import Scene, SceneCfg
 
 

@@ -21,12 +21,12 @@ def _rank(rank: int, world: int, port: int, run_dir: str, out: str) -> None:
     )
     torch.set_num_threads(1)
 
-    from omnigrasp._warp import quiet_warp
+    from omnigrasp.warp_setup import quiet_warp
 
     quiet_warp()
-    from omnigrasp.objects._asset import box_asset
-    from omnigrasp.rl.grasp_env import GraspEnv, GraspEnvCfg
-    from omnigrasp.rl.train import PPOCfg, TrainCfg, train_grasp
+    from omnigrasp.objects import box_asset
+    from omnigrasp.rl.grasp import GraspEnv, GraspEnvCfg, TrainCfg, train_grasp
+    from omnigrasp.rl.ppo import PPOCfg
 
     env_cfg = GraspEnvCfg(num_envs=1, seed=rank, log_interval=2)
     ppo = PPOCfg(num_steps_per_env=2, mlp_hidden_dims=(16, 16, 16), rnn_hidden_dim=8, save_interval=100)

@@ -4,8 +4,8 @@ import re
 
 import torch
 
-from omnigrasp.rl.evaluate import _run_one_episode_each
-from omnigrasp.rl.metrics import METRIC_NAMES
+from omnigrasp.rl.grasp import METRIC_NAMES
+from omnigrasp.rl.grasp.evaluate import _run_one_episode_each
 
 
 class _EpisodesEndAt:

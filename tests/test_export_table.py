@@ -11,7 +11,7 @@ import torch
 from pxr import Usd, UsdGeom
 
 from omnigrasp.export import Recording, TableBox, trajectory_figure, write_usd
-from omnigrasp.objects._asset import box_asset
+from omnigrasp.objects import box_asset
 from omnigrasp.sim import load_humanoid_spec
 
 REMOVE_STEP = 3
@@ -22,8 +22,7 @@ def episode(tmp_path_factory):
     """A 1-world CPU grasp env (~10 s) whose table leaves after 0.1 s (step 3), rolled out 8 steps with zero
     actions; returns the recording, the pose the reset gave the table, and the stage read back."""
     from omnigrasp.objects import load_objects
-    from omnigrasp.rl.grasp_env import GraspEnv, eval_grasp_env_cfg
-    from omnigrasp.rl.rollout import record_episode
+    from omnigrasp.rl.grasp import GraspEnv, eval_grasp_env_cfg, record_episode
 
     base = eval_grasp_env_cfg(num_envs=1, device="cpu", protocol="lift", seed=3)
     early = REMOVE_STEP / 30  # the whole timeline early (λ <= the reference's start <= the table's removal)

@@ -17,10 +17,10 @@ from omnigrasp.export import (
     capsule_mesh,
     geom_mesh,
     joint_paths,
+    signed_volume,
     write_usd,
 )
-from omnigrasp.export._mesh import signed_volume
-from omnigrasp.objects._asset import box_asset
+from omnigrasp.objects import box_asset
 from omnigrasp.rotations import quat_to_matrix
 from omnigrasp.sim import GeomSpec, HumanoidKinematics, load_humanoid_spec
 

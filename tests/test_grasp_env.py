@@ -9,12 +9,10 @@ import warp as wp
 import yaml
 from host_sync import HostSyncDetector
 
-from omnigrasp.objects._asset import box_asset
-from omnigrasp.rl._normalization import ClippedNormalization
-from omnigrasp.rl.actions import JointActionCfg
-from omnigrasp.rl.grasp_env import GraspEnv, GraspEnvCfg, PDActionMap
-from omnigrasp.rl.observations import ObsLayout, compute_policy_obs
-from omnigrasp.rl.train import PPOCfg, TrainCfg, grasp_training_runner, latest_checkpoint, train_grasp
+from omnigrasp.objects import box_asset
+from omnigrasp.rl import JointActionCfg, ObsLayout, PDActionMap, compute_policy_obs
+from omnigrasp.rl.grasp import GraspEnv, GraspEnvCfg, TrainCfg, grasp_training_runner, train_grasp
+from omnigrasp.rl.ppo import ClippedNormalization, PPOCfg, latest_checkpoint
 from omnigrasp.rotations import normalize, quat_apply, quat_from_yaw, quat_mul
 
 

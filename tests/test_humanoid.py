@@ -7,8 +7,7 @@ import newton
 import numpy as np
 import pytest
 
-from omnigrasp.sim import HumanoidSpecError, add_humanoid, load_humanoid_spec
-from omnigrasp.sim._mjcf import write_humanoid_mjcf
+from omnigrasp.sim import HumanoidSpecError, add_humanoid, load_humanoid_spec, write_humanoid_mjcf
 
 
 @pytest.fixture(scope="module")

@@ -12,31 +12,28 @@ import warp as wp
 
 from omnigrasp.kernels.imitation import GOAL_VALUES_PER_BODY, compute_imitation_goal_kernel
 from omnigrasp.motion import MotionLib, ProceduralMotionCfg, generate_procedural_motions
-from omnigrasp.motion_prior import (
+from omnigrasp.motion_prior import STATE_FILE_LIMIT, compact_state_bytes, mlp_parameter_count, module_state_bytes
+from omnigrasp.motion_prior.training import (
     IMITATION_CURVE_KEYS,
-    STATE_FILE_LIMIT,
     ImitationEvalCfg,
     ImitationPPOCfg,
     ImitationTrainCfg,
     bounded_imitation_ppo_cfg,
-    compact_state_bytes,
+    check_imitation_state,
     evaluate_imitation,
     imitation_state_bytes,
     load_imitation_policy,
-    mlp_parameter_count,
     summarize_imitation,
     train_imitation,
 )
-from omnigrasp.motion_prior._imitation import check_imitation_state
-from omnigrasp.motion_prior._state import module_state_bytes
-from omnigrasp.rl.imitation_env import (
+from omnigrasp.rl.imitation import (
     IMITATION_ERROR_NAMES,
     ImitationEnv,
     ImitationEnvCfg,
     ImitationRewardCfg,
     imitation_reward,
 )
-from omnigrasp.rl.train import Runner, latest_checkpoint
+from omnigrasp.rl.ppo import Runner, latest_checkpoint
 from omnigrasp.rotations import quat_from_yaw
 
 

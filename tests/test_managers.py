@@ -5,10 +5,9 @@ from types import SimpleNamespace
 import pytest
 import torch
 
-from omnigrasp.objects._asset import box_asset
-from omnigrasp.rl.grasp_env import GraspEnv, GraspEnvCfg
-from omnigrasp.rl.managers import RewardManager, RewardTerm, TerminationManager, TerminationTerm
-from omnigrasp.rl.rewards import RewardCfg, grasp_reward_terms
+from omnigrasp.objects import box_asset
+from omnigrasp.rl import RewardManager, RewardTerm, TerminationManager, TerminationTerm
+from omnigrasp.rl.grasp import GraspEnv, GraspEnvCfg, RewardCfg, grasp_reward_terms
 
 
 def hands_above_table(state, *, table_top: float) -> torch.Tensor:

@@ -4,10 +4,9 @@ import numpy as np
 import pytest
 import yaml
 
-from omnigrasp.objects._asset import box_asset
-from omnigrasp.rl.grasp_env import GraspEnv, GraspEnvCfg
-from omnigrasp.rl.mining import HardNegativeMiner, MiningCfg
-from omnigrasp.rl.train import PPOCfg, TrainCfg, train_grasp
+from omnigrasp.objects import box_asset
+from omnigrasp.rl.grasp import GraspEnv, GraspEnvCfg, HardNegativeMiner, MiningCfg, TrainCfg, train_grasp
+from omnigrasp.rl.ppo import PPOCfg
 
 
 def test_probabilities_follow_failures():

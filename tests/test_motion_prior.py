@@ -17,38 +17,33 @@ from omnigrasp.motion_prior import (
     PRIOR_FORMAT,
     PRIOR_VERSION,
     STATE_FILE_LIMIT,
-    DistillCfg,
-    ImitationPPOCfg,
-    ImitationTrainCfg,
     LatentActionDecoder,
     PulseX,
     PulseXCfg,
     RunningNorm,
     action_fit,
-    bounded_pulsex_cfg,
-    dagger_memory_iterations,
+    checkpoint_action_decoder,
     default_prior_path,
-    distillation_state_bytes,
     gaussian_kl,
     latent_action_decoder,
+    module_state_bytes,
+)
+from omnigrasp.motion_prior.training import (
+    DistillCfg,
+    ImitationPPOCfg,
+    ImitationTrainCfg,
+    bounded_pulsex_cfg,
+    check_distillation_state,
+    dagger_memory_iterations,
+    distillation_state_bytes,
     load_pulsex,
     train_distillation,
     train_imitation,
 )
-from omnigrasp.motion_prior._distill import check_distillation_state
-from omnigrasp.motion_prior._state import module_state_bytes
-from omnigrasp.objects._asset import box_asset
-from omnigrasp.rl.grasp_env import GraspEnv, GraspEnvCfg
-from omnigrasp.rl.imitation_env import ImitationEnv, ImitationEnvCfg
-from omnigrasp.rl.train import (
-    PPOCfg,
-    TrainCfg,
-    check_prior_of_checkpoint,
-    checkpoint_action_decoder,
-    latest_checkpoint,
-    load_policy,
-    train_grasp,
-)
+from omnigrasp.objects import box_asset
+from omnigrasp.rl.grasp import GraspEnv, GraspEnvCfg, TrainCfg, check_prior_of_checkpoint, train_grasp
+from omnigrasp.rl.imitation import ImitationEnv, ImitationEnvCfg
+from omnigrasp.rl.ppo import PPOCfg, latest_checkpoint, load_policy
 
 TINY = PulseXCfg(latent_dim=8, encoder_hidden_dims=(32,), prior_hidden_dims=(32,), decoder_hidden_dims=(32, 32))
 
@@ -279,8 +274,7 @@ def test_prior_file_loads_on_its_own(distilled, imitation_env, tmp_path):
         "x = torch.load(sys.argv[2], weights_only=True)\n"
         "out = d(x['obs'], x['z'])\n"
         "heavy = sorted(m for m in sys.modules if m.split('.')[0] in ('warp', 'newton', 'rsl_rl', 'mujoco_warp')\n"
-        "               or m.startswith(('omnigrasp.rl', 'omnigrasp.sim', 'omnigrasp.motion.'))\n"
-        "               or m in ('omnigrasp.motion_prior._distill', 'omnigrasp.motion_prior._imitation'))\n"
+        "               or m.startswith(('omnigrasp.rl', 'omnigrasp.sim', 'omnigrasp.motion.', 'omnigrasp.motion_prior.training')))\n"
         "print(json.dumps({'heavy': heavy, 'out': out.tolist()}))\n"
     )
     proc = subprocess.run(
@@ -343,33 +337,31 @@ def _grasp_checkpoint(path, cfg):
     return path
 
 
-def test_old_grasp_checkpoints_refuse_a_replaced_prior(tmp_path, monkeypatch):
-    import omnigrasp.motion_prior._decoder as decoder_module
-
-    # the shipped prior, as a grasp checkpoint trained through it recorded it
-    shipped = tmp_path / "assets" / "pulsex_small.pt"
-    shipped.parent.mkdir()
-    shipped.write_bytes(default_prior_path().read_bytes())
-    monkeypatch.setattr(decoder_module, "default_prior_path", lambda: shipped)
-    before = hashlib.sha256(shipped.read_bytes()).hexdigest()
-    old = _grasp_checkpoint(tmp_path / "old.pt", {"action": "latent", "prior": None, "prior_fingerprint": before})
-    assert checkpoint_action_decoder(old, "cpu").fingerprint == before  # the same prior: accepted
-    # a new prior replaces the shipped file (same path, other weights)
-    data = torch.load(shipped, weights_only=True)
-    data["decoder"]["layers.0.bias"] = data["decoder"]["layers.0.bias"] + 0.01
-    torch.save(data, shipped)
+def test_old_grasp_checkpoints_refuse_a_replaced_prior(tmp_path):
+    shipped = default_prior_path()
+    now = hashlib.sha256(shipped.read_bytes()).hexdigest()
+    current = _grasp_checkpoint(tmp_path / "current.pt", {"action": "latent", "prior": None, "prior_fingerprint": now})
+    assert checkpoint_action_decoder(current, "cpu").fingerprint == now  # trained through the shipped prior: accepted
+    # a checkpoint trained through a prior shipped earlier (same path, other weights) is refused
+    earlier = "0" * 64
+    old = _grasp_checkpoint(tmp_path / "old.pt", {"action": "latent", "prior": None, "prior_fingerprint": earlier})
     with pytest.raises(ValueError, match=r"old\.pt was trained through the motion prior the shipped prior .*"
                                          r"pass the prior file it was trained with \(--prior FILE"):
         checkpoint_action_decoder(old, "cpu")
-    decoder = latent_action_decoder(shipped)
-    with pytest.raises(ValueError, match=before[:12]):
-        check_prior_of_checkpoint(old, decoder)
-    # a checkpoint that names its prior file is held to it the same way
-    named = _grasp_checkpoint(tmp_path / "named.pt", {"action": "latent", "prior": str(shipped),
-                                                      "prior_fingerprint": before})
-    with pytest.raises(ValueError, match=f"through the motion prior {shipped}"):
+    with pytest.raises(ValueError, match=earlier[:12]):
+        check_prior_of_checkpoint(old, latent_action_decoder(shipped))
+    # a checkpoint that names its prior file is held to it the same way when the file is replaced
+    mine = tmp_path / "mine.pt"
+    mine.write_bytes(shipped.read_bytes())
+    named = _grasp_checkpoint(tmp_path / "named.pt", {"action": "latent", "prior": str(mine), "prior_fingerprint": now})
+    assert checkpoint_action_decoder(named, "cpu").fingerprint == now
+    data = torch.load(mine, weights_only=True)
+    data["decoder"]["layers.0.bias"] = data["decoder"]["layers.0.bias"] + 0.01
+    torch.save(data, mine)
+    with pytest.raises(ValueError, match=f"through the motion prior {mine}"):
         checkpoint_action_decoder(named, "cpu")
     # checkpoints written before fingerprints, and joint-action ones, are not checked
+    decoder = latent_action_decoder(mine)
     check_prior_of_checkpoint(_grasp_checkpoint(tmp_path / "older.pt", {"action": "latent", "prior": None}), decoder)
     assert checkpoint_action_decoder(_grasp_checkpoint(tmp_path / "joint.pt", {"action": "joint"}), "cpu") is None
 

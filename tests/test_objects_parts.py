@@ -13,9 +13,9 @@ from omnigrasp.objects import (
     clean_hull,
     hulls_mass_properties,
     procedural_recipes,
+    shapes,
     union_surface,
 )
-from omnigrasp.objects import _shapes as shapes
 
 
 def _area(vertices, faces) -> float:

@@ -20,8 +20,8 @@ from omnigrasp.objects import (
     object_sources,
     objects_cache_dir,
     remove_object_set,
+    shapes,
 )
-from omnigrasp.objects import _shapes as shapes
 
 
 @pytest.fixture(autouse=True)

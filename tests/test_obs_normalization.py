@@ -10,8 +10,7 @@ from rsl_rl.algorithms import PPO
 from rsl_rl.modules import EmpiricalNormalization
 from tensordict import TensorDict
 
-from omnigrasp.rl._normalization import ClippedNormalization, clip_normalized_observations
-from omnigrasp.rl.train import PPOCfg
+from omnigrasp.rl.ppo import ClippedNormalization, PPOCfg, clip_normalized_observations
 
 
 def test_a_dimension_silent_for_long_enters_clipped():

@@ -11,14 +11,14 @@ import torch
 from rsl_rl.algorithms import PPO
 from tensordict import TensorDict
 
-from omnigrasp.rl._ppo import (
+from omnigrasp.rl.ppo import (
     UPDATE_DIAGNOSTICS,
     HostLightPPO,
+    PPOCfg,
     bounds_loss,
     ratio_statistics,
     recurrent_minibatches,
 )
-from omnigrasp.rl.train import PPOCfg
 
 ENVS, STEPS, ACTIONS = 8, 6, 3
 
@@ -222,7 +222,7 @@ def test_recurrent_minibatches_match_rsl_rl_s_generator():
 
 
 def test_host_light_update_selects_the_algorithm():
-    assert PPOCfg(host_light_update=True).runner_dict(4)["algorithm"]["class_name"] == "omnigrasp.rl._ppo:HostLightPPO"
+    assert PPOCfg(host_light_update=True).runner_dict(4)["algorithm"]["class_name"] == "omnigrasp.rl.ppo.update:HostLightPPO"
     assert PPOCfg(host_light_update=False).runner_dict(4)["algorithm"]["class_name"] == "PPO"
 
 
@@ -231,7 +231,7 @@ def test_pad_trajectories_matches_rsl_rl_s_split_and_pad():
     rsl-rl's, for a tensor and for a TensorDict of observation groups."""
     from rsl_rl.utils import split_and_pad_trajectories
 
-    from omnigrasp.rl._ppo import pad_trajectories
+    from omnigrasp.rl.ppo import pad_trajectories
 
     torch.manual_seed(3)
     dones = (torch.rand(STEPS, ENVS, 1) < 0.35).float()
@@ -250,7 +250,7 @@ def test_pad_trajectories_matches_rsl_rl_s_split_and_pad():
 
 def test_recurrent_update_selects_the_model():
     assert PPOCfg().runner_dict(4)["critic"]["class_name"] == "MLPModel"  # the default has no recurrent layer
-    assert PPOCfg(rnn_type="gru").runner_dict(4)["critic"]["class_name"] == "omnigrasp.rl._rnn:IndexedRNNModel"
+    assert PPOCfg(rnn_type="gru").runner_dict(4)["critic"]["class_name"] == "omnigrasp.rl.ppo.rnn:IndexedRNNModel"
     assert PPOCfg(rnn_type="gru", recurrent_update="masked").runner_dict(4)["actor"]["class_name"] == "RNNModel"
     assert PPOCfg(rnn_type=None, recurrent_update="masked").runner_dict(4)["actor"]["class_name"] == "MLPModel"
     with pytest.raises(ValueError, match="recurrent_update must be one of"):
@@ -345,7 +345,7 @@ def test_unpad_indices_give_rsl_rl_s_unpadded_steps():
     equal rsl-rl's boolean unpadding of the same padded trajectories, and both are the rollout's own steps."""
     from rsl_rl.utils import unpad_trajectories
 
-    from omnigrasp.rl._rnn import unpad_by_index
+    from omnigrasp.rl.ppo import unpad_by_index
 
     alg = _filled_algorithm(PPOCfg(num_steps_per_env=STEPS, mlp_hidden_dims=(16,), rnn_hidden_dim=4))
     masked = list(recurrent_minibatches(alg.storage, 4, 1))
@@ -410,7 +410,7 @@ def test_widened_rnn_input_computes_and_learns_as_rsl_rl_s_model(rnn_type):
 
 def test_widened_rnn_input_follows_input_align_and_old_checkpoints_keep_their_width():
     obs = TensorDict({"policy": torch.randn(2, 19)}, batch_size=[2])
-    from omnigrasp.rl._rnn import IndexedRNNModel
+    from omnigrasp.rl.ppo import IndexedRNNModel
 
     for align, width in ((8, 24), (4, 20), (1, 19)):
         model = IndexedRNNModel(obs, {"actor": ["policy"]}, "actor", 3, hidden_dims=(4,), rnn_type="gru",

@@ -10,17 +10,24 @@ import torch
 
 from omnigrasp.cli import main
 from omnigrasp.objects import load_objects
-from omnigrasp.rl.evaluate import TABLE_COLUMNS, EvalCfg, evaluate, write_results
-from omnigrasp.rl.grasp_env import eval_grasp_env_cfg
-from omnigrasp.rl.metrics import METRIC_NAMES
-from omnigrasp.rl.train import PPOCfg, Runner, TrainCfg, latest_checkpoint, load_policy, train_grasp
-from omnigrasp.rl.trajectories import TrajectoryCfg
+from omnigrasp.rl.grasp import (
+    METRIC_NAMES,
+    TABLE_COLUMNS,
+    EvalCfg,
+    TrainCfg,
+    TrajectoryCfg,
+    eval_grasp_env_cfg,
+    evaluate,
+    train_grasp,
+    write_results,
+)
+from omnigrasp.rl.ppo import PPOCfg, Runner, latest_checkpoint, load_policy
 
 
 @pytest.fixture(scope="module")
 def trained(tmp_path_factory):
     """A 1-iteration run on two procedural objects (tiny network): a real checkpoint to evaluate and play."""
-    from omnigrasp.rl.grasp_env import GraspEnvCfg
+    from omnigrasp.rl.grasp import GraspEnvCfg
 
     run_dir = tmp_path_factory.mktemp("run")
     env_cfg = GraspEnvCfg(num_envs=2, max_objects=2, protocol="lift")
@@ -87,9 +94,8 @@ def test_play_writes_video_usd_and_exports_the_policy(trained, tmp_path):
 def test_latent_action_checkpoint_loads_with_its_decoder(tmp_path):
     import shutil
 
-    from omnigrasp.motion_prior import default_prior_path
-    from omnigrasp.rl.grasp_env import GraspEnv, GraspEnvCfg
-    from omnigrasp.rl.train import checkpoint_action_decoder
+    from omnigrasp.motion_prior import action_decoder_for, checkpoint_action_decoder, default_prior_path
+    from omnigrasp.rl.grasp import GraspEnv, GraspEnvCfg
 
     prior = tmp_path / "prior.pt"
     shutil.copy(default_prior_path(), prior)
@@ -97,7 +103,9 @@ def test_latent_action_checkpoint_loads_with_its_decoder(tmp_path):
     ppo = PPOCfg(num_steps_per_env=2, mlp_hidden_dims=(16, 16, 16), rnn_hidden_dim=8, save_interval=1)
     cfg = TrainCfg(env=env_cfg, ppo=ppo, max_iterations=1, run_dir=str(tmp_path / "run"), action="latent",
                    prior=str(prior))
-    train_grasp(cfg)
+    with pytest.raises(ValueError, match="action_decoder_for"):  # rl does not pick the prior: its caller passes it in
+        train_grasp(cfg)
+    train_grasp(cfg, action_decoder=action_decoder_for(cfg.action, cfg.prior, "cpu"))
     ckpt = latest_checkpoint(tmp_path / "run")
     decoder = checkpoint_action_decoder(ckpt, "cpu")
     assert decoder is not None and decoder.latent_dim == 48  # the checkpoint remembers its action space
@@ -115,4 +123,5 @@ def test_latent_action_checkpoint_loads_with_its_decoder(tmp_path):
     with pytest.raises(ValueError, match=r"trained through the motion prior .*prior\.pt"):
         checkpoint_action_decoder(ckpt, "cpu")
     with pytest.raises(ValueError, match="pass the prior file it was trained with"):
-        train_grasp(dataclasses.replace(cfg, resume=str(ckpt), max_iterations=1))
+        train_grasp(dataclasses.replace(cfg, resume=str(ckpt), max_iterations=1),
+                    action_decoder=action_decoder_for(cfg.action, cfg.prior, "cpu"))

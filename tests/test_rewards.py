@@ -5,7 +5,7 @@ import math
 import pytest
 import torch
 
-from omnigrasp.rl import (
+from omnigrasp.rl.grasp import (
     REWARD_TERMS,
     RewardCfg,
     approach_reward,

@@ -114,20 +114,20 @@ def test_nonfinite_world_is_reset_and_counted(scene2):
 def test_gather_factorisation_is_the_default_where_the_model_allows_it(monkeypatch):
     """The default scene factorises with the gather kernels; a sparse layout the gather cannot defer keeps
     MuJoCo-Warp's path, with a warning that names the switch."""
-    from omnigrasp.sim import _ldl
+    from omnigrasp.sim import mjwarp_patch
 
     default = Scene(SceneCfg(num_worlds=1, health_check_interval=0))
     assert default.gather_factorisation and default.summary()["gather_factorisation"]
-    monkeypatch.setattr(_ldl, "build_plan", lambda *a, **k: None)
+    monkeypatch.setattr(mjwarp_patch, "build_plan", lambda *a, **k: None)
     with pytest.warns(UserWarning, match="gather_factorisation=False"):
         refused = Scene(SceneCfg(num_worlds=1, health_check_interval=0))
-    assert not refused.gather_factorisation and id(refused.solver.mjw_model) not in _ldl._PLANS
+    assert not refused.gather_factorisation and id(refused.solver.mjw_model) not in mjwarp_patch._PLANS
 
 
 def test_gather_plan_refuses_a_layout_it_cannot_defer():
     """If a later level reads an entry that an earlier one scaled, deferring the scaling would change the factor:
     build_plan returns None and the model keeps MuJoCo-Warp's factorisation."""
-    from omnigrasp.sim._ldl import build_plan
+    from omnigrasp.sim.mjwarp_patch import build_plan
 
     # a 3-DoF chain 0 <- 1 <- 2 in MuJoCo's layout: row r holds columns 0..r
     rowadr, rownnz = np.array([0, 1, 3]), np.array([1, 2, 3])
@@ -142,7 +142,7 @@ def test_effort_limit_keeps_random_actions_from_throwing_the_humanoid(unlimited_
     """Random joint actions (σ 0.36 through the PD action map; world 5 of the 8-world stability sweep, seed 1) at
     the default 120 Hz: with the table's 500 N·m torque limit the pelvis stays near its standing height; with
     unlimited torques the same targets throw it 2.5 m up (into the spin of the recorded state below)."""
-    from omnigrasp.rl.grasp_env import PDActionMap
+    from omnigrasp.rl import PDActionMap
 
     top = {}
     for name, path in (("limited", None), ("unlimited", str(unlimited_humanoid_table))):
@@ -220,10 +220,10 @@ def test_solver_probe_applies_its_limit_and_restores_the_scene():
 def test_the_mujoco_warp_patch_checks_the_version_it_was_written_for(monkeypatch):
     """Under another mujoco-warp the gather factorisation patches nothing: the scene keeps MuJoCo-Warp's path and
     one warning says why and what to do."""
-    from omnigrasp.sim import _ldl
+    from omnigrasp.sim import mjwarp_patch
 
-    monkeypatch.setattr(_ldl, "mujoco_warp_version", lambda: "9.9.9")
+    monkeypatch.setattr(mjwarp_patch, "mujoco_warp_version", lambda: "9.9.9")
     with pytest.warns(UserWarning, match=r"mujoco-warp 3\.17\.0, but 9\.9\.9 is installed") as seen:
         s = Scene(SceneCfg(num_worlds=1, health_check_interval=0))
-    assert not s.gather_factorisation and id(s.solver.mjw_model) not in _ldl._PLANS
+    assert not s.gather_factorisation and id(s.solver.mjw_model) not in mjwarp_patch._PLANS
     assert len([w for w in seen if "gather" in str(w.message)]) == 1

@@ -6,12 +6,9 @@ import pytest
 import torch
 
 from omnigrasp.motion import MatrixKinematics, ReachSolver, relaxed_standing_pose
-from omnigrasp.objects._asset import box_asset
-from omnigrasp.rl.actions import DeltaActionMap, JointActionCfg
-from omnigrasp.rl.grasp_env import GraspEnv, GraspEnvCfg
-from omnigrasp.rl.rewards import RewardCfg
-from omnigrasp.rl.start_states import StartCfg
-from omnigrasp.rl.trajectories import TrajectoryCfg
+from omnigrasp.objects import box_asset
+from omnigrasp.rl import DeltaActionMap, JointActionCfg
+from omnigrasp.rl.grasp import GraspEnv, GraspEnvCfg, RewardCfg, StartCfg, TrajectoryCfg
 from omnigrasp.sim import load_humanoid_spec
 
 SPEC = load_humanoid_spec()

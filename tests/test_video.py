@@ -9,9 +9,16 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from omnigrasp.export import CameraCfg, Recording, RecordingRenderer, TableBox, camera_path, render_video
-from omnigrasp.export._video import _REFERENCE
-from omnigrasp.objects._asset import box_asset
+from omnigrasp.export import (
+    REFERENCE_COLOR,
+    CameraCfg,
+    Recording,
+    RecordingRenderer,
+    TableBox,
+    camera_path,
+    render_video,
+)
+from omnigrasp.objects import box_asset
 from omnigrasp.sim import load_humanoid_spec
 
 FRAMES = 8
@@ -92,7 +99,7 @@ def test_overlay_draws_reference_path(recording):
     assert front.all()
     # the polyline passes through the projected reference points (exact colour: no compression here)
     hits = sum(
-        np.any(np.all(drawn[int(v) - 1 : int(v) + 2, int(u) - 1 : int(u) + 2] == _REFERENCE, axis=-1)) for u, v in uv
+        np.any(np.all(drawn[int(v) - 1 : int(v) + 2, int(u) - 1 : int(u) + 2] == REFERENCE_COLOR, axis=-1)) for u, v in uv
     )
     assert hits >= len(uv) - 1, hits
     assert (drawn != plain).any(axis=-1).sum() < 0.05 * W * H  # an overlay, not a repaint

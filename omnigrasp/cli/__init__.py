@@ -11,9 +11,9 @@ from __future__ import annotations
 import importlib
 import sys
 
-from ._parser import CliError, Parser
+from ._parser import CliError, Parser, positive_int
 
-__all__ = ["CliError", "build_parser", "main"]
+__all__ = ["CliError", "build_parser", "main", "positive_int"]
 
 # subcommand name -> module under omnigrasp.cli that defines register(subparsers)
 _COMMANDS = {
@@ -51,7 +51,7 @@ def build_parser() -> Parser:
 
 def _input_errors() -> tuple[type[Exception], ...]:
     """Errors about the user's input that end a command in one line (imported only when one was raised)."""
-    from ..objects._errors import MeshError, ObjectSetError
+    from ..objects import MeshError, ObjectSetError
 
     return CliError, MeshError, ObjectSetError
 
@@ -90,7 +90,7 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 0
-    from .._warp import quiet_warp
+    from ..warp_setup import quiet_warp
     from ._warnings import one_line_warnings
 
     quiet_warp()

@@ -55,7 +55,7 @@ def read_grasp_checkpoint(path: str | Path) -> GraspCheckpoint:
     """
     path = Path(path)
     if path.is_dir():
-        from ..rl.train import latest_checkpoint
+        from ..rl.ppo import latest_checkpoint
 
         latest = latest_checkpoint(path)
         hint = f"e.g. its latest, {latest}" if latest else GRASP_CHECKPOINT_HINT
@@ -112,7 +112,7 @@ def _load_header(path: Path):
 
 def prior_path_of(prior: str | None) -> Path:
     """The motion prior file a ``--prior`` value (or a checkpoint's recorded ``prior``) names; None: the shipped one."""
-    from ..motion_prior._decoder import default_prior_path
+    from ..motion_prior import default_prior_path
 
     return Path(prior) if prior else default_prior_path()
 

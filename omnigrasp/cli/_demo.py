@@ -24,23 +24,24 @@ def _check(args) -> None:
 
 
 def _run(args) -> int:
-    from .._warp import quiet_warp
     from ..export import plot_trajectory, write_usd
+    from ..motion_prior import action_decoder_for, checkpoint_action_decoder
     from ..objects import load_objects
-    from ..rl.evaluate import EvalCfg, results_markdown, summarize
-    from ..rl.grasp_env import GraspEnv, GraspEnvCfg, eval_grasp_env_cfg
-    from ..rl.metrics import METRIC_NAMES
-    from ..rl.rollout import record_episode
-    from ..rl.train import (
-        PPOCfg,
+    from ..rl.grasp import (
+        METRIC_NAMES,
+        EvalCfg,
+        GraspEnv,
+        GraspEnvCfg,
         TrainCfg,
-        action_decoder_for,
-        checkpoint_action_decoder,
         checkpoint_joint_actions,
-        latest_checkpoint,
-        load_policy,
+        eval_grasp_env_cfg,
+        record_episode,
+        results_markdown,
+        summarize,
         train_grasp,
     )
+    from ..rl.ppo import PPOCfg, latest_checkpoint, load_policy
+    from ..warp_setup import quiet_warp
 
     quiet_warp()
     t0 = time.perf_counter()

@@ -50,7 +50,7 @@ def resolve_device(name: str) -> tuple[str, str]:
 def _warp_cuda_device_count() -> int:
     import warp as wp
 
-    from .._warp import quiet_warp
+    from ..warp_setup import quiet_warp
 
     quiet_warp()
     return int(wp.get_cuda_device_count())

@@ -22,10 +22,17 @@ def _check(args) -> None:
 
 
 def _run(args) -> int:
+    from ..motion_prior import checkpoint_action_decoder
     from ..objects import load_objects
-    from ..rl.evaluate import EvalCfg, evaluate, results_markdown, write_results
-    from ..rl.grasp_env import eval_grasp_env_cfg
-    from ..rl.train import checkpoint_action_decoder, checkpoint_joint_actions, load_policy
+    from ..rl.grasp import (
+        EvalCfg,
+        checkpoint_joint_actions,
+        eval_grasp_env_cfg,
+        evaluate,
+        results_markdown,
+        write_results,
+    )
+    from ..rl.ppo import load_policy
 
     objects = load_objects(args.objects, args.split, limit=args.max_objects, device=args.device)
     cfg = EvalCfg(

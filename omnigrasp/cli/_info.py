@@ -29,8 +29,7 @@ def humanoid_summary(path: str | None = None) -> dict:
 
 def _run(args) -> int:
     if args.mjcf:
-        from ..sim import load_humanoid_spec
-        from ..sim._mjcf import write_humanoid_mjcf
+        from ..sim import load_humanoid_spec, write_humanoid_mjcf
 
         path = write_humanoid_mjcf(load_humanoid_spec(args.humanoid), args.mjcf)
         print(f"wrote {path} (open it with: python -m mujoco.viewer --mjcf {path})")

@@ -49,9 +49,9 @@ def _run(args) -> int:
     objects = _objects(args)
 
     from ..export import plot_trajectory
-    from ..rl.grasp_env import GraspEnv, eval_grasp_env_cfg
-    from ..rl.rollout import record_episode
-    from ..rl.train import checkpoint_action_decoder, checkpoint_joint_actions, load_policy
+    from ..motion_prior import checkpoint_action_decoder
+    from ..rl.grasp import GraspEnv, checkpoint_joint_actions, eval_grasp_env_cfg, record_episode
+    from ..rl.ppo import load_policy
 
     env = GraspEnv(
         eval_grasp_env_cfg(
@@ -63,7 +63,7 @@ def _run(args) -> int:
         action_decoder=checkpoint_action_decoder(args.checkpoint, args.device),
     )
     if args.onnx or args.torchscript:
-        from ..rl.train import export_policy
+        from ..rl.ppo import export_policy
 
         for path in export_policy(args.checkpoint, env, onnx=args.onnx, torchscript=args.torchscript):
             print(f"wrote {path}")

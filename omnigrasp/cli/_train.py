@@ -2,8 +2,7 @@
 
 from __future__ import annotations
 
-import importlib
-
+from . import _distill, _imitate
 from ._parser import (
     CliError,
     add_device_argument,
@@ -31,11 +30,9 @@ def _launch_ranks(args) -> None:
 
 def _train_cfg(args):
     """The ``TrainCfg`` of ``omnigrasp train grasp``'s arguments."""
-    from ..rl.actions import JointActionCfg
-    from ..rl.grasp_env import GraspEnvCfg
-    from ..rl.mining import MiningCfg
-    from ..rl.start_states import StartCfg
-    from ..rl.train import PPOCfg, TrainCfg
+    from ..rl import JointActionCfg
+    from ..rl.grasp import GraspEnvCfg, MiningCfg, StartCfg, TrainCfg
+    from ..rl.ppo import PPOCfg
 
     anneal = args.anneal_iterations * args.horizon
     env = GraspEnvCfg(
@@ -84,7 +81,7 @@ def _check_grasp_inputs(args, cfg) -> None:
     if not args.resume:
         return
     if args.resume == "auto":
-        from ..rl.train import latest_checkpoint
+        from ..rl.ppo import latest_checkpoint
 
         if not args.run_dir_given:
             raise CliError("--resume auto continues the latest checkpoint in --run-dir; pass --run-dir "
@@ -126,11 +123,13 @@ def _check_grasp(args) -> None:
 def _grasp(args) -> int:
     import contextlib
 
-    from ..rl.train import train_grasp
+    from ..motion_prior import action_decoder_for
+    from ..rl.grasp import train_grasp
     from ._run_folder import discard_if_unstarted
 
+    cfg = args.train_cfg
     if args.rank_process:
-        train_grasp(args.train_cfg)
+        train_grasp(cfg, action_decoder=action_decoder_for(cfg.action, cfg.prior, cfg.env.device))
         return 0
     # a fresh run writes model_0.pt after its first iteration: a folder without one never started. A resumed run
     # writes its first checkpoint only at a multiple of --save-interval, so its folder is kept in any case.
@@ -139,7 +138,7 @@ def _grasp(args) -> int:
             _launch_ranks(args)
             run_dir = args.run_dir
         else:
-            _, run_dir = train_grasp(args.train_cfg)
+            _, run_dir = train_grasp(cfg, action_decoder=action_decoder_for(cfg.action, cfg.prior, cfg.env.device))
     print(f"run directory: {run_dir}")
     return 0
 
@@ -233,9 +232,5 @@ def register(sub) -> None:
                    help='checkpoint to continue from, or "auto": the latest model_<iteration>.pt in --run-dir; '
                         "--max-iterations N then runs N more iterations")
     g.set_defaults(func=_grasp, check=_check_grasp)
-    for name in ("imitate", "distill"):
-        try:
-            mod = importlib.import_module(f"omnigrasp.motion_prior._cli_{name}")
-        except ModuleNotFoundError:
-            continue
-        mod.register(tasks)
+    _imitate.register(tasks)
+    _distill.register(tasks)

@@ -8,14 +8,23 @@
 - :func:`plot_trajectory` — the object's path against its reference as a PNG.
 """
 
-from ._mesh import PolyMesh, capsule_mesh, geom_mesh
+from ._mesh import PolyMesh, capsule_mesh, geom_mesh, signed_volume
 from ._plot import plot_trajectory, trajectory_figure
 from ._recording import FORMAT_VERSION, EpisodeRecorder, Recording, RecordingError, TableBox
 from ._usd import USD_SUFFIXES, joint_paths, write_usd
-from ._video import VIDEO_SUFFIXES, CameraCfg, RecordingRenderer, camera_path, render_strip, render_video
+from ._video import (
+    REFERENCE_COLOR,
+    VIDEO_SUFFIXES,
+    CameraCfg,
+    RecordingRenderer,
+    camera_path,
+    render_strip,
+    render_video,
+)
 
 __all__ = [
     "FORMAT_VERSION",
+    "REFERENCE_COLOR",
     "USD_SUFFIXES",
     "VIDEO_SUFFIXES",
     "CameraCfg",
@@ -32,6 +41,7 @@ __all__ = [
     "plot_trajectory",
     "render_strip",
     "render_video",
+    "signed_volume",
     "trajectory_figure",
     "write_usd",
 ]

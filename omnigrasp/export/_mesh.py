@@ -8,10 +8,9 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from ..objects._asset import ObjectAsset, box_faces, box_vertices
+from ..objects import ObjectAsset, box_faces, box_vertices
 from ..rotations import quat_to_matrix
-from ..sim._humanoid_builder import capsule_frame
-from ..sim._humanoid_spec import GeomSpec
+from ..sim import GeomSpec, capsule_frame
 
 
 @dataclass(frozen=True)

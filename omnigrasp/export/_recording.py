@@ -11,13 +11,13 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..objects._asset import ObjectAsset
-from ..sim._humanoid_spec import BodySpec, GeomSpec, HumanoidSpec
+from ..objects import ObjectAsset
+from ..sim import BodySpec, GeomSpec, HumanoidSpec
 
 if TYPE_CHECKING:
     import torch
 
-    from ..sim._scene import Scene
+    from ..sim import Scene
 
 FORMAT_NAME = "omnigrasp.recording"
 """Value of the ``format`` entry of every recording file."""
@@ -211,7 +211,7 @@ class Recording:
         """
         import torch
 
-        from ..sim._kinematics import HumanoidKinematics
+        from ..sim import HumanoidKinematics
 
         kin = HumanoidKinematics(spec)
         kin.offsets = kin.offsets.double()

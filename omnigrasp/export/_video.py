@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..sim._humanoid_builder import capsule_frame
+from ..sim import capsule_frame
 from ._recording import Recording
 
 log = logging.getLogger(__name__)
@@ -29,7 +29,8 @@ _HUMANOID = (0.80, 0.62, 0.50)
 _HANDS = (0.86, 0.56, 0.44)
 _OBJECT = (0.95, 0.55, 0.10)
 _TABLE = (0.50, 0.36, 0.24)
-_REFERENCE = (30, 200, 80)
+REFERENCE_COLOR = (30, 200, 80)
+"""RGB of the reference trajectory in rendered frames."""
 _BODY_PAD = 0.15
 """Margin [m] added around body origins when framing (the geoms' extent beyond their origins)."""
 
@@ -264,11 +265,11 @@ class RecordingRenderer:
                     runs.append([])
             for run in runs:
                 if len(run) > 1:
-                    draw.line(run, fill=_REFERENCE, width=scale)
+                    draw.line(run, fill=REFERENCE_COLOR, width=scale)
             if front[t]:
                 x, y = uv[t]
                 r = 3 * scale
-                draw.ellipse((x - r, y - r, x + r, y + r), outline=_REFERENCE, width=scale)
+                draw.ellipse((x - r, y - r, x + r, y + r), outline=REFERENCE_COLOR, width=scale)
         if clock:
             if self._font is None:
                 try:  # Pillow's bundled scalable font (needs FreeType); else its fixed 11 px bitmap font

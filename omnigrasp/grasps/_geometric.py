@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from ..objects._asset import ObjectAsset
+from ..objects import ObjectAsset
 from ..rotations import quat_apply, quat_from_yaw
 from ..sim import HumanoidKinematics, HumanoidSpec
 from ._pregrasp import HAND_SLOTS, PreGrasp, hand_slot_bodies

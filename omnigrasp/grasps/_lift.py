@@ -24,11 +24,9 @@ import numpy as np
 import torch
 import warp as wp
 
-from ..objects._asset import ObjectAsset
+from ..objects import ObjectAsset, hull_faces
 from ..rotations import quat_apply_inverse
-from ..sim import HumanoidSpec
-from ..sim._humanoid_builder import capsule_frame
-from ..sim._scene import _hull_indices, quiet_iteration_limits
+from ..sim import HumanoidSpec, capsule_frame, quiet_iteration_limits
 from ._pregrasp import PreGrasp
 
 _AXES = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
@@ -178,7 +176,7 @@ def _world_builder(asset: ObjectAsset, spec: HumanoidSpec, cfg: LiftTestCfg) -> 
     body = b.add_body(xform=wp.transform(wp.vec3(0.0, 0.0, asset.rest_height), wp.quat_identity()), label="object")
     shape_cfg = newton.ModelBuilder.ShapeConfig(density=asset.density, mu=asset.friction)
     for k, hull in enumerate(asset.hulls):
-        mesh = newton.Mesh(np.asarray(hull, np.float32), _hull_indices(hull), compute_inertia=True, is_solid=True)
+        mesh = newton.Mesh(np.asarray(hull, np.float32), hull_faces(hull), compute_inertia=True, is_solid=True)
         b.add_shape_convex_hull(body, mesh=mesh, cfg=shape_cfg, label=f"object/hull{k}")
     layout = {"object_body": body}
     for side in ("L", "R"):

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..objects._asset import ObjectAsset
+from ..objects import ObjectAsset
 from ..sim import HumanoidSpec, load_humanoid_spec
 from ._pregrasp import PreGrasp, hand_slot_bodies
 

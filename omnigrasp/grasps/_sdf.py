@@ -18,8 +18,7 @@ import torch
 import torch.nn.functional as F
 from scipy.spatial import cKDTree
 
-from ..objects._asset import ObjectAsset
-from ..objects._hulls import hull_mesh
+from ..objects import ObjectAsset, hull_mesh
 
 
 def _hull_planes(vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -29,8 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..objects._asset import ObjectAsset
-from ..objects._cache import objects_cache_dir
+from ..objects import ObjectAsset, objects_cache_dir
 from ..sim import HumanoidSpec, load_humanoid_spec
 from ._lift import LiftTestCfg, lift_test
 from ._pregrasp import PreGrasp

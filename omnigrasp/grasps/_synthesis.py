@@ -42,7 +42,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 
-from ..objects._asset import ObjectAsset
+from ..objects import ObjectAsset
 from ..rotations import axis_angle_to_quat, quat_angle, quat_apply, quat_mul
 from ..sim import HumanoidSpec
 from ._hand import HandModel

@@ -1,7 +1,7 @@
 """How well a motion library covers what the grasp task asks of the motion prior.
 
 The grasp task starts with the humanoid standing and an object on a table whose top is near 0.76 m, 0.3–0.45 m in
-front of the pelvis (:class:`~omnigrasp.sim.SceneCfg`, :class:`~omnigrasp.rl.grasp_env.GraspEnvCfg`). A prior can
+front of the pelvis (:class:`~omnigrasp.sim.SceneCfg`, :class:`~omnigrasp.rl.grasp.env.GraspEnvCfg`). A prior can
 only steer the body into motions its data show, so :func:`grasp_coverage` measures, per frame of a
 :class:`~omnigrasp.motion.MotionLib`:
 

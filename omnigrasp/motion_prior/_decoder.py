@@ -27,7 +27,7 @@ from pathlib import Path
 import torch
 from torch import nn
 
-from .._paths import assets_dir
+from .._paths import shipped_prior_path
 
 PRIOR_FORMAT = "omnigrasp.pulsex_prior"
 """The ``format`` tag of a prior file."""
@@ -59,7 +59,7 @@ class MLP(nn.Module):
 def default_prior_path() -> Path:
     """The prior shipped with the package: ``assets/priors/pulsex_small.pt`` (a 4-minute GPU prior; see its
     ``pulsex_small.md`` record)."""
-    return assets_dir() / "priors" / "pulsex_small.pt"
+    return shipped_prior_path()
 
 
 def read_prior_file(path: str | Path) -> dict:
@@ -197,3 +197,4 @@ def latent_action_decoder(path: str | Path | None = None, device: str | torch.de
     ``path`` None uses the shipped prior (:func:`default_prior_path`).
     """
     return LatentActionDecoder.load(default_prior_path() if path is None else path, device=device)
+

@@ -1,7 +1,7 @@
 """The bounded training state of the prior's stages: what one resumable piece of PHC-X or PULSE-X training keeps.
 
 A piece runs for at most 10 minutes on whichever machine is free and leaves its whole training state in one compact
-file (:func:`omnigrasp.rl.train.compact_checkpoint`: fp32 networks and normalisers, Adam's moments in bf16), which
+file (:func:`omnigrasp.rl.ppo.checkpoints.compact_checkpoint`: fp32 networks and normalisers, Adam's moments in bf16), which
 the next piece resumes from and the repository keeps in place (``checkpoints/prior_<stage>/state.pt``). That file
 must stay within :data:`STATE_FILE_LIMIT`; :func:`check_compact_state` refuses a network that cannot, before any
 training (docs/motion_prior.md has the measured sizes).

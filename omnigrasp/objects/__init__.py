@@ -11,11 +11,19 @@ Every object is an :class:`ObjectAsset` in its canonical frame: origin at the ce
 it rests on a table, collision as convex parts (at most 32 × 72 vertices by default).
 """
 
-from ._asset import ObjectAsset, box_asset
+from ._asset import ObjectAsset, box_asset, box_faces, box_vertices
 from ._bps import BPS_COUNT, bps_codes, bps_normalization, compute_bps, load_bps_basis, make_bps_basis
 from ._cache import BuildReport, ObjectSource, build_objects, load_asset, objects_cache_dir, save_asset
 from ._errors import MeshError, MeshWarning, ObjectSetError
-from ._hulls import MassProperties, clean_hull, hulls_mass_properties, union_surface
+from ._hulls import (
+    MassProperties,
+    clean_hull,
+    convex_excess,
+    hull_faces,
+    hull_mesh,
+    hulls_mass_properties,
+    union_surface,
+)
 from ._mesh import (
     MAX_SIZE,
     MAX_VERTICES,
@@ -38,6 +46,7 @@ from ._sets import (
     object_set_names,
     object_sources,
     remove_object_set,
+    round_robin,
 )
 
 PROCEDURAL_FAMILIES = tuple(FAMILIES)
@@ -66,6 +75,8 @@ __all__ = [
     "asset_from_mesh",
     "asset_from_parts",
     "box_asset",
+    "box_faces",
+    "box_vertices",
     "bps_codes",
     "bps_normalization",
     "build_objects",
@@ -73,9 +84,12 @@ __all__ = [
     "clean_hull",
     "cluster_decimate",
     "compute_bps",
+    "convex_excess",
     "decimate_mesh",
     "decompose_mesh",
     "describe_object_set",
+    "hull_faces",
+    "hull_mesh",
     "hulls_mass_properties",
     "load_asset",
     "load_bps_basis",
@@ -88,6 +102,7 @@ __all__ = [
     "read_mesh",
     "remove_object_set",
     "render_contact_sheet",
+    "round_robin",
     "save_asset",
     "union_surface",
 ]

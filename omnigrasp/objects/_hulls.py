@@ -59,6 +59,21 @@ def hull_mesh(vertices: np.ndarray) -> trimesh.Trimesh:
     return trimesh.convex.convex_hull(np.asarray(vertices, dtype=np.float64), repair=True)
 
 
+def hull_faces(vertices: np.ndarray) -> np.ndarray:
+    """Outward-oriented triangle indices [3·F] int32 of the convex hull of ``vertices``, which must all be extreme points
+    (:func:`clean_hull`'s output), in their own order (a Newton mesh takes them with the vertices)."""
+    hull = trimesh.convex.convex_hull(np.asarray(vertices, dtype=np.float64), repair=True)
+    if len(hull.vertices) != len(vertices):
+        raise ValueError(
+            f"hull has {len(vertices)} vertices of which only {len(hull.vertices)} lie on its convex hull; "
+            "pass the hull's own vertices"
+        )
+    # map hull vertices back to the input order
+    order = {tuple(np.round(v, 9)): i for i, v in enumerate(np.asarray(vertices, dtype=np.float64))}
+    remap = np.array([order[tuple(np.round(v, 9))] for v in hull.vertices])
+    return remap[hull.faces].astype(np.int32).reshape(-1)
+
+
 @dataclass(kw_only=True)
 class MassProperties:
     """Mass properties of a solid union of convex parts, as the simulator computes them (parts summed)."""

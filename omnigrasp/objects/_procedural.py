@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import _shapes as S
+from . import shapes as S
 from ._asset import ObjectAsset
 from ._process import ProcessCfg, asset_from_mesh, asset_from_parts
 

@@ -26,8 +26,8 @@ from ..kernels.sim import (
     reset_masked_worlds_kernel,
     set_fixed_root_pose_kernel,
 )
-from ..objects._asset import ObjectAsset, box_asset
-from . import _ldl
+from ..objects import ObjectAsset, box_asset, hull_faces
+from . import mjwarp_patch
 from ._humanoid_builder import add_humanoid
 from ._humanoid_spec import HumanoidSpec, load_humanoid_spec
 
@@ -100,7 +100,7 @@ class SceneCfg:
     contact_sensing: bool = False
     """Export solver contacts with forces after each policy step (for hand–object contact sensing)."""
     gather_factorisation: bool = True
-    """Factorise the mass matrix with the gather-form LDLᵀ of :mod:`omnigrasp.sim._ldl` (False: MuJoCo-Warp's)."""
+    """Factorise the mass matrix with the gather-form LDLᵀ of :mod:`omnigrasp.sim.mjwarp_patch` (False: MuJoCo-Warp's)."""
 
     @property
     def steps_per_policy_step(self) -> int:
@@ -207,7 +207,7 @@ class Scene:
         body = b.add_body(xform=wp.transform(obj_pos, wp.quat_identity()), label="object")
         shape_cfg = newton.ModelBuilder.ShapeConfig(density=asset.density, mu=asset.friction)
         for k, hull in enumerate(asset.hulls):
-            mesh = newton.Mesh(np.asarray(hull, np.float32), _hull_indices(hull), compute_inertia=True, is_solid=True)
+            mesh = newton.Mesh(np.asarray(hull, np.float32), hull_faces(hull), compute_inertia=True, is_solid=True)
             b.add_shape_convex_hull(body, mesh=mesh, cfg=shape_cfg, label=f"object/hull{k}")
         # table: a fixed root, which SolverMuJoCo drives as a mocap body, so it can be moved per world
         hx, hy, hz = cfg.table_half_extents
@@ -284,13 +284,13 @@ class Scene:
                 use_mujoco_contacts=True,
                 kinematic_switchable_roots=False,
             )
-        self.gather_factorisation = bool(cfg.gather_factorisation and _ldl.register(self.solver.mjw_model))
+        self.gather_factorisation = bool(cfg.gather_factorisation and mjwarp_patch.register(self.solver.mjw_model))
         """Whether the gather kernels factorise this scene's mass matrix (``SceneCfg.gather_factorisation``)."""
-        layout_refused = _ldl.mujoco_warp_version() == _ldl.WRITTEN_FOR and self.solver.mjw_model.qLD_updates
+        layout_refused = mjwarp_patch.mujoco_warp_version() == mjwarp_patch.WRITTEN_FOR and self.solver.mjw_model.qLD_updates
         if cfg.gather_factorisation and not self.gather_factorisation and layout_refused:
             warnings.warn(
                 "gather_factorisation: this model's sparse mass-matrix layout does not allow the deferred scaling "
-                "(omnigrasp.sim._ldl.build_plan); it keeps MuJoCo-Warp's factorisation. Pass "
+                "(omnigrasp.sim.mjwarp_patch.build_plan); it keeps MuJoCo-Warp's factorisation. Pass "
                 "gather_factorisation=False to silence this.",
                 stacklevel=2,
             )
@@ -600,22 +600,6 @@ def describe_overflow(bits: int) -> str:
     """Names of the set bits of a SolverMuJoCo overflow mask."""
     flags = [*mjw.OverflowType, *newton.solvers.SolverMuJoCo.OverflowBits]
     return ", ".join(f.name for f in flags if bits & int(f)) or "unknown"
-
-
-def _hull_indices(vertices: np.ndarray) -> np.ndarray:
-    """Outward-oriented triangle indices of the convex hull of ``vertices`` (Newton meshes need faces)."""
-    import trimesh
-
-    hull = trimesh.convex.convex_hull(np.asarray(vertices, dtype=np.float64), repair=True)
-    if len(hull.vertices) != len(vertices):
-        raise ValueError(
-            f"hull has {len(vertices)} vertices of which only {len(hull.vertices)} lie on its convex hull; "
-            "pass the hull's own vertices"
-        )
-    # map hull vertices back to the input order
-    order = {tuple(np.round(v, 9)): i for i, v in enumerate(np.asarray(vertices, dtype=np.float64))}
-    remap = np.array([order[tuple(np.round(v, 9))] for v in hull.vertices])
-    return remap[hull.faces].astype(np.int32).reshape(-1)
 
 
 __all__ = ["ContactBufferOverflow", "Scene", "SceneCfg", "contact_budget", "describe_overflow"]

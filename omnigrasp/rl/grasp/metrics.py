@@ -28,7 +28,7 @@ from typing import NamedTuple
 import torch
 import warp as wp
 
-from ..kernels.metrics import (
+from ...kernels.metrics import (
     GRASP_HELD,
     GRASP_LIFTED,
     NUM_COUNTS,

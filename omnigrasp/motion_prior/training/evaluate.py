@@ -1,8 +1,8 @@
 """Imitation evaluation as PHC / PULSE report it: every clip played once from its first frame.
 
 A clip succeeds when it plays to its end without the mean body distance exceeding 0.5 m
-(:func:`~omnigrasp.rl.imitation_env.eval_imitation_env_cfg`). The errors are PHC's
-(:data:`~omnigrasp.rl.imitation_env.IMITATION_ERROR_NAMES`: E_g-mpjpe, E_mpjpe [mm], E_acc [mm/frame²], E_vel
+(:func:`~omnigrasp.rl.imitation.env.eval_imitation_env_cfg`). The errors are PHC's
+(:data:`~omnigrasp.rl.imitation.env.IMITATION_ERROR_NAMES`: E_g-mpjpe, E_mpjpe [mm], E_acc [mm/frame²], E_vel
 [mm/frame], each a mean over the 52 bodies of one frame) and are reduced as PHC's ``compute_metrics_lite`` and its
 player do: the frames of all successful clips concatenated, then one mean over them (a long clip weighs more than a
 short one; ``*_all``: over the frames of every clip). ``per_clip`` holds each clip's own means.
@@ -26,8 +26,8 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from ..rl.imitation_env import IMITATION_ERROR_NAMES, ImitationEnv, eval_imitation_env_cfg
-from ..sim import SceneCfg
+from ...rl.imitation import IMITATION_ERROR_NAMES, ImitationEnv, eval_imitation_env_cfg
+from ...sim import SceneCfg
 
 TABLE_COLUMNS = (
     ("success", "Succ", "%"),

@@ -16,19 +16,19 @@ import torch
 import warp as wp
 from tensordict import TensorDict
 
-from ..grasps import PreGrasp, PreGraspBank, attach_pregrasps, geometric_pregrasps, hand_slot_bodies
-from ..objects._asset import ObjectAsset
-from ..rotations import quat_from_yaw
-from ..sim import Scene, SceneCfg
-from .actions import DeltaActionMap, JointActionCfg, PDActionMap
+from ...grasps import PreGrasp, PreGraspBank, attach_pregrasps, geometric_pregrasps, hand_slot_bodies
+from ...objects import ObjectAsset
+from ...rotations import quat_from_yaw
+from ...sim import Scene, SceneCfg
+from ..actions import DeltaActionMap, JointActionCfg, PDActionMap
+from ..managers import RewardManager, TerminationManager, TerminationTerm
+from ..observations import ObsLayout, compute_policy_obs, heading_frame_vectors
+from ..task_env import TaskEnv
+from ..terminations import episode_time_out, object_strayed
 from .contact_sensor import ContactCfg, HandContactSensor
-from .managers import RewardManager, TerminationManager, TerminationTerm
 from .metrics import METRIC_NAMES, EpisodeMetrics, MetricsAggregator, MetricsCfg
-from .observations import ObsLayout, compute_policy_obs, heading_frame_vectors
 from .rewards import GraspRewardState, RewardCfg, grasp_reward_state, pregrasp_used_mask
 from .start_states import StartCfg, build_start_bank, plain_start_pose
-from .task_env import TaskEnv
-from .terminations import episode_time_out, object_strayed
 from .trajectories import TrajectoryCfg, TrajectoryGenerator
 
 __all__ = ["GraspEnv", "GraspEnvCfg", "PDActionMap", "eval_grasp_env_cfg"]
@@ -498,13 +498,13 @@ class GraspEnv(TaskEnv):
 
 def _load_objects(cfg: GraspEnvCfg) -> list[ObjectAsset]:
     """The configured object set's split (the procedural set by default), processed once and cached."""
-    from ..objects import load_objects
+    from ...objects import load_objects
 
     return load_objects(cfg.objects, cfg.split, limit=cfg.max_objects, device=cfg.device)
 
 
 def _bps_codes(objects: Sequence[ObjectAsset], device) -> torch.Tensor:
     """Shape codes [O, 512] of the objects (the object pipeline computes and stores missing ones)."""
-    from ..objects._bps import bps_codes
+    from ...objects import bps_codes
 
     return bps_codes(objects, device=str(device)).to(device)

@@ -2,12 +2,22 @@
 
 from __future__ import annotations
 
+import argparse
 import shutil
 from pathlib import Path
 
-from ..cli._parser import CliError, add_device_argument, nonnegative_int, positive_float, positive_int
-from ._cli_imitate import _dims, _resume_path
-from ._pulse import ACTION_LOSSES
+from ._imitate import _dims, _resume_path
+from ._parser import CliError, add_device_argument, nonnegative_int, positive_float, positive_int
+
+
+def _action_loss(text: str) -> str:
+    """``--action-loss``: one of the motion prior's ``ACTION_LOSSES`` (read when the option is parsed, so that building
+    the parser imports no training code)."""
+    from ..motion_prior import ACTION_LOSSES
+
+    if text not in ACTION_LOSSES:
+        raise argparse.ArgumentTypeError(f"must be one of {', '.join(ACTION_LOSSES)}, got {text!r}")
+    return text
 
 
 def _check(args) -> None:
@@ -15,9 +25,13 @@ def _check(args) -> None:
     whether the compact state asked for fits one state file."""
     import torch
 
-    from ._distill import check_distillation_state, check_resumed_pulsex, saved_pulsex_cfg
-    from ._imitation import read_imitation_checkpoint
-    from ._pulse import PulseXCfg
+    from ..motion_prior import PulseXCfg
+    from ..motion_prior.training import (
+        check_distillation_state,
+        check_resumed_pulsex,
+        read_imitation_checkpoint,
+        saved_pulsex_cfg,
+    )
 
     if args.evaluate:
         try:
@@ -72,16 +86,16 @@ def _run(args) -> int:
     import contextlib
 
     if args.evaluate:
-        from ._cli_imitate import evaluate_clips
-        from ._distill import load_pulsex, pulsex_policy
+        from ..motion_prior.training import load_pulsex, pulsex_policy
+        from ._imitate import evaluate_clips
 
         checkpoint = Path(args.evaluate)
         return evaluate_clips(args, lambda e: pulsex_policy(load_pulsex(checkpoint, device=args.device)),
                               args.trained.get("env", {}), Path(args.out or checkpoint.parent), what="pulsex")
 
-    from ..cli._run_folder import discard_if_unstarted, new_run_dir
-    from ..rl.imitation_env import ImitationEnvCfg
-    from ._distill import DistillCfg, train_distillation
+    from ..motion_prior.training import DistillCfg, train_distillation
+    from ..rl.imitation import ImitationEnvCfg
+    from ._run_folder import discard_if_unstarted, new_run_dir
 
     run_dir = args.run_dir or str(new_run_dir("distill"))
     t_env = args.teacher_cfg.get("env", {})
@@ -157,8 +171,9 @@ def register(tasks) -> None:
     p.add_argument("--kl-min", type=positive_float, default=1.0e-3, help="KL weight β at the start of the warm-up")
     p.add_argument("--kl-max", type=positive_float, default=1.0e-2, help="KL weight β after the warm-up")
     p.add_argument("--kl-anneal", type=positive_int, default=1000, help="iterations of the linear β warm-up")
-    p.add_argument("--action-loss", default="norm", choices=ACTION_LOSSES,
-                   help="reduction of the action error over the hinges: its norm (PULSE's code) or mean square")
+    p.add_argument("--action-loss", default="norm", type=_action_loss, metavar="LOSS",
+                   help="reduction of the action error over the hinges: norm (its norm, PULSE's code) or mse (its "
+                        "mean square)")
     p.add_argument("--substeps", type=positive_int, default=None,
                    help="integrator substeps per 1/60 s sim step (default: SceneCfg.substeps)")
     p.add_argument("--save-interval", type=positive_int, default=50, help="iterations between checkpoints")

@@ -13,18 +13,19 @@ import torch
 import yaml
 from tensordict import TensorDict
 
-from ..rl.curves import Curve, record_training_curve
-from ..rl.imitation_env import ImitationEnv, ImitationEnvCfg
-from ..rl.train import (
+from ...rl.imitation import ImitationEnv, ImitationEnvCfg
+from ...rl.ppo import (
+    Curve,
     PPOCfg,
     Runner,
     compact_checkpoint,
     latest_checkpoint,
     prepare_run_dir,
     prune_checkpoints,
+    record_training_curve,
     to_yaml_dict,
 )
-from ._state import check_compact_state, compact_state_bytes, mlp_parameter_count, module_state_bytes
+from .. import check_compact_state, compact_state_bytes, mlp_parameter_count, module_state_bytes
 
 PHC_X_HIDDEN_DIMS = (2048, 1536, 1024, 1024, 512, 512)
 """The paper's PHC-X MLP (actor and critic): 21.5 M parameters, a 164 MiB compact training state."""
@@ -141,7 +142,7 @@ def train_imitation(cfg: ImitationTrainCfg, *, env: ImitationEnv | None = None) 
     """Train (or resume) a PHC-X imitator; returns the runner and the run directory.
 
     The run directory holds ``config.yaml``, ``curves.jsonl`` (one record per PPO iteration with the samples and
-    training wall-clock over all resumes, :func:`~omnigrasp.rl.curves.record_training_curve`; warm-start
+    training wall-clock over all resumes, :func:`~omnigrasp.rl.ppo.curves.record_training_curve`; warm-start
     iterations as ``"phase": "bc"`` records), rsl-rl's logs and the latest ``model_<it>.pt`` checkpoints, whose
     ``infos["omnigrasp"]`` carries the run's config (``"task": "imitate"``) so that a checkpoint loads on its own
     (:func:`load_imitation_policy`) and ``infos["progress"]`` the totals a resume continues. With
@@ -197,9 +198,9 @@ def imitation_state_bytes(ppo: ImitationPPOCfg) -> int:
     """The size [bytes] of a PHC-X run's compact training state with ``ppo``'s networks (actor and critic on the
     2026 imitation observations, each with its observation normaliser, and the actor's fixed σ), computed without
     building them."""
-    from ..kernels.imitation import GOAL_VALUES_PER_BODY
-    from ..rl.observations import ObsLayout
-    from ..sim import Scene, load_humanoid_spec
+    from ...kernels.imitation import GOAL_VALUES_PER_BODY
+    from ...rl import ObsLayout
+    from ...sim import Scene, load_humanoid_spec
 
     obs = ObsLayout().proprio + GOAL_VALUES_PER_BODY * Scene.HUMANOID_BODIES
     actions = load_humanoid_spec().dof_count

@@ -32,16 +32,16 @@ import torch
 import warp as wp
 from tensordict import TensorDict
 
-from .._paths import cache_dir
-from ..kernels.imitation import GOAL_VALUES_PER_BODY, compute_imitation_goal_kernel
-from ..kernels.observations import compute_proprioception_kernel
-from ..rotations import quat_apply, quat_conjugate, quat_mul, quat_to_axis_angle
-from ..sim import Scene, SceneCfg
-from .actions import PDActionMap
-from .managers import RewardManager, RewardTerm, TerminationManager, TerminationTerm
-from .observations import ObsLayout
-from .task_env import TaskEnv
-from .terminations import body_drift, clip_end
+from ..._paths import cache_dir
+from ...kernels.imitation import GOAL_VALUES_PER_BODY, compute_imitation_goal_kernel
+from ...kernels.observations import compute_proprioception_kernel
+from ...rotations import quat_apply, quat_conjugate, quat_mul, quat_to_axis_angle
+from ...sim import Scene, SceneCfg
+from ..actions import PDActionMap
+from ..managers import RewardManager, RewardTerm, TerminationManager, TerminationTerm
+from ..observations import ObsLayout
+from ..task_env import TaskEnv
+from ..terminations import body_drift, clip_end
 
 __all__ = [
     "IMITATION_ERROR_NAMES",
@@ -206,7 +206,7 @@ def load_motion_lib(
     The procedural set is generated once per (settings, generator code) and cached (``MotionLib.save``)
     under the omnigrasp cache folder; ``max_clips`` keeps the first clips only.
     """
-    from ..motion import (
+    from ...motion import (
         MotionLib,
         ProceduralMotionCfg,
         generate_procedural_motions,
@@ -247,7 +247,7 @@ def load_motion_lib(
 
 
 class ImitationEnv(TaskEnv):
-    """rsl-rl ``VecEnv`` of motion imitation (duck-typed like :class:`~omnigrasp.rl.grasp_env.GraspEnv`).
+    """rsl-rl ``VecEnv`` of motion imitation (duck-typed like :class:`~omnigrasp.rl.grasp.env.GraspEnv`).
 
     Attributes read by tools: ``motion_lib``, ``clip_ids`` / ``clip_start_time`` [N] (the clip each world
     plays and the time its episode started at), ``last_errors`` ({name: [N]} the tracking errors of the

@@ -44,15 +44,15 @@ from dataclasses import dataclass, field
 import torch
 import warp as wp
 
-from ..kernels.rewards import (
+from ...kernels.rewards import (
     RewardGates,
     compute_grasp_signals_kernel,
     compute_hand_terms_kernel,
     compute_object_terms_kernel,
     compute_power_penalty_kernel,
 )
-from ..sim import SceneCfg
-from .managers import RewardManager, RewardTerm
+from ...sim import SceneCfg
+from ..managers import RewardManager, RewardTerm
 from .trajectories import warp_device
 
 DEFAULT_POLICY_DT = SceneCfg.policy_dt

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..cli._parser import CliError, add_device_argument, nonnegative_int, positive_float, positive_int
+from ._parser import CliError, add_device_argument, nonnegative_int, positive_float, positive_int
 
 
 def _dims(text: str) -> tuple[int, ...]:
@@ -23,7 +23,7 @@ def _resume_path(args, task: str = "imitate") -> Path | None:
     if not args.resume:
         return None
     if args.resume == "auto":
-        from ..rl.train import latest_checkpoint
+        from ..rl.ppo import latest_checkpoint
 
         if not args.run_dir:
             raise CliError("--resume auto continues the latest checkpoint in --run-dir; pass --run-dir "
@@ -39,7 +39,7 @@ def _resume_path(args, task: str = "imitate") -> Path | None:
 def _check(args) -> None:
     """Before any work: the checkpoint a resume continues (its network and data become this run's defaults) and
     whether the compact state asked for fits one state file."""
-    from ._imitation import (
+    from ..motion_prior.training import (
         PHC_X_HIDDEN_DIMS,
         ImitationPPOCfg,
         check_imitation_state,
@@ -86,7 +86,7 @@ def _check(args) -> None:
 
 def _env_cfg(args, trained: dict | None = None):
     """The imitation env of the arguments; a resumed or evaluated run's own data where they say nothing."""
-    from ..rl.imitation_env import ImitationEnvCfg
+    from ..rl.imitation import ImitationEnvCfg
 
     trained = trained or {}
     cfg = ImitationEnvCfg(
@@ -106,11 +106,11 @@ def _env_cfg(args, trained: dict | None = None):
 def _run(args) -> int:
     import contextlib
 
-    from ..cli._run_folder import discard_if_unstarted, new_run_dir
+    from ._run_folder import discard_if_unstarted, new_run_dir
 
     if args.evaluate:
         return _evaluate(args, Path(args.evaluate))
-    from ._imitation import ImitationTrainCfg, train_imitation
+    from ..motion_prior.training import ImitationTrainCfg, train_imitation
 
     run_dir = args.run_dir or str(new_run_dir("imitate"))
     cfg = ImitationTrainCfg(
@@ -122,7 +122,7 @@ def _run(args) -> int:
         runner, run_dir = train_imitation(cfg)
     print(f"run directory: {run_dir}")
     if args.eval_clips > 0:
-        from ..rl.train import latest_checkpoint
+        from ..rl.ppo import latest_checkpoint
 
         args.max_clips = args.eval_clips
         args.trained = runner.omnigrasp_cfg
@@ -131,7 +131,7 @@ def _run(args) -> int:
 
 
 def _evaluate(args, checkpoint: Path, env=None) -> int:
-    from ._imitation import load_imitation_policy
+    from ..motion_prior.training import load_imitation_policy
 
     return evaluate_clips(args, lambda e: load_imitation_policy(checkpoint, e), args.trained.get("env", {}),
                           Path(args.out or checkpoint.parent), env=env)
@@ -142,14 +142,14 @@ def evaluate_clips(args, policy_factory, trained: dict, out: Path, *, env=None, 
     ``<out>/<what>_eval[_heldout].json|md`` (shared by ``train imitate`` and ``train distill --evaluate``).
     ``trained``: the env config the policy was trained on (its data is the default); ``env``: a built env whose
     clips are the train split."""
-    from ..rl.imitation_env import load_motion_lib
-    from ._evaluate import (
+    from ..motion_prior.training import (
         ImitationEvalCfg,
         evaluate_imitation,
         heldout_motion_seed,
         imitation_results_markdown,
         write_imitation_results,
     )
+    from ..rl.imitation import load_motion_lib
 
     motions = args.motions or trained.get("motions", "procedural")  # default: the checkpoint's own data
     seed = trained.get("motion_seed", 0)

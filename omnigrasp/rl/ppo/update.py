@@ -7,13 +7,13 @@ recurrent minibatch generator a trajectory count turned into a slice bound and t
 states, recomputed for every minibatch); the recurrent models' boolean unpadding of the trajectories synchronises
 four times more per minibatch (a forward and a backward pass each of the actor and the critic). Here the
 trajectories are padded in one scatter per tensor, the minibatches' bounds and hidden states are gathered once per
-update, the recurrent models (:class:`omnigrasp.rl._rnn.IndexedRNNModel`) drop the padding at indices computed once
+update, the recurrent models (:class:`omnigrasp.rl.ppo.rnn.IndexedRNNModel`) drop the padding at indices computed once
 per update (:func:`unpad_indices`), and the losses are summed on the device and read once at the end. The loss, the
 gradient clipping and the optimizer step are rsl-rl's, in the same order, so an update gives the same parameters
 (``tests/test_ppo_update.py``); so is the adaptive learning rate, which reads each minibatch's KL divergence (one
 host sync per minibatch). What this update does not cover (RND, symmetry) runs rsl-rl's own. Two terms of the
 reference implementation are switches here: the bounds penalty on action means (:func:`bounds_loss`) and the value
-loss on normalised returns (``value_normalization``, :func:`omnigrasp.rl._normalization.normalize_values`).
+loss on normalised returns (``value_normalization``, :func:`omnigrasp.rl.ppo.normalization.normalize_values`).
 
 Besides rsl-rl's three losses the update reports how far the policy moved (:data:`UPDATE_DIAGNOSTICS`, summed on the
 device with the losses): the approximate KL divergence and the fraction of samples outside the clip range, over all
@@ -33,7 +33,7 @@ from rsl_rl.storage import RolloutStorage
 from tensordict import TensorDict
 from torch import nn
 
-from ._normalization import ValueNormalization, normalize_values
+from .normalization import ValueNormalization, normalize_values
 
 UPDATE_DIAGNOSTICS = ("approx_kl", "clip_fraction", "initial_ratio_error")
 """What :meth:`HostLightPPO.update` reports besides rsl-rl's losses (``value``, ``surrogate``, ``entropy``)."""
@@ -58,7 +58,7 @@ def bounds_loss(mean: torch.Tensor, soft_bound: float = 1.1) -> torch.Tensor:
 
 class HostLightPPO(PPO):
     """:class:`rsl_rl.algorithms.PPO` with the update's host work cut: trajectories padded in one scatter, and with
-    :class:`omnigrasp.rl._rnn.IndexedRNNModel` networks five host syncs per update for a GRU (the trajectory count,
+    :class:`omnigrasp.rl.ppo.rnn.IndexedRNNModel` networks five host syncs per update for a GRU (the trajectory count,
     the minibatches' bounds, the two networks' first hidden states, the losses' read) instead of about twelve per
     minibatch, plus one per minibatch with the adaptive learning rate; its losses carry :data:`UPDATE_DIAGNOSTICS`
     too."""
@@ -229,7 +229,7 @@ def recurrent_minibatches(
     and masks, in the same order), with the trajectories padded by :func:`pad_trajectories` and their bounds and
     hidden states gathered once for all minibatches instead of once per minibatch, so no minibatch waits on the
     device. ``unpad_index``: each batch's ``masks`` are the valid steps of its padded trajectories as indices
-    (:func:`unpad_indices`, for :class:`omnigrasp.rl._rnn.IndexedRNNModel`) instead of rsl-rl's boolean mask."""
+    (:func:`unpad_indices`, for :class:`omnigrasp.rl.ppo.rnn.IndexedRNNModel`) instead of rsl-rl's boolean mask."""
     layout = trajectory_layout(storage.dones)
     padded_obs, masks, _ = pad_trajectories(storage.observations, storage.dones, layout)
     envs = storage.num_envs // num_mini_batches
@@ -275,7 +275,7 @@ def unpad_indices(
 ) -> list[torch.Tensor]:
     """Per minibatch (``envs`` worlds each, trajectories ``bounds[i]:bounds[i + 1]``), [T, envs] int64: where each
     of its steps lies in its padded trajectories [T, trajectories] flattened, so that gathering those places gives
-    ``rsl_rl.utils.unpad_trajectories``' [T, envs] (:func:`omnigrasp.rl._rnn.unpad_by_index`). A boolean mask
+    ``rsl_rl.utils.unpad_trajectories``' [T, envs] (:func:`omnigrasp.rl.ppo.rnn.unpad_by_index`). A boolean mask
     gives the same steps, but applying one needs its count of true entries on the host: a sync in every forward
     and backward pass."""
     step, trajectory, _ = layout

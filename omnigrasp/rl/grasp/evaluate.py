@@ -12,8 +12,8 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from ..objects._asset import ObjectAsset
-from .grasp_env import GraspEnv, GraspEnvCfg, eval_grasp_env_cfg
+from ...objects import ObjectAsset
+from .env import GraspEnv, GraspEnvCfg, eval_grasp_env_cfg
 from .metrics import METRIC_NAMES
 from .rollout import FirstEpisodes
 

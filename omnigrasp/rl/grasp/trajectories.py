@@ -35,7 +35,7 @@ import numpy as np
 import torch
 import warp as wp
 
-from ..kernels.trajectories import (
+from ...kernels.trajectories import (
     TrajectoryParams,
     compute_reference_velocities_kernel,
     generate_lift_reference_kernel,
@@ -43,7 +43,7 @@ from ..kernels.trajectories import (
     sample_reference_frames_kernel,
     write_given_reference_kernel,
 )
-from ..rotations import normalize, slerp
+from ...rotations import normalize, slerp
 
 __all__ = [
     "GivenTrajectory",

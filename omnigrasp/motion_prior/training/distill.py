@@ -38,11 +38,20 @@ from pathlib import Path
 import torch
 import yaml
 
-from ..rl.imitation_env import ImitationEnv, ImitationEnvCfg
-from ..rl.train import compact_checkpoint, prepare_run_dir, prune_checkpoints, to_yaml_dict
-from ._imitation import load_imitation_policy
-from ._pulse import ACTION_LOSSES, PulseX, PulseXCfg, action_fit, gaussian_kl
-from ._state import check_compact_state, compact_state_bytes, mlp_parameter_count, module_state_bytes
+from ...rl.imitation import ImitationEnv, ImitationEnvCfg
+from ...rl.ppo import compact_checkpoint, prepare_run_dir, prune_checkpoints, to_yaml_dict
+from .. import (
+    ACTION_LOSSES,
+    PulseX,
+    PulseXCfg,
+    action_fit,
+    check_compact_state,
+    compact_state_bytes,
+    gaussian_kl,
+    mlp_parameter_count,
+    module_state_bytes,
+)
+from .imitation import load_imitation_policy
 
 _CKPT_FORMAT = "omnigrasp.pulsex_distill"
 
@@ -129,9 +138,9 @@ def bounded_pulsex_cfg(**overrides) -> PulseXCfg:
 def distillation_state_bytes(pulse: PulseXCfg) -> int:
     """The size [bytes] of a distillation's compact training state with ``pulse``'s networks (encoder, prior and
     decoder with their normalisers), computed without building them."""
-    from ..kernels.imitation import GOAL_VALUES_PER_BODY
-    from ..rl.observations import ObsLayout
-    from ..sim import Scene, load_humanoid_spec
+    from ...kernels.imitation import GOAL_VALUES_PER_BODY
+    from ...rl import ObsLayout
+    from ...sim import Scene, load_humanoid_spec
 
     proprio, goal = ObsLayout().proprio, GOAL_VALUES_PER_BODY * Scene.HUMANOID_BODIES
     actions, lat = load_humanoid_spec().dof_count, pulse.latent_dim

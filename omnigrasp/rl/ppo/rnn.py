@@ -8,7 +8,7 @@ pass (one step of every world) is rsl-rl's own.
 
 :class:`IndexedRNNModel` (the default with HostLightPPO) runs the RNN over rsl-rl's padded trajectories and drops
 the padding by gathering the valid steps at indices that HostLightPPO computes once per update
-(:func:`omnigrasp.rl._ppo.unpad_indices`). rsl-rl drops it with a boolean mask, and applying a boolean mask needs
+(:func:`omnigrasp.rl.ppo.update.unpad_indices`). rsl-rl drops it with a boolean mask, and applying a boolean mask needs
 its count of true entries on the host: a host sync in each forward and each backward pass, four per minibatch for
 the actor and the critic. The gathered steps are the same.
 
@@ -32,7 +32,7 @@ from torch import nn
 
 def unpad_by_index(padded: torch.Tensor, index: torch.Tensor) -> torch.Tensor:
     """[T, envs, ...]: the valid steps of ``padded`` [T, trajectories, ...] at ``index``
-    (:func:`omnigrasp.rl._ppo.unpad_indices`), as ``rsl_rl.utils.unpad_trajectories`` returns them, without a
+    (:func:`omnigrasp.rl.ppo.update.unpad_indices`), as ``rsl_rl.utils.unpad_trajectories`` returns them, without a
     host sync."""
     flat = padded.reshape(-1, *padded.shape[2:])
     return flat.index_select(0, index.reshape(-1)).view(*index.shape, *padded.shape[2:])
@@ -62,7 +62,7 @@ class ZeroPad(nn.Module):
 
 class IndexedRNNModel(RNNModel):
     """:class:`rsl_rl.models.RNNModel` whose batch (update) pass also takes the valid steps of the padded
-    trajectories as indices (int64 ``masks``, :func:`omnigrasp.rl._ppo.unpad_indices`), which it applies without a
+    trajectories as indices (int64 ``masks``, :func:`omnigrasp.rl.ppo.update.unpad_indices`), which it applies without a
     host sync; boolean ``masks`` take rsl-rl's own pass. The RNN's input is widened with zeros to a multiple of
     ``input_align`` (1: not widened), for the GPU's aligned GEMM kernels; the model computes what rsl-rl's does."""
 

@@ -12,7 +12,7 @@ The reference implementation also normalises the value targets (rl_games' ``norm
 learns returns normalised by their running statistics, clamped to ±5. :func:`normalize_values` gives an rsl-rl
 critic such a normaliser (:class:`ValueNormalization`, in its state dict) and turns its output back into return
 units, so that rsl-rl's rollout, bootstrapping and advantages see values as before; the PPO update
-(:class:`omnigrasp.rl._ppo.HostLightPPO`) computes the value loss in the normalised units.
+(:class:`omnigrasp.rl.ppo.update.HostLightPPO`) computes the value loss in the normalised units.
 """
 
 from __future__ import annotations

@@ -19,10 +19,10 @@ from dataclasses import dataclass
 
 import torch
 
-from ..grasps import PreGrasp
-from ..motion import ReachSolver, relaxed_standing_pose
-from ..rotations import quat_apply, quat_from_yaw, quat_mul, quat_to_matrix
-from ..sim import HumanoidSpec
+from ...grasps import PreGrasp
+from ...motion import ReachSolver, relaxed_standing_pose
+from ...rotations import quat_apply, quat_from_yaw, quat_mul, quat_to_matrix
+from ...sim import HumanoidSpec
 
 START_POSES = ("relaxed", "tpose")
 """Values of :attr:`StartCfg.pose`."""
@@ -196,7 +196,7 @@ def build_start_bank(
 
 def _clears_table(spec, q, root_pos, root_mat, table_top, x_range, clearance, hand_slot_bodies) -> torch.Tensor:
     """Whether every arm and hand body origin over the table's x extent is ``clearance`` above its top [B]."""
-    from ..motion import MatrixKinematics
+    from ...motion import MatrixKinematics
 
     fk = MatrixKinematics(spec, device=q.device)
     pos, _ = fk.forward(root_pos, root_mat, q)

@@ -10,7 +10,7 @@ from pathlib import Path
 import torch
 from rsl_rl.modules import EmpiricalNormalization
 
-from ._ppo import UPDATE_DIAGNOSTICS
+from .update import UPDATE_DIAGNOSTICS
 
 
 class Curve:
@@ -42,7 +42,7 @@ def extras_mean(ep_extras: list[dict], key: str) -> float | None:
 def ppo_state(kw: dict, storage=None, normalizer=None) -> dict:
     """The optimiser's state after one PPO iteration, from what rsl-rl's ``logger.log`` receives (``kw``): the
     learning rate the adaptive schedule set, the policy's mean action std, the update's mean losses (value,
-    surrogate, entropy) and how far it moved the policy (``omnigrasp.rl._ppo.UPDATE_DIAGNOSTICS``). A curve that
+    surrogate, entropy) and how far it moved the policy (``omnigrasp.rl.ppo.update.UPDATE_DIAGNOSTICS``). A curve that
     carries them shows why a run stalls or collapses. With the runner's rollout ``storage``
     (``runner.alg.storage``: cleared, not overwritten, by the update) also the iteration's extremes: the largest
     |reward|, |return| and |raw observation| of any world and step, which show whether an outlier (a world whose

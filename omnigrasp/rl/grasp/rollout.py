@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from .grasp_env import GraspEnv
+from .env import GraspEnv
 
 
 class FirstEpisodes:
@@ -44,7 +44,7 @@ class FirstEpisodes:
 def record_episode(env: GraspEnv, policy, *, world: int = 0, max_steps: int | None = None):
     """Run ``policy`` until ``world``'s first episode ends; return its :class:`~omnigrasp.export.Recording`
     and the metrics of every world's first episode ({name: [N] numpy}, NaN where it did not end)."""
-    from ..export import EpisodeRecorder
+    from ...export import EpisodeRecorder
 
     rec = EpisodeRecorder(env.scene, world=world)
     ref = env.trajectories

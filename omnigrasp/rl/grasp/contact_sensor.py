@@ -8,8 +8,8 @@ import numpy as np
 import torch
 import warp as wp
 
-from ..kernels.contacts import accumulate_hand_contacts_kernel
-from ..sim import Scene
+from ...kernels.contacts import accumulate_hand_contacts_kernel
+from ...sim import Scene
 
 
 @dataclass(kw_only=True)

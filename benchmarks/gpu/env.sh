@@ -4,3 +4,5 @@ OUT=${OUT:-/tmp/out}
 mkdir -p "$OUT"
 export GIT_PYTHON_REFRESH=quiet
 export WARP_CACHE_PATH=/tmp/wpcache  # the kernels suite (python -m benchmarks run kernels) unpacks the CPU-prebuilt kernels here
+# objects and pre-grasps carried in the call (.ogc), else built into the cache above
+if [ -d .ogc ]; then export OMNIGRASP_CACHE=$PWD/.ogc; fi

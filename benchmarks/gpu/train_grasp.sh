@@ -14,11 +14,7 @@
 # Pre-grasps come from the carried object cache (.ogc: OMNIGRASP_CACHE) or are built here, on the GPU.
 set -uo pipefail
 . benchmarks/gpu/env.sh
-[ -d .ogc ] && export OMNIGRASP_CACHE=$PWD/.ogc
-# Warp kernels prebuilt on CPU (benchmarks/gpu/prebuild_kernels.sh), unpacked once per machine
-if [ -f .wkc/kernels.tar.xz ] && [ ! -f "$WARP_CACHE_PATH/.unpacked" ]; then
-  mkdir -p "$WARP_CACHE_PATH" && tar -xJf .wkc/kernels.tar.xz -C "$WARP_CACHE_PATH" && touch "$WARP_CACHE_PATH/.unpacked"
-fi
+python -m benchmarks run kernels  # the Warp kernels prebuilt on CPU (.wkc), if carried
 RUN=${RUN:-grasp_lift8}
 OBJECTS=${OBJECTS:-8}
 MIN=${MIN:-7}

@@ -14,11 +14,7 @@
 #   DEVICE=cpu ENVS=2 CLIPS=4 MIN=0.2 EVAL=1 TRAIN_ARGS="--horizon 4" OUT=/tmp/out bash benchmarks/gpu/train_prior.sh
 set -uo pipefail
 . benchmarks/gpu/env.sh
-[ -d .ogc ] && export OMNIGRASP_CACHE=$PWD/.ogc
-# Warp kernels prebuilt on CPU (benchmarks/gpu/prebuild_kernels.sh), unpacked once per machine
-if [ -f .wkc/kernels.tar.xz ] && [ ! -f "$WARP_CACHE_PATH/.unpacked" ]; then
-  mkdir -p "$WARP_CACHE_PATH" && tar -xJf .wkc/kernels.tar.xz -C "$WARP_CACHE_PATH" && touch "$WARP_CACHE_PATH/.unpacked"
-fi
+python -m benchmarks run kernels  # the Warp kernels prebuilt on CPU (.wkc), if carried
 STAGE=${STAGE:-imitate}
 MIN=${MIN:-8}
 ENVS=${ENVS:-4096}

@@ -398,7 +398,8 @@ def test_cli_trains_imitation_then_distillation(imitation_env, tmp_path):
     dec = latent_action_decoder(out)
     assert dec.latent_dim == 48 and dec.training_record["motions"] == str(motions)  # the teacher's data by default
     assert main(["train", "distill", *common, "--teacher", str(state), "--resume", str(dstate), "--run-dir",
-                 str(tmp_path / "di2"), "--compact-checkpoint", str(dstate)]) == 0
+                 str(tmp_path / "di2"), "--compact-checkpoint", str(dstate),
+                 "--out", str(tmp_path / "di2" / "prior.pt")]) == 0  # --out may name the file the run writes itself
     assert torch.load(dstate, weights_only=True)["iter"] == 1
     # the student's own imitation numbers, in the teacher's table
     assert main(["train", "distill", "--device", "cpu", "--evaluate", str(dstate), "--max-clips", "1", "--out",

@@ -134,7 +134,7 @@ def _run(args) -> int:
         result = train_distillation(cfg)
     print(f"run directory: {result.run_dir}")
     prior = result.prior_path
-    if args.out:
+    if args.out and Path(args.out).resolve() != Path(result.prior_path).resolve():  # --out may name the run's own file
         Path(args.out).parent.mkdir(parents=True, exist_ok=True)
         prior = Path(shutil.copyfile(result.prior_path, args.out))
     print(f"motion prior (decoder + prior): {prior}  -> omnigrasp train grasp --action latent --prior {prior}")

@@ -53,8 +53,7 @@ class ProceduralMotionCfg:
     fps: float = 30.0
     """Frame rate [Hz]."""
     kind_weights: tuple[float, ...] = (0.06, 0.18, 0.10, 0.12, 0.10, 0.14, 0.08, 0.11, 0.11)
-    """Relative frequency of each of :data:`MOTION_KINDS` (the pick kinds: 22 % of the clips, 2026-12-24; before
-    them the table top saw a closed hand in 1.8 % of the hand-frames, benchmarks/prior_coverage.py)."""
+    """Relative frequency of each of :data:`MOTION_KINDS` (the pick kinds: 22 % of the clips; docs/motion_prior.md)."""
     table_noise: tuple[float, float] = (-0.075, 0.025)
     """Range of the pick kinds' table top around ``table_height`` [m] (the grasp task's ``object_z_range``)."""
     kinds: tuple[str, ...] | None = None

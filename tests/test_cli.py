@@ -158,3 +158,20 @@ def test_many_worlds_on_the_cpu_get_a_note_with_the_quick_run(capsys, monkeypatc
                      "CPU run: --envs 4 --small-net --max-iterations 5"]
     assert main(["train", "grasp", "--device", "cpu", "--action", "joint", "--envs", "4"]) == 0
     assert "note: " not in capsys.readouterr().err
+
+
+def test_train_grasp_sets_the_termination_distance(monkeypatch, tmp_path):
+    import omnigrasp.rl.grasp
+
+    seen = []
+
+    def train(cfg, **kwargs):
+        seen.append(cfg)
+        return None, tmp_path
+
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(omnigrasp.rl.grasp, "train_grasp", train)
+    argv = ["train", "grasp", "--device", "cpu", "--envs", "1", "--action", "joint"]
+    assert main(argv) == 0 and main([*argv, "--terminate-distance", "0.25"]) == 0
+    assert [c.env.terminate_distance for c in seen] == [0.12, 0.25]
+    assert main([*argv, "--terminate-distance", "0"]) == 2 and len(seen) == 2  # refused before training

@@ -49,6 +49,8 @@ def _train_cfg(args):
     )
     if args.substeps is not None:
         env.scene.substeps = args.substeps
+    if args.terminate_distance is not None:
+        env.terminate_distance = args.terminate_distance
     net = {"mlp_hidden_dims": (128, 64), "critic_hidden_dims": (128, 64)} if args.small_net else {}
     ppo = PPOCfg(num_steps_per_env=args.horizon, save_interval=args.save_interval, tf32_matmul=not args.fp32_matmul,
                  learning_rate=args.learning_rate, schedule=args.schedule, desired_kl=args.desired_kl,
@@ -191,6 +193,9 @@ def register(sub) -> None:
                    help="reference trajectories: generated (random 6-DoF paths), lift (30 cm up, hold 3 s) or given")
     g.add_argument("--max-iterations", type=positive_int, default=1000,
                    help="PPO iterations to run; with --resume: this many more, after the checkpoint's own")
+    g.add_argument("--terminate-distance", type=positive_float, default=None, metavar="M",
+                   help="end a training episode once the object is this far from its reference [m] (default: "
+                        "GraspEnvCfg.terminate_distance, 0.12, the reference implementation's; evaluation uses 0.25)")
     g.add_argument("--horizon", type=positive_int, default=32,
                    help="rollout length per iteration, in policy steps of 1/30 s")
     g.add_argument("--substeps", type=positive_int, default=None,

@@ -56,7 +56,7 @@ def scripted_lift(env: GraspEnv, *, close_steps: int, squeeze: float, ik_iters: 
     start_ref_z = env.trajectories.current(env._frame).positions[:, 2].clone()
     root_pos = env.scene.body_pos[:, 0].clone()
     root_mat = torch.eye(3, device=dev).expand(n, 3, 3)
-    lam = env.cfg.reward.grasp_frame
+    lam = env.cfg.reward.grasp_step(env.scene.cfg.policy_dt)
     zero = torch.zeros(n, env.num_actions, device=dev)
     done_any = torch.zeros(n, dtype=torch.bool, device=dev)
     results = {k: torch.full((n,), float("nan"), device=dev) for k in ("succ_grasp", "succ_traj", "ttr", "e_pos")}

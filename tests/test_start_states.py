@@ -137,3 +137,32 @@ def test_pregrasp_starts_begin_half_a_second_before_the_grasp_phase_ends(reach_e
     assert not plain.pregrasp_start.any() and plain.episode_length_buf.tolist() == [0]
     with pytest.raises(ValueError, match="pregrasp_lead_s"):
         StartCfg(pregrasp_lead_s=-1.0)
+
+
+def test_reach_progress_starts_along_the_path_from_standing_to_the_pregrasp():
+    """StartCfg.reach_progress (0, 1): each pre-grasp start is a grid point of the straight joint-space path from the
+    relaxed pose to its reaching pose whose arms clear the table, the clock advanced in proportion (0 → step 0, 1 →
+    step 15); the targets hold that pose."""
+    cfg = GraspEnvCfg(num_envs=4, protocol="lift",
+                      start=StartCfg(pregrasp_share=1.0, retract_max=0.0, reach_progress=(0.0, 1.0)))
+    env = GraspEnv(cfg, objects=[box_asset((0.06, 0.06, 0.06), name="cube")])
+    bank, plain = env.start_bank, env._plain_q
+    assert bank.path_clear.shape[-1] == 21 and bank.path_clear[..., 0].all() and bank.path_clear[..., -1].all()
+    seen = set()
+    for _ in range(6):
+        env.reset_worlds(torch.ones(4, dtype=torch.bool))
+        o, cand = env.world_object, env.start_candidate
+        reach = bank.reach_q[o, cand]
+        q = env.scene.pd_targets
+        # the start lies on the path: q = plain + f·(reach − plain) with one f per world
+        d = reach - plain
+        f = (q - plain).mul(d).sum(-1) / d.square().sum(-1)
+        assert torch.allclose(q, plain + f[:, None] * d, atol=1e-5)
+        assert ((f >= -1e-6) & (f <= 1 + 1e-6)).all()
+        k = torch.round(f * 20).long()
+        assert torch.allclose(f, k / 20.0, atol=1e-5) and bank.path_clear[o, cand, k].all()
+        assert ((env.episode_length_buf - f * 15).abs() <= 0.5 + 1e-4).all()  # the clock: f of the 15 steps
+        seen.update(k.tolist())
+    assert len(seen) > 5  # spread over the path, not one point
+    with pytest.raises(ValueError, match="reach_progress"):
+        StartCfg(reach_progress=(0.8, 0.2))

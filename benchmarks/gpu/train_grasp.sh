@@ -11,6 +11,8 @@
 # then the calls split_bundle.sh prints, the last one running e.g.
 #   MIN=7 bash benchmarks/gpu/train_grasp.sh
 #   MIN=5 EVAL=10 bash benchmarks/gpu/train_grasp.sh    # then `omnigrasp eval --repeats 10` of the new state
+# A second call on the still-warm machine continues from the first call's state (kept in /tmp there); keep each
+# call's files locally, in order, with keep_training_state.py.
 # Pre-grasps come from the carried object cache (.ogc: OMNIGRASP_CACHE) or are built here, on the GPU.
 set -uo pipefail
 . benchmarks/gpu/env.sh
@@ -29,8 +31,11 @@ objects = load_objects("procedural", "train", limit=$OBJECTS, device="${DEVICE:-
 report = build_pregrasps(objects, device="${DEVICE:-cuda:0}", progress=False)
 print("pre-grasps:", {o.name: len(o.meta.get("pregrasps") or []) for o in objects}, "held share", report.held_share)
 PY
+# a warm machine keeps the state of this session's previous call (newer than the repository's until it is kept)
+kept=/tmp/kept_$RUN.pt
+[ -f "$kept" ] && STATE=$kept
 resume=()
-[ -f "$STATE" ] && resume=(--resume "$STATE")
+[ -f "$STATE" ] && resume=(--resume "$STATE") && echo "resuming $STATE"
 work=/tmp/train_$RUN
 rm -rf "$work"  # a fresh run folder per call: the state to continue is the carried one
 mkdir -p "$work"
@@ -40,6 +45,7 @@ python -m omnigrasp.cli train grasp --envs "$ENVS" --device "${DEVICE:-cuda:0}" 
   ${TRAIN_ARGS:-} "${resume[@]}" 2>&1 | grep -E "resum|Error:|Traceback|run directory|device:|^\[" | tail -20
 kill "$copier" 2>/dev/null
 cp "$work/curves.jsonl" "$work/config.yaml" "$OUT/"
+[ -f "$OUT/state.pt" ] && cp "$OUT/state.pt" "$kept"
 if [ -n "${EVAL:-}" ] && [ -f "$OUT/state.pt" ]; then
   # the paper's evaluation on the plain start: every training object EVAL times, lift protocol
   python -m omnigrasp.cli eval "$OUT/state.pt" --objects procedural --split train --max-objects "$OBJECTS" \

@@ -45,7 +45,7 @@ def _train_cfg(args):
         protocol=args.protocol,
         action=JointActionCfg(mode=args.joint_actions),
         start=StartCfg(pregrasp_share=args.pregrasp_share, pregrasp_share_end=args.pregrasp_share_end,
-                       anneal_steps=anneal),
+                       anneal_steps=anneal, reach_progress=tuple(sorted(args.reach_progress))),
     )
     if args.substeps is not None:
         env.scene.substeps = args.substeps
@@ -167,6 +167,10 @@ def register(sub) -> None:
                         "start standing; evaluation always starts standing)")
     g.add_argument("--pregrasp-share-end", type=unit_interval, default=0.0,
                    help="the share reached after --anneal-iterations, linearly (equal to --pregrasp-share: constant)")
+    g.add_argument("--reach-progress", type=unit_interval, nargs=2, default=(1.0, 1.0), metavar=("LO", "HI"),
+                   help="a pre-grasp start begins this far along the joint-space path from standing to its reaching "
+                        "pose, uniform in [LO, HI], its clock advanced in proportion (1 1: at the reaching pose; 0 1: a "
+                        "backward curriculum from the grasp to the plain start)")
     g.add_argument("--anneal-iterations", type=nonnegative_int, default=600,
                    help="PPO iterations over which the share goes from --pregrasp-share to --pregrasp-share-end")
     g.add_argument("--minutes", type=positive_float, default=None,

@@ -203,6 +203,7 @@ class GraspEnv(TaskEnv):
             object_xy=sc.object_xy, object_rest_height=torch.tensor([o.rest_height for o in self.objects]),
             table_top=sc.table_top, table_x_range=table_x, xy_range=cfg.object_xy_range, z_range=cfg.object_z_range,
             random_yaw=cfg.random_yaw, seed=cfg.seed, device=dev, hand_slot_bodies=hand_slot_bodies(self.spec),
+            plain_q=plain_start_pose(self.spec, cfg.start.pose),
         )  # fmt: skip
         """Start candidates per object: object poses with a pre-grasp the humanoid reaches (:mod:`.start_states`)."""
         self._plain_q = plain_start_pose(self.spec, cfg.start.pose).to(dev)
@@ -366,7 +367,14 @@ class GraspEnv(TaskEnv):
         share = cfg.start.share_at(self.schedule_steps)
         reach = (torch.rand(n, generator=self._rng, device=dev) < share) & bank.valid[o, cand]
         self.pregrasp_start.copy_(torch.where(mask, reach, self.pregrasp_start))
-        dof_q = torch.where(reach[:, None], bank.reach_q[o, cand], self._plain_q.expand(n, -1))
+        lo, hi = cfg.start.reach_progress
+        if hi > lo:
+            progress = bank.draw_progress(o, cand, (lo, hi), generator=self._rng)
+        else:
+            progress = torch.full((n,), lo, device=dev)
+        progress = torch.where(reach, progress, torch.zeros_like(progress))  # 0: the plain start, 1: the reaching pose
+        plain = self._plain_q.expand(n, -1)
+        dof_q = plain + progress[:, None] * (bank.reach_q[o, cand] - plain)
         q = scene.default_joint_q.clone()
         q[:, scene.dof_q_slice] = dof_q
         q[:, scene.object_q_slice] = obj
@@ -392,7 +400,7 @@ class GraspEnv(TaskEnv):
         first_step = torch.zeros(n, dtype=torch.long, device=dev)
         if lead is not None:  # a pre-grasp start begins shortly before the grasp phase ends
             grasp_step = cfg.reward.grasp_step(sc.policy_dt)
-            first_step.masked_fill_(reach, max(0, grasp_step - round(lead / sc.policy_dt)))
+            first_step = torch.round(progress * max(0, grasp_step - round(lead / sc.policy_dt))).long()
         self._episode_length.copy_(torch.where(mask, first_step, self._episode_length))
         frame = first_step.clamp(max=self.trajectories.num_frames - 1).to(torch.int32)
         self._frame.copy_(torch.where(mask, frame, self._frame))

@@ -46,6 +46,12 @@ class StartCfg:
     """A pre-grasp start begins its episode this long before the grasp phase ends (λ) [s], its clock advanced:
     the authors' code starts at most 0.5 s before contact, so the episode spends its steps on closing and lifting
     rather than on holding still; None: at the episode's start, like the plain start."""
+    reach_progress: tuple[float, float] = (1.0, 1.0)
+    """How far along its reach a pre-grasp start begins, uniform in [lo, hi] over the path's grid points whose pose
+    keeps the arms out of the table: 0 is the plain start, 1 the reaching pose, in between the straight joint-space
+    path from one to the other, the clock advanced in proportion (a frame of a reach motion shortly before contact,
+    as the authors' code starts from MoCap). (0, 1) makes the pre-grasp starts a backward curriculum that joins the
+    plain start to the grasp."""
     candidates_per_object: int = 64
     """Object poses (each with a reachable pre-grasp) drawn per object when the bank is built."""
     max_position_error: float = 0.01
@@ -64,6 +70,9 @@ class StartCfg:
                 raise ValueError(f"StartCfg.{name} must be in [0, 1], got {v!r}")
         if self.pregrasp_lead_s is not None and self.pregrasp_lead_s < 0.0:
             raise ValueError(f"StartCfg.pregrasp_lead_s must be >= 0 [s] or None, got {self.pregrasp_lead_s!r}")
+        lo, hi = self.reach_progress
+        if not 0.0 <= lo <= hi <= 1.0:
+            raise ValueError(f"StartCfg.reach_progress must be (lo, hi) with 0 <= lo <= hi <= 1, got {self.reach_progress!r}")
         if self.anneal_steps < 0 or self.candidates_per_object < 1 or self.retract_max < 0.0:
             raise ValueError("StartCfg.anneal_steps and retract_max must be >= 0 and candidates_per_object >= 1")
 
@@ -85,13 +94,16 @@ def plain_start_pose(spec: HumanoidSpec, pose: str) -> torch.Tensor:
 @dataclass
 class StartStateBank:
     """Start candidates per object: ``yaw`` [O, K], ``offset`` [O, K, 3] (x, y, z of object and table), ``grasp``
-    [O, K] (index into the object's pre-grasps), ``reach_q`` [O, K, 153] (the reaching pose) and ``valid`` [O, K]."""
+    [O, K] (index into the object's pre-grasps), ``reach_q`` [O, K, 153] (the reaching pose), ``valid`` [O, K], and
+    ``path_clear`` [O, K, G]: whether the pose at progress g / (G − 1) of the straight path from the plain start to
+    the reaching pose keeps the arms and hands out of the table."""
 
     yaw: torch.Tensor
     offset: torch.Tensor
     grasp: torch.Tensor
     reach_q: torch.Tensor
     valid: torch.Tensor
+    path_clear: torch.Tensor
 
     @property
     def reachable_share(self) -> torch.Tensor:
@@ -103,7 +115,23 @@ class StartStateBank:
         valid = self.valid[object_ids]
         allowed = torch.where(valid.any(-1, keepdim=True), valid, torch.ones_like(valid))
         noise = torch.rand(allowed.shape, generator=generator, device=valid.device).clamp_min(1e-12)
-        return torch.where(allowed, -torch.log(-torch.log(noise)), torch.full_like(noise, -torch.inf)).argmax(-1)
+        return _gumbel_pick(allowed, noise)
+
+    def draw_progress(self, object_ids: torch.Tensor, candidates: torch.Tensor, span: tuple[float, float],
+                      generator: torch.Generator | None = None) -> torch.Tensor:
+        """How far along the path to its reaching pose each world starts [N], uniform over the path's grid points
+        in ``span`` whose pose clears the table (the reaching pose itself, 1, where none in the span does)."""
+        g = self.path_clear.shape[-1]
+        grid = torch.linspace(0.0, 1.0, g, device=self.path_clear.device)
+        allowed = self.path_clear[object_ids, candidates] & (grid >= span[0] - 1e-6) & (grid <= span[1] + 1e-6)
+        allowed[:, -1] |= ~allowed.any(-1)
+        noise = torch.rand(allowed.shape, generator=generator, device=allowed.device).clamp_min(1e-12)
+        return grid[_gumbel_pick(allowed, noise)]
+
+
+def _gumbel_pick(allowed: torch.Tensor, noise: torch.Tensor) -> torch.Tensor:
+    """A uniform choice among the allowed entries of each row (Gumbel-max over uniform ``noise``) [rows]."""
+    return torch.where(allowed, -torch.log(-torch.log(noise)), torch.full_like(noise, -torch.inf)).argmax(-1)
 
 
 def build_start_bank(
@@ -122,6 +150,8 @@ def build_start_bank(
     seed: int,
     device: str | torch.device,
     hand_slot_bodies: Sequence[int],
+    plain_q: torch.Tensor | None = None,
+    path_points: int = 21,
 ) -> StartStateBank:
     """Draw ``cfg.candidates_per_object`` object poses per object, a pre-grasp for each and the pose that reaches it.
 
@@ -133,6 +163,8 @@ def build_start_bank(
         xy_range, z_range, random_yaw: the start pose noise (``GraspEnvCfg``'s).
         seed: of the draw; device: where the bank lives (the solve runs there too).
         hand_slot_bodies: the humanoid body of each of the 32 pre-grasp hand slots.
+        plain_q: the plain start's hinge angles [153] (default: standing relaxed), where the reach paths begin.
+        path_points: grid points along each reach path at which ``path_clear`` is checked.
     """
     dev = torch.device(device)
     o_count, k = len(pregrasps), cfg.candidates_per_object
@@ -178,10 +210,16 @@ def build_start_bank(
         dofs = torch.tensor(spec.groups()[group]["dofs"], device=dev)
         q[:, dofs] = torch.where(hands[:, s : s + 1].to(dev), finger_q[:, s].to(dev), q[:, dofs])
     ok = ((pos_err <= cfg.max_position_error) & (rot_err <= cfg.max_rotation_error)).all(-1)
-    ok &= _clears_table(spec, q, rp, rm, offset.reshape(b, 3)[:, 2].to(dev) + table_top, table_x_range, cfg.table_clearance, hand_slot_bodies)
+    top = offset.reshape(b, 3)[:, 2].to(dev) + table_top
+    ok &= _clears_table(spec, q, rp, rm, top, table_x_range, cfg.table_clearance, hand_slot_bodies)
+    plain = (plain_q if plain_q is not None else plain_start_pose(spec, "relaxed")).to(dev).float()
+    clear = torch.stack([
+        _clears_table(spec, plain + f * (q - plain), rp, rm, top, table_x_range, 0.0, hand_slot_bodies)
+        for f in torch.linspace(0.0, 1.0, path_points).tolist()
+    ], dim=-1)  # fmt: skip
     bank = StartStateBank(
         yaw=yaw.to(dev), offset=offset.to(dev), grasp=grasp.to(dev), reach_q=q.reshape(o_count, k, -1),
-        valid=ok.reshape(o_count, k),
+        valid=ok.reshape(o_count, k), path_clear=clear.reshape(o_count, k, path_points),
     )  # fmt: skip
     none = [i for i in range(o_count) if not bool(bank.valid[i].any())]
     if none:

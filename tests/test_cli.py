@@ -160,7 +160,7 @@ def test_many_worlds_on_the_cpu_get_a_note_with_the_quick_run(capsys, monkeypatc
     assert "note: " not in capsys.readouterr().err
 
 
-def test_train_grasp_sets_the_termination_distance(monkeypatch, tmp_path):
+def test_train_grasp_defaults_to_the_reach_curriculum_and_sets_the_termination_distance(monkeypatch, tmp_path):
     import omnigrasp.rl.grasp
 
     seen = []
@@ -172,6 +172,15 @@ def test_train_grasp_sets_the_termination_distance(monkeypatch, tmp_path):
     monkeypatch.chdir(tmp_path)
     monkeypatch.setattr(omnigrasp.rl.grasp, "train_grasp", train)
     argv = ["train", "grasp", "--device", "cpu", "--envs", "1", "--action", "joint"]
-    assert main(argv) == 0 and main([*argv, "--terminate-distance", "0.25"]) == 0
-    assert [c.env.terminate_distance for c in seen] == [0.12, 0.25]
+    assert main(argv) == 0 and main([*argv, "--terminate-distance", "0.12"]) == 0
+    assert [c.env.terminate_distance for c in seen] == [0.25, 0.12]
     assert main([*argv, "--terminate-distance", "0"]) == 2 and len(seen) == 2  # refused before training
+    # the CLI's defaults are the library's training setting, the reach curriculum that first lifted objects
+    from omnigrasp.rl.grasp import TrainCfg, train_grasp_env_cfg
+
+    recipe, cli = train_grasp_env_cfg(), seen[0].env
+    assert TrainCfg().env.start == recipe.start and TrainCfg().env.terminate_distance == recipe.terminate_distance
+    assert cli.start.pregrasp_share == recipe.start.pregrasp_share == 0.8
+    assert cli.start.share_at(10**9) == 0.8 and cli.start.reach_progress == recipe.start.reach_progress == (0.0, 1.0)
+    main([*argv, "--reach-progress", "1", "0.5"])
+    assert seen[-1].env.start.reach_progress == (0.5, 1.0)

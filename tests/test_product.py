@@ -125,3 +125,14 @@ def test_latent_action_checkpoint_loads_with_its_decoder(tmp_path):
     with pytest.raises(ValueError, match="pass the prior file it was trained with"):
         train_grasp(dataclasses.replace(cfg, resume=str(ckpt), max_iterations=1),
                     action_decoder=action_decoder_for(cfg.action, cfg.prior, "cpu"))
+
+
+def test_the_demo_lifts_with_the_shipped_policy(tmp_path, capsys):
+    """`omnigrasp demo` on the CPU, its first object (box_000): the shipped policy (assets/policies/grasp_lift.pt)
+    lifts it from the plain start (Succ_grasp 100 %), with the pre-grasps built on the way, and the demo writes its
+    files. Guards the shipped policy against changes of the physics, observations or start states."""
+    assert main(["demo", "--device", "cpu", "--objects", "1", "--out", str(tmp_path)]) == 0
+    assert "policies/grasp_lift.pt" in capsys.readouterr().out  # the shipped one, not a fallback training run
+    row = next(line for line in (tmp_path / "results.md").read_text().splitlines() if line.startswith("| box_000"))
+    assert row.split("|")[2].strip() == "100.0%", row
+    assert all((tmp_path / f).is_file() for f in ("demo.usdc", "trajectory.png", "episode.npz"))

@@ -63,7 +63,7 @@ def cpu_load_note(worlds: int, world_steps: int | None, quick: str) -> str | Non
     if worlds <= CPU_MANY_WORLDS:
         return None
     if world_steps is None:
-        cost = f"about {worlds / CPU_WORLD_STEPS_PER_S:.0f} s per policy step"
+        cost = f"about {worlds / CPU_WORLD_STEPS_PER_S:.2g} s per policy step"
     else:
         cost = f"about {_duration(world_steps / CPU_WORLD_STEPS_PER_S)}"
     return (f"note: {worlds} worlds on the CPU are slow (the physics alone: {cost} on 2 cores); for a quick CPU run: "

@@ -31,11 +31,11 @@ def _launch_ranks(args) -> None:
 def _train_cfg(args):
     """The ``TrainCfg`` of ``omnigrasp train grasp``'s arguments."""
     from ..rl import JointActionCfg
-    from ..rl.grasp import GraspEnvCfg, MiningCfg, StartCfg, TrainCfg
+    from ..rl.grasp import MiningCfg, StartCfg, TrainCfg, train_grasp_env_cfg
     from ..rl.ppo import PPOCfg
 
     anneal = args.anneal_iterations * args.horizon
-    env = GraspEnvCfg(
+    env = train_grasp_env_cfg(
         num_envs=args.envs,
         device=args.device,
         seed=args.seed,
@@ -46,11 +46,10 @@ def _train_cfg(args):
         action=JointActionCfg(mode=args.joint_actions),
         start=StartCfg(pregrasp_share=args.pregrasp_share, pregrasp_share_end=args.pregrasp_share_end,
                        anneal_steps=anneal, reach_progress=tuple(sorted(args.reach_progress))),
+        terminate_distance=args.terminate_distance,
     )
     if args.substeps is not None:
         env.scene.substeps = args.substeps
-    if args.terminate_distance is not None:
-        env.terminate_distance = args.terminate_distance
     net = {"mlp_hidden_dims": (128, 64), "critic_hidden_dims": (128, 64)} if args.small_net else {}
     ppo = PPOCfg(num_steps_per_env=args.horizon, save_interval=args.save_interval, tf32_matmul=not args.fp32_matmul,
                  learning_rate=args.learning_rate, schedule=args.schedule, desired_kl=args.desired_kl,
@@ -162,15 +161,15 @@ def register(sub) -> None:
                    help="delta: each action moves the PD targets a little from where they are (a zero action holds the "
                         "pose) plus one closure synergy per hand; absolute: target = scale·action (the reference "
                         "implementation)")
-    g.add_argument("--pregrasp-share", type=unit_interval, default=0.5,
-                   help="share of training episodes that start with the hands at their pre-grasp, in [0, 1] (the rest "
-                        "start standing; evaluation always starts standing)")
-    g.add_argument("--pregrasp-share-end", type=unit_interval, default=0.0,
-                   help="the share reached after --anneal-iterations, linearly (equal to --pregrasp-share: constant)")
-    g.add_argument("--reach-progress", type=unit_interval, nargs=2, default=(1.0, 1.0), metavar=("LO", "HI"),
+    g.add_argument("--pregrasp-share", type=unit_interval, default=0.8,
+                   help="share of training episodes that start along the reach to their pre-grasp (--reach-progress), "
+                        "in [0, 1]; the rest start standing, as evaluation always does")
+    g.add_argument("--pregrasp-share-end", type=unit_interval, default=None,
+                   help="the share reached after --anneal-iterations, linearly (default: --pregrasp-share throughout)")
+    g.add_argument("--reach-progress", type=unit_interval, nargs=2, default=(0.0, 1.0), metavar=("LO", "HI"),
                    help="a pre-grasp start begins this far along the joint-space path from standing to its reaching "
-                        "pose, uniform in [LO, HI], its clock advanced in proportion (1 1: at the reaching pose; 0 1: a "
-                        "backward curriculum from the grasp to the plain start)")
+                        "pose, uniform in [LO, HI], its clock advanced in proportion (0 1: a backward curriculum from "
+                        "the grasp to the plain start; 1 1: at the reaching pose)")
     g.add_argument("--anneal-iterations", type=nonnegative_int, default=600,
                    help="PPO iterations over which the share goes from --pregrasp-share to --pregrasp-share-end")
     g.add_argument("--minutes", type=positive_float, default=None,
@@ -197,9 +196,9 @@ def register(sub) -> None:
                    help="reference trajectories: generated (random 6-DoF paths), lift (30 cm up, hold 3 s) or given")
     g.add_argument("--max-iterations", type=positive_int, default=1000,
                    help="PPO iterations to run; with --resume: this many more, after the checkpoint's own")
-    g.add_argument("--terminate-distance", type=positive_float, default=None, metavar="M",
-                   help="end a training episode once the object is this far from its reference [m] (default: "
-                        "GraspEnvCfg.terminate_distance, 0.12, the reference implementation's; evaluation uses 0.25)")
+    g.add_argument("--terminate-distance", type=positive_float, default=0.25, metavar="M",
+                   help="end a training episode once the object is this far from its reference [m] (evaluation's; the "
+                        "reference implementation trains with 0.12)")
     g.add_argument("--horizon", type=positive_int, default=32,
                    help="rollout length per iteration, in policy steps of 1/30 s")
     g.add_argument("--substeps", type=positive_int, default=None,

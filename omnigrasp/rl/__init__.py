@@ -56,6 +56,7 @@ from .grasp import (
     results_markdown,
     save_trajectory_npz,
     train_grasp,
+    train_grasp_env_cfg,
     write_results,
 )
 from .imitation import (
@@ -173,5 +174,6 @@ __all__ = [
     "results_markdown",
     "save_trajectory_npz",
     "train_grasp",
+    "train_grasp_env_cfg",
     "write_results",
 ]

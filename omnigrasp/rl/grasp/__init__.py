@@ -9,6 +9,7 @@ from .env import (
     GraspEnv,
     GraspEnvCfg,
     eval_grasp_env_cfg,
+    train_grasp_env_cfg,
 )
 from .evaluate import (
     ERRORS_OVER_SUCCESS,
@@ -162,6 +163,7 @@ __all__ = [
     "save_trajectory_npz",
     "summarize",
     "train_grasp",
+    "train_grasp_env_cfg",
     "warp_device",
     "world_mask",
     "write_results",

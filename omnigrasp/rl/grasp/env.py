@@ -31,7 +31,7 @@ from .rewards import GraspRewardState, RewardCfg, grasp_reward_state, pregrasp_u
 from .start_states import StartCfg, build_start_bank, plain_start_pose
 from .trajectories import TrajectoryCfg, TrajectoryGenerator
 
-__all__ = ["GraspEnv", "GraspEnvCfg", "PDActionMap", "eval_grasp_env_cfg"]
+__all__ = ["GraspEnv", "GraspEnvCfg", "PDActionMap", "eval_grasp_env_cfg", "train_grasp_env_cfg"]
 
 
 @dataclass(kw_only=True)
@@ -109,6 +109,17 @@ class GraspEnvCfg:
         if table is not None and still > table + 1e-9:
             raise ValueError(f"TrajectoryCfg.still_time_s = {still} s is after the table leaves "
                              f"(GraspEnvCfg.table_remove_time_s = {table} s): set still_time_s <= table_remove_time_s")
+
+
+def train_grasp_env_cfg(**overrides) -> GraspEnvCfg:
+    """The training setting that first lifted objects (docs/grasping.md): 80 % of the episodes start along the reach
+    to a pre-grasp (``StartCfg(pregrasp_share=0.8, reach_progress=(0, 1))``), the rest standing, and an episode ends
+    once the object is 0.25 m from its reference (evaluation's; the authors' code trains with 0.12 m)."""
+    return GraspEnvCfg(**{
+        "terminate_distance": 0.25,
+        "start": StartCfg(pregrasp_share=0.8, reach_progress=(0.0, 1.0)),
+        **overrides,
+    })  # fmt: skip
 
 
 def eval_grasp_env_cfg(**overrides) -> GraspEnvCfg:

@@ -25,7 +25,7 @@ from ..ppo import (
     record_training_curve,
     to_yaml_dict,
 )
-from .env import GraspEnv, GraspEnvCfg
+from .env import GraspEnv, GraspEnvCfg, train_grasp_env_cfg
 from .mining import HardNegativeMiner, MiningCfg, failures_from_summary
 
 
@@ -33,7 +33,8 @@ from .mining import HardNegativeMiner, MiningCfg, failures_from_summary
 class TrainCfg:
     """One training run."""
 
-    env: GraspEnvCfg = field(default_factory=GraspEnvCfg)
+    env: GraspEnvCfg = field(default_factory=train_grasp_env_cfg)
+    """The task as trained (default: :func:`train_grasp_env_cfg`, the reach curriculum that first lifted objects)."""
     ppo: PPOCfg = field(default_factory=PPOCfg)
     max_iterations: int = 1000
     """PPO iterations of this run (a resumed run runs this many more)."""

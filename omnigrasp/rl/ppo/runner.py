@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+import io
 import os
 from pathlib import Path
 
@@ -98,7 +100,8 @@ def load_runner(checkpoint: str | Path, env: VecEnv) -> Runner:
     if not cfg:
         raise ValueError(f"{path} holds no omnigrasp config (infos['omnigrasp']); was it written by omnigrasp train?")
     ppo = PPOCfg.from_checkpoint(cfg["ppo"])
-    runner = Runner(env, ppo.runner_dict(env.num_envs), log_dir=None, device=str(env.device))
+    with contextlib.redirect_stdout(io.StringIO()):  # rsl-rl prints the model architectures, noise when playing
+        runner = Runner(env, ppo.runner_dict(env.num_envs), log_dir=None, device=str(env.device))
     data = torch.load(path, map_location="cpu", weights_only=False, mmap=True)
     # a policy file (policy_checkpoint) holds the actor alone
     what = None if "critic_state_dict" in data else {"actor": True, "iteration": True}

@@ -24,6 +24,11 @@ def shipped_prior_path() -> Path:
     return assets_dir() / "priors" / "pulsex_small.pt"
 
 
+def shipped_policy_path() -> Path:
+    """The grasp policy shipped with the package: ``assets/policies/grasp_lift.pt`` (its record beside it)."""
+    return assets_dir() / "policies" / "grasp_lift.pt"
+
+
 def cache_dir() -> Path:
     """Root of the on-disk cache (processed objects, ...): ``$OMNIGRASP_CACHE`` or ``~/.cache/omnigrasp``."""
     root = os.environ.get("OMNIGRASP_CACHE")

@@ -59,3 +59,15 @@ def test_a_figure_whose_record_is_missing_fails_with_its_name():
     row = {"figure": "made up", "source": {"file": "h100_2026-12-23/env.jsonl", "where": {"num_envs": 3}}, "format": ""}
     with pytest.raises(ValueError, match="made up"):
         value(row)
+
+
+def test_the_readme_python_api_runs(tmp_path, monkeypatch):
+    """README's "Python API" block runs as written (from any folder): a scene step, an env step, two PPO iterations
+    and the shipped policy acting in that env."""
+    monkeypatch.chdir(tmp_path)  # train_grasp's default run folder is runs/grasp/<date_time> under the working folder
+    code = re.search(r"## Python API\n\n```python\n(.*?)```", (ROOT / "README.md").read_text(), re.S).group(1)
+    names: dict = {}
+    exec(compile(code, "README.md (Python API)", "exec"), names)
+    env = names["env"]
+    actions = names["policy"](env.get_observations())
+    assert actions.shape == (env.num_envs, env.num_actions) and bool(actions.isfinite().all())

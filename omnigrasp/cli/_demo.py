@@ -10,9 +10,9 @@ from ._parser import add_device_argument, positive_int
 
 def shipped_policy() -> Path | None:
     """The policy checkpoint shipped in assets/policies/, if there is one."""
-    from .._paths import assets_dir
+    from .._paths import shipped_policy_path
 
-    path = assets_dir() / "policies" / "grasp_lift.pt"
+    path = shipped_policy_path()
     return path if path.is_file() else None
 
 

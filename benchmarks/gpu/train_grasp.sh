@@ -18,7 +18,7 @@ set -uo pipefail
 . benchmarks/gpu/env.sh
 python -m benchmarks run kernels  # the Warp kernels prebuilt on CPU (.wkc), if carried
 RUN=${RUN:-grasp_lift8}
-OBJECTS=${OBJECTS:-8}
+OBJECTS=${OBJECTS:-8}  # the first N procedural training objects, or "all" (the whole split, for M3)
 MIN=${MIN:-7}
 ENVS=${ENVS:-4096}
 STATE=checkpoints/$RUN/state.pt
@@ -27,20 +27,22 @@ echo "${COMMIT:-unknown}" | tee -a "$OUT/device.txt"
 python - <<PY
 from omnigrasp.objects import load_objects
 from omnigrasp.grasps import build_pregrasps
-objects = load_objects("procedural", "train", limit=$OBJECTS, device="${DEVICE:-cuda:0}")
+objects = load_objects("procedural", "train", limit=None if "$OBJECTS" == "all" else int("$OBJECTS"), device="${DEVICE:-cuda:0}")
 report = build_pregrasps(objects, device="${DEVICE:-cuda:0}", progress=False)
 print("pre-grasps:", {o.name: len(o.meta.get("pregrasps") or []) for o in objects}, "held share", report.held_share)
 PY
 # a warm machine keeps the state of this session's previous call (newer than the repository's until it is kept)
 kept=/tmp/kept_$RUN.pt
 [ -f "$kept" ] && STATE=$kept
+limit=(--max-objects "$OBJECTS")
+[ "$OBJECTS" = all ] && limit=()
 resume=()
 [ -f "$STATE" ] && resume=(--resume "$STATE") && echo "resuming $STATE"
 work=/tmp/train_$RUN
 rm -rf "$work"  # a fresh run folder per call: the state to continue is the carried one
 mkdir -p "$work"
 ( while sleep 15; do cp "$work/curves.jsonl" "$work/config.yaml" "$OUT/" 2>/dev/null; done ) & copier=$!
-python -m omnigrasp.cli train grasp --envs "$ENVS" --device "${DEVICE:-cuda:0}" --max-objects "$OBJECTS" --protocol lift \
+python -m omnigrasp.cli train grasp --envs "$ENVS" --device "${DEVICE:-cuda:0}" "${limit[@]}" --protocol lift \
   --minutes "$MIN" --max-iterations 100000 --run-dir "$work" --compact-checkpoint "$OUT/state.pt" --logger jsonl \
   ${TRAIN_ARGS:-} "${resume[@]}" 2>&1 | grep -E "resum|Error:|Traceback|run directory|device:|^\[" | tail -20
 kill "$copier" 2>/dev/null
@@ -48,7 +50,7 @@ cp "$work/curves.jsonl" "$work/config.yaml" "$OUT/"
 [ -f "$OUT/state.pt" ] && cp "$OUT/state.pt" "$kept"
 if [ -n "${EVAL:-}" ] && [ -f "$OUT/state.pt" ]; then
   # the paper's evaluation on the plain start: every training object EVAL times, lift protocol
-  python -m omnigrasp.cli eval "$OUT/state.pt" --objects procedural --split train --max-objects "$OBJECTS" \
+  python -m omnigrasp.cli eval "$OUT/state.pt" --objects procedural --split train "${limit[@]}" \
     --protocol lift --repeats "$EVAL" --device "${DEVICE:-cuda:0}" --out "$OUT/eval" 2>&1 | grep -vE "^Module|Warp" | tail -20
 fi
 echo "## done at ${SECONDS}s"

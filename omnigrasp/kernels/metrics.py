@@ -1,4 +1,4 @@
-"""Kernels of the evaluation metrics (SPEC §9), accumulated per world and episode on the device."""
+"""Kernels of the evaluation metrics (docs/evaluation.md), accumulated per world and episode on the device."""
 
 import warp as wp
 

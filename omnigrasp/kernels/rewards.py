@@ -1,4 +1,4 @@
-"""Kernels of the grasp-and-carry reward (SPEC §7): hand terms, object-following terms, power penalty
+"""Kernels of the grasp-and-carry reward (docs/task.md): hand terms, object-following terms, power penalty
 and the stepwise combination.
 
 Rotation distance everywhere: the angle [rad] of the relative rotation q̂ ⊗ q⁻¹, in [0, π], computed as

@@ -1,4 +1,4 @@
-"""The frozen PULSE-X decoder and prior as a latent action space (SPEC §6), read from a self-contained file.
+"""The frozen PULSE-X decoder and prior as a latent action space (docs/motion_prior.md), read from a self-contained file.
 
 This module needs torch only: a prior file is plain tensors, numbers and strings (``torch.load`` with
 ``weights_only=True``), so it loads without omnigrasp's training code, the simulator or rsl-rl.

@@ -1,4 +1,4 @@
-"""PULSE-X (SPEC §6): encoder q(z | s_p, s_g-mimic), learned prior p(z | s_p) and decoder D(a | s_p, z).
+"""PULSE-X (docs/motion_prior.md): encoder q(z | s_p, s_g-mimic), learned prior p(z | s_p) and decoder D(a | s_p, z).
 
 Both distributions are diagonal Gaussians. As in PULSE, the encoder is residual to the prior: it outputs
 (μ_e, log σ_q) and q = N(μ_p + μ_e, σ_q), so KL(q ‖ p) = Σ_k [log σ_p − log σ_q + (σ_q² + μ_e²) / (2σ_p²) − ½].

@@ -1,4 +1,4 @@
-"""Observations of the grasp task (SPEC §5): sizes in one place, computed by Warp kernels.
+"""Observations of the grasp task (docs/task.md): sizes in one place, computed by Warp kernels.
 
 Every value is in the humanoid's heading frame (root yaw removed), so rotating the whole world about z
 leaves the observation unchanged. No body pose, grasp or phase variable enters the policy group.

@@ -60,7 +60,7 @@ class GraspEnvCfg:
     max_objects: int | None = None
     """Use only the first objects of the split (a handful for quick runs)."""
     protocol: str = "generated"
-    """Reference trajectories: "generated" (random, SPEC §4), "lift" (30 cm, hold 3 s) or "given"."""
+    """Reference trajectories: "generated" (random, docs/task.md), "lift" (30 cm, hold 3 s) or "given"."""
     given_trajectory: str | None = None
     """The .npz of the "given" protocol."""
     trajectory: TrajectoryCfg = field(default_factory=TrajectoryCfg)
@@ -123,7 +123,7 @@ def train_grasp_env_cfg(**overrides) -> GraspEnvCfg:
 
 
 def eval_grasp_env_cfg(**overrides) -> GraspEnvCfg:
-    """Evaluation setting: the object may stray 0.25 m before the episode ends (SPEC §9)."""
+    """Evaluation setting: the object may stray 0.25 m before the episode ends (docs/evaluation.md)."""
     return GraspEnvCfg(**{"terminate_distance": 0.25, **overrides})
 
 

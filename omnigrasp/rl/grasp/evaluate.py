@@ -1,4 +1,4 @@
-"""Evaluation as the paper does it (SPEC §9): every object, R repeats, metrics as mean ± std over repeats,
+"""Evaluation as the paper does it (docs/evaluation.md): every object, R repeats, metrics as mean ± std over repeats,
 a per-object breakdown, and the paper's table layout."""
 
 from __future__ import annotations

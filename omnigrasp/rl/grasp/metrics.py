@@ -1,4 +1,4 @@
-"""Evaluation metrics of grasp-and-carry episodes (SPEC §9), accumulated per world on the device.
+"""Evaluation metrics of grasp-and-carry episodes (docs/evaluation.md), accumulated per world on the device.
 
 Per episode, over its *following phase* (steps ≥ round(``start_time_s``·fps), λ = 1.5 s by default:
 the paper scores the trajectory-following part; before λ the object rests on the table):
@@ -57,7 +57,7 @@ ERROR_METRICS = ("e_pos", "e_rot", "e_acc", "e_vel")
 
 @dataclass(kw_only=True)
 class MetricsCfg:
-    """Thresholds of the evaluation metrics; the defaults are the paper's (SPEC §9)."""
+    """Thresholds of the evaluation metrics; the defaults are the paper's (docs/evaluation.md)."""
 
     fps: float = 30.0
     """Policy rate [Hz]; one update per policy step."""

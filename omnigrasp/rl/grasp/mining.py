@@ -1,4 +1,4 @@
-"""Hard-negative mining (SPEC §8): objects that fail more often are held by more worlds.
+"""Hard-negative mining (docs/training.md): objects that fail more often are held by more worlds.
 
 P(object j) = s_j / Σᵢ sᵢ with s_j the failed lifts of object j so far; every object stays in at least one
 world (when there are at least as many worlds as objects). Worlds are grouped by object in the returned

@@ -1,4 +1,4 @@
-"""The stepwise grasp-and-carry reward (SPEC §7), as thin torch wrappers over Warp kernels.
+"""The stepwise grasp-and-carry reward (docs/task.md), as thin torch wrappers over Warp kernels.
 
 All inputs are explicit tensors (K worlds, H hand bodies), float32 unless noted; every function
 returns per-world tensors [K]. Quaternions are xyzw.
@@ -126,7 +126,7 @@ def grasp_reward_terms(**weights: float) -> dict[str, RewardTerm]:
 @dataclass(kw_only=True)
 class RewardCfg:
     """The stepwise reward: the signals' settings (form, gates, scales) and the table of weighted terms; the defaults
-    are the authors' code (SPEC §7), the paper's text is :func:`paper_reward_cfg`."""
+    are the authors' code (docs/task.md), the paper's text is :func:`paper_reward_cfg`."""
 
     form: str = "reference"
     """"reference": squared errors averaged over the axes (and hand bodies), squared angles (the authors' code);

@@ -5,7 +5,7 @@ velocities [K, T, 3] in m/s and angular velocities [K, T, 3] in rad/s (world fra
 t / fps. The buffers are allocated once and rewritten in place, per world, by kernels: regenerating
 some worlds (on auto-reset) touches no other world and needs no host synchronisation.
 
-The random generator (SPEC §4, the paper's appendix "Trajectory Generator", extended from PACER):
+The random generator (docs/task.md, the paper's appendix "Trajectory Generator", extended from PACER):
 
 * the object rests at its start pose until ``still_time_s`` (0.25 s before the table goes at 1.5 s),
   then rises straight up by a random 0.05–0.3 m over ``raise_time_s`` (0.25 s);
@@ -69,7 +69,7 @@ normalised with a warning."""
 
 @dataclass(kw_only=True)
 class TrajectoryCfg:
-    """Settings of the reference trajectories; the defaults are the paper's (SPEC §4)."""
+    """Settings of the reference trajectories; the defaults are the paper's (docs/task.md)."""
 
     fps: float = 30.0
     """Frame rate of the dense reference [Hz] (the policy rate)."""

@@ -1,4 +1,4 @@
-"""Motion imitation (PHC-X, SPEC §6) as an rsl-rl vectorized env on the batched Newton scene.
+"""Motion imitation (PHC-X, docs/motion_prior.md) as an rsl-rl vectorized env on the batched Newton scene.
 
 Each world tracks a reference clip of a :class:`~omnigrasp.motion.MotionLib`. Episodes start by
 reference state initialisation (the humanoid is put exactly into the pose and velocities of a random

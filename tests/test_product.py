@@ -136,3 +136,17 @@ def test_the_demo_lifts_with_the_shipped_policy(tmp_path, capsys):
     row = next(line for line in (tmp_path / "results.md").read_text().splitlines() if line.startswith("| box_000"))
     assert row.split("|")[2].strip() == "100.0%", row
     assert all((tmp_path / f).is_file() for f in ("demo.usdc", "trajectory.png", "episode.npz"))
+
+
+def test_eval_of_the_shipped_policy_writes_under_runs_not_into_the_package(tmp_path, monkeypatch):
+    """`omnigrasp eval` writes next to a run's checkpoint, but for the shipped policy (inside the package's assets)
+    into runs/eval/ of the working folder."""
+    from omnigrasp import shipped_policy_path
+
+    monkeypatch.chdir(tmp_path)
+    before = sorted(p.name for p in shipped_policy_path().parent.iterdir())
+    argv = ["eval", str(shipped_policy_path()), "--split", "train", "--max-objects", "1", "--protocol", "lift",
+            "--repeats", "1", "--device", "cpu"]
+    assert main(argv) == 0
+    assert (tmp_path / "runs" / "eval" / "grasp_lift_procedural_train_lift" / "results.md").is_file()
+    assert sorted(p.name for p in shipped_policy_path().parent.iterdir()) == before

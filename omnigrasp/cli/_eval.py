@@ -21,6 +21,17 @@ def _check(args) -> None:
     args.episodes = min(count, args.max_objects or count) * args.repeats
 
 
+def default_eval_folder(checkpoint: str | Path, what: str) -> Path:
+    """Where ``eval`` writes by default: ``eval_<what>`` next to the checkpoint, or ``runs/eval/<name>_<what>`` for a
+    checkpoint shipped inside the package (its assets folder is not the user's to write in)."""
+    from .._paths import assets_dir
+
+    path = Path(checkpoint).resolve()
+    if path.is_relative_to(assets_dir().resolve()):
+        return Path("runs") / "eval" / f"{path.stem}_{what}"
+    return Path(checkpoint).parent / f"eval_{what}"
+
+
 def _run(args) -> int:
     from ..motion_prior import checkpoint_action_decoder
     from ..objects import load_objects
@@ -47,7 +58,7 @@ def _run(args) -> int:
     decoder = checkpoint_action_decoder(args.checkpoint, args.device)
     env_cfg = eval_grasp_env_cfg(action=checkpoint_joint_actions(args.checkpoint))
     result = evaluate(lambda env: load_policy(args.checkpoint, env), objects, cfg, env_cfg=env_cfg, action_decoder=decoder)
-    out = Path(args.out or Path(args.checkpoint).parent / f"eval_{args.objects}_{args.split}_{args.protocol}")
+    out = Path(args.out) if args.out else default_eval_folder(args.checkpoint, f"{args.objects}_{args.split}_{args.protocol}")
     split_name = f"{args.objects} {args.split} ({len(objects)} objects, {args.protocol})"
     js, md = write_results(result, out, split_name)
     print(results_markdown(result, split_name))
@@ -76,5 +87,6 @@ def register(sub) -> None:
                    help="parallel worlds per batch (objects × repeats run in batches of at most this many)")
     p.add_argument("--seed", type=int, default=1000, help="random seed of the episodes")
     p.add_argument("--out", default=None,
-                   help="output folder (default: eval_<objects>_<split>_<protocol> next to the checkpoint)")
+                   help="output folder (default: eval_<objects>_<split>_<protocol> next to the checkpoint; for the "
+                        "shipped policy runs/eval/<name>_<objects>_<split>_<protocol>)")
     p.set_defaults(func=_run, check=_check)

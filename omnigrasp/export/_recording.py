@@ -408,7 +408,7 @@ class EpisodeRecorder:
     Example::
 
         rec = EpisodeRecorder(scene, world=0)
-        rec.record()
+        rec.record(reference_pose=target_pose[0])  # every frame with a reference pose, or none
         for _ in range(steps):
             scene.step(targets)
             rec.record(reference_pose=target_pose[0])

@@ -1,13 +1,16 @@
 #!/usr/bin/env bash
 # The device bundle (../shared/hooks/device-bundle) in parts small enough to travel beside this repository: a call
-# carries at most 64 MiB, the tracked tree is ~27 MB since the grasp training state is kept in checkpoints/, so the
+# carries at most 64 MiB, the tracked tree is ~31 MiB (the grasp training state in checkpoints/, the shipped policy), so the
 # hook's two 46 MiB parts no longer fit. Run from the project root after the hook (which builds and caches the
-# bundle); writes .dw1 .. .dwN of at most PART_MIB MiB (default 32) and prints the calls to make back to back.
+# bundle); writes .dw1 .. .dwN of at most PART_MIB MiB (default: the largest that fits beside the tree) and prints the
+# calls to make back to back.
 #   ../shared/hooks/device-bundle >/dev/null && bash benchmarks/gpu/split_bundle.sh
 set -euo pipefail
-PART_MIB=${PART_MIB:-32}
 bundle=$(ls -t "${XDG_CACHE_HOME:-$HOME/.cache}"/omnigrasp-device/site-*.tar.xz | head -1)
 tree=$(git ls-files -z | xargs -0 du -cb 2>/dev/null | tail -1 | cut -f1)
+# default: the largest part that fits a call beside the tree, the carried caches (.ogc, .wkc) and a 4 MiB margin
+extra=$(du -cb .ogc .wkc 2>/dev/null | tail -1 | cut -f1)
+PART_MIB=${PART_MIB:-$(( (64 * 1024 * 1024 - tree - ${extra:-0} - 4 * 1024 * 1024) / 1048576 ))}
 size=$(stat -c %s "$bundle")
 part=$((PART_MIB * 1024 * 1024))
 n=$(( (size + part - 1) / part ))

@@ -5,7 +5,7 @@
 # iterations' curves and the run's config in $OUT, also when the call is cut off (the state is rewritten every
 # 10 iterations, the curves copied every 15 s). Locally, benchmarks/gpu/keep_training_state.py then replaces the
 # repository's state and appends the curves. Before the first call of a session:
-#   ../shared/hooks/device-bundle >/dev/null && bash benchmarks/gpu/split_bundle.sh   # the bundle in 3 parts
+#   ../shared/hooks/device-bundle >/dev/null && bash benchmarks/gpu/split_bundle.sh   # the bundle in parts that fit a call
 #   mkdir -p .ogc && cp -r ~/.cache/omnigrasp/objects .ogc/     # objects + pre-grasps (build them first if absent)
 #   bash benchmarks/gpu/prebuild_kernels.sh                       # optional: .wkc, saves ~2 min of a cold GPU
 # then the calls split_bundle.sh prints, the last one running e.g.

@@ -209,15 +209,15 @@ class GraspEnv(TaskEnv):
         self.pregrasp_bank = PreGraspBank(self.pregrasps, dev)
         sc = scene_cfg
         table_x = (sc.table_xy[0] - sc.table_half_extents[0], sc.table_xy[0] + sc.table_half_extents[0])
+        self._plain_q = plain_start_pose(self.spec, cfg.start.pose).to(dev)
         self.start_bank = build_start_bank(
             self.pregrasps, spec=self.spec, cfg=cfg.start, root_pos=self.scene.default_joint_q[0, :3].cpu(),
             object_xy=sc.object_xy, object_rest_height=torch.tensor([o.rest_height for o in self.objects]),
             table_top=sc.table_top, table_x_range=table_x, xy_range=cfg.object_xy_range, z_range=cfg.object_z_range,
             random_yaw=cfg.random_yaw, seed=cfg.seed, device=dev, hand_slot_bodies=hand_slot_bodies(self.spec),
-            plain_q=plain_start_pose(self.spec, cfg.start.pose),
+            plain_q=self._plain_q,
         )  # fmt: skip
         """Start candidates per object: object poses with a pre-grasp the humanoid reaches (:mod:`.start_states`)."""
-        self._plain_q = plain_start_pose(self.spec, cfg.start.pose).to(dev)
         self.schedule_steps = 0
         """Policy steps per world taken so far (also across resumes: the trainer restores it); it drives the
         annealed share of pre-grasp starts (``StartCfg.share_at``)."""

@@ -1,5 +1,5 @@
 """What a device call of benchmarks/gpu/train_prior.sh brings back is kept per stage: the state replaced in place,
-the curves appended past the last kept iteration, the evaluations and the exported prior replaced."""
+the curves continued from the call's first iteration, the evaluations and the exported prior replaced."""
 
 import json
 
@@ -26,9 +26,10 @@ def test_pieces_are_kept_per_stage(tmp_path):
     root = tmp_path / "checkpoints"
     first = keep_prior(_call(tmp_path / "c1", "imitate", range(3), extra=["eval/imitation_eval.json"]), root)
     assert first["stage"] == "imitate" and first["iterations"] == [0, 2] and first["kept"] == ["eval/imitation_eval.json"]
-    # the next call re-sent iteration 2 (its copier ran before the state was kept): only 3 and 4 are new
+    # the first call's curves ran one iteration past its state (cut off between two state writes): the next call
+    # resumed that state, re-ran iteration 2, and its records replace the kept one
     second = keep_prior(_call(tmp_path / "c2", "imitate", range(2, 5), state=b"newer"), root)
-    assert second["iterations"] == [3, 4] and second["samples_total"] == 500
+    assert second["iterations"] == [2, 4] and second["samples_total"] == 500
     folder = root / "prior_imitate"
     assert (folder / "state.pt").read_bytes() == b"newer"
     assert [json.loads(x)["iteration"] for x in (folder / "curves.jsonl").read_text().splitlines()] == [0, 1, 2, 3, 4]
@@ -43,3 +44,14 @@ def test_a_folder_without_a_stage_is_refused(tmp_path):
     (tmp_path / "c").mkdir()
     with pytest.raises(SystemExit, match="stage '', expected one of"):
         keep_prior(tmp_path / "c", tmp_path / "checkpoints")
+
+
+def test_a_call_from_an_older_state_replaces_the_curves_past_it(tmp_path):
+    """A checkout whose state is older than its curves (the state not committed since) resumes from further back:
+    the new call's records replace the kept ones from its first iteration on instead of being dropped."""
+    root = tmp_path / "checkpoints"
+    keep_prior(_call(tmp_path / "c1", "imitate", range(10)), root)
+    keep_prior(_call(tmp_path / "c2", "imitate", range(4, 7), state=b"from4"), root)
+    rows = [json.loads(x) for x in (root / "prior_imitate" / "curves.jsonl").read_text().splitlines()]
+    assert [r["iteration"] for r in rows] == [0, 1, 2, 3, 4, 5, 6]
+    assert (root / "prior_imitate" / "state.pt").read_bytes() == b"from4"

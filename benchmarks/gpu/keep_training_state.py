@@ -1,6 +1,6 @@
 """Keep what a device call of ``train_grasp.sh`` brought back: the training state replaces the repository's
-(``checkpoints/<run>/state.pt``, one file rewritten in place), the call's curve records are appended to
-``checkpoints/<run>/curves.jsonl`` (those past the last iteration already kept), its evaluation (if it ran one)
+(``checkpoints/<run>/state.pt``, one file rewritten in place), the call's curve records go to
+``checkpoints/<run>/curves.jsonl`` (replacing any kept from the call's first iteration on), its evaluation (if it ran one)
 replaces ``checkpoints/<run>/eval/``, and one line per call goes to ``checkpoints/<run>/calls.jsonl`` (device,
 commit, date, iterations, samples).
 
@@ -16,17 +16,29 @@ import time
 from pathlib import Path
 
 
+def _brought_back(files: Path) -> float:
+    """When the call's files came back (their newest modification time): the call's date, also when it is kept later."""
+    return max((p.stat().st_mtime for p in files.rglob("*") if p.is_file()), default=time.time())
+
+
 def keep(files: Path, run: str, root: Path = Path("checkpoints")) -> dict:
     folder = root / run
     folder.mkdir(parents=True, exist_ok=True)
     curves = folder / "curves.jsonl"
-    kept = [json.loads(line) for line in curves.read_text().splitlines()] if curves.is_file() else []
-    last = kept[-1]["iteration"] if kept else -1
+    kept = [json.loads(line) for line in curves.read_text().splitlines() if line.strip()] if curves.is_file() else []
     new = [json.loads(line) for line in (files / "curves.jsonl").read_text().splitlines() if line.strip()]
-    new = [r for r in new if r["iteration"] > last]
-    with curves.open("a") as f:
-        for r in new:
-            f.write(json.dumps(r) + "\n")
+    if new:
+        # the call continued the state it resumed, so its records replace any kept from its first iteration on: the
+        # curves of a call cut off between two state writes run a few iterations past its state, and a checkout
+        # whose state is older than its curves resumes from further back
+        first = new[0]["iteration"]
+        replaced = sum(r["iteration"] >= first for r in kept)
+        if replaced:
+            print(f"{curves}: the call resumed at iteration {first}; its records replace {replaced} kept ones")
+        kept = [r for r in kept if r["iteration"] < first]
+    tmp = curves.with_name(curves.name + ".tmp")
+    tmp.write_text("".join(json.dumps(r) + "\n" for r in kept + new))
+    tmp.replace(curves)
     state = files / "state.pt"
     if state.is_file():
         shutil.copyfile(state, folder / "state.pt")
@@ -36,7 +48,7 @@ def keep(files: Path, run: str, root: Path = Path("checkpoints")) -> dict:
             shutil.copyfile(files / "eval" / name, folder / "eval" / name)
     device = (files / "device.txt").read_text().split("\n") if (files / "device.txt").is_file() else ["?", "?"]
     record = {
-        "date": time.strftime("%Y-%m-%d %H:%M"),
+        "date": time.strftime("%Y-%m-%d %H:%M", time.gmtime(_brought_back(files))),
         "device": device[0].strip(),
         "commit": device[1].split()[0] if len(device) > 1 and device[1].strip() else "?",
         "iterations": [new[0]["iteration"], new[-1]["iteration"]] if new else None,

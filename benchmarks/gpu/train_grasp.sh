@@ -14,6 +14,9 @@
 # A second call on the still-warm machine continues from the first call's state (kept in /tmp there); keep each
 # call's files locally, in order, with keep_training_state.py.
 # Pre-grasps come from the carried object cache (.ogc: OMNIGRASP_CACHE) or are built here, on the GPU.
+# FROM=checkpoints/<other run>/state.pt starts a run that has no state yet from another run's (its networks, optimizer
+# and observation normaliser; iterations and samples count on), e.g. the whole split (M3) from the 8-object policy:
+#   RUN=grasp_lift_all OBJECTS=all FROM=checkpoints/grasp_lift8/state.pt MIN=7 bash benchmarks/gpu/train_grasp.sh
 set -uo pipefail
 . benchmarks/gpu/env.sh
 python -m benchmarks run kernels  # the Warp kernels prebuilt on CPU (.wkc), if carried
@@ -34,6 +37,11 @@ PY
 # a warm machine keeps the state of this session's previous call (newer than the repository's until it is kept)
 kept=/tmp/kept_$RUN.pt
 [ -f "$kept" ] && STATE=$kept
+if [ ! -f "$STATE" ] && [ -n "${FROM:-}" ]; then
+  [ -f "$FROM" ] || { echo "FROM=$FROM: no such training state" >&2; exit 2; }
+  echo "$RUN has no state yet: starting from $FROM"
+  STATE=$FROM
+fi
 limit=(--max-objects "$OBJECTS")
 [ "$OBJECTS" = all ] && limit=()
 resume=()

@@ -44,8 +44,8 @@ class Call:
     device: str = "cuda:0"
     """Device of every benchmark."""
     minutes: float = 6.0
-    """ablation: training minutes in all, split between the modes [min]."""
-    modes: str = "latent,joint"
+    """ablation: each mode trains for half of this, whatever their number [min]."""
+    modes: str = "latent,delta,absolute"
     """ablation: the action modes, in order."""
     prior: str | None = None
     """ablation: the prior file of the latent mode (None: the shipped one)."""
@@ -293,7 +293,7 @@ def mark_timed(call: Call) -> None:
 
 
 def ablation(call: Call) -> None:
-    """Grasp training with latent against joint actions at equal wall-clock (the learning curves)."""
+    """Grasp training with latent against delta and absolute joint actions at equal wall-clock (the learning curves)."""
     work = Path("/tmp/ablation")  # stays on a warm machine: --resume continues each mode from its checkpoint there
     back = call.out / "ablation"
     cmd = _py("-m", "benchmarks.ablation_latent_vs_joint", "--device", call.device, "--envs", "4096", "--objects", "8",
@@ -355,8 +355,8 @@ def parser() -> argparse.ArgumentParser:
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     r.add_argument("suites", nargs="+", metavar="SUITE", help="suite names (see the list below)")
     r.add_argument("--device", default="cuda:0")
-    r.add_argument("--minutes", type=float, default=6.0, help="ablation: training minutes, split between the modes")
-    r.add_argument("--modes", default="latent,joint", help="ablation: action modes, in order")
+    r.add_argument("--minutes", type=float, default=6.0, help="ablation: each mode trains for half of this [min]")
+    r.add_argument("--modes", default="latent,delta,absolute", help="ablation: action modes, in order")
     r.add_argument("--prior", default=None, metavar="FILE", help="ablation: prior file of the latent mode")
     r.add_argument("--resume", action="store_true", help="ablation: continue each mode from its checkpoint")
     r.add_argument("--ppo", default="", metavar="FIELD=VALUE[,...]", help="ablation: PPOCfg overrides")

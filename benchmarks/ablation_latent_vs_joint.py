@@ -1,14 +1,18 @@
-"""The paper's ablation R1 vs R6 at equal wall-clock: grasp training with PULSE-X latent actions (48-d, the
-frozen decoder + prior) against PPO straight on the 153 PD targets, same objects, same seed, same budget.
+"""The paper's ablation R1 vs R6 at equal wall-clock, on the current training recipe: grasp training with PULSE-X
+latent actions (48-d, the frozen decoder + prior) against PPO straight on the PD targets, in the two joint mappings
+(``delta``, the default: targets move by step·a; ``absolute``, the authors': target = scale·a). Same objects, same
+seed, same budget, the training defaults of ``omnigrasp train grasp`` (``train_grasp_env_cfg()``, ``PPOCfg()``).
 
-    python -m benchmarks.ablation_latent_vs_joint --device cuda:0 --envs 4096 --objects 8 --minutes 10 --out DIR
+    python -m benchmarks.ablation_latent_vs_joint --device cuda:0 --envs 4096 --objects 8 --minutes 16 --out DIR
     python -m benchmarks.ablation_latent_vs_joint --device cpu --envs 2 --objects 1 --minutes 0.5 --horizon 4 \
         --small-net --out DIR
 
-Each mode gets ``--minutes / 2`` of training time (env construction not counted). Writes, flushed as it goes,
-DIR/curves.jsonl (one record per iteration: mode, wall time, samples, mean step reward, Succ_grasp, Succ_traj,
-contact rate, rsl-rl's rollout and update times), DIR/curves.png (every mode in the file), DIR/summary.json (last
-values of the modes of this run) and DIR/<mode>/model_last.pt.
+Each mode gets ``--minutes / 2`` of training time (env construction not counted), whatever the number of modes.
+PPO's adaptive rate steers a KL that sums over the action's dimensions, so each mode's ``desired_kl`` is the default's
+per action times its own action count (the delta mode's 155 at ``PPOCfg.desired_kl``; docs/grasping.md, "Action
+authority"). Writes, flushed as it goes, DIR/curves.jsonl (one record per iteration: mode, wall time, samples, mean
+step reward, Succ_grasp, Succ_traj, contact rate, rsl-rl's rollout and update times), DIR/curves.png (every mode in
+the file), DIR/summary.json (last values of the modes of this run) and DIR/<mode>/model_last.pt.
 
 A mode run again starts afresh and replaces its records; the other modes' records stay, so the arms can run in
 separate processes (one per device call). ``--resume`` continues each mode from its ``model_last.pt`` instead,
@@ -28,6 +32,10 @@ import warp as wp
 from benchmarks.env import ppo_overrides
 from omnigrasp.rl.ppo import Curve, extras_mean, on_ppo_iteration, ppo_state
 
+MODES = ("latent", "delta", "absolute")
+DELTA_ACTIONS = 155
+"""Actions of the delta joint mode (153 PD targets + one closure synergy per hand): the count ``desired_kl`` is for."""
+
 KEYS = {
     "reward": "/reward/total",
     "succ_grasp": "/metrics/succ_grasp",
@@ -42,17 +50,22 @@ KEYS = {
 def train_mode(mode: str, args, objects, curve_path: Path) -> dict:
     """Train one action space for half the budget; returns its record list and timings."""
     from omnigrasp.motion_prior import latent_action_decoder
-    from omnigrasp.rl.grasp import GraspEnv, GraspEnvCfg, grasp_training_runner
+    from omnigrasp.rl import JointActionCfg
+    from omnigrasp.rl.grasp import GraspEnv, grasp_training_runner, train_grasp_env_cfg
     from omnigrasp.rl.ppo import PPOCfg
     from omnigrasp.sim import SceneCfg
 
     t_build = time.perf_counter()
     decoder = latent_action_decoder(args.prior, device=args.device) if mode == "latent" else None
     scene = SceneCfg(on_overflow="raise" if args.strict_overflow else "warn")
-    env_cfg = GraspEnvCfg(num_envs=args.envs, device=args.device, protocol=args.protocol, seed=args.seed, scene=scene)
+    action = JointActionCfg(mode="absolute" if mode == "absolute" else "delta")
+    env_cfg = train_grasp_env_cfg(num_envs=args.envs, device=args.device, protocol=args.protocol, seed=args.seed,
+                                  scene=scene, action=action)
     env = GraspEnv(env_cfg, objects=objects, action_decoder=decoder)
-    net = {"mlp_hidden_dims": (256, 128, 64), "rnn_hidden_dim": 128} if args.small_net else {}
-    ppo = PPOCfg(num_steps_per_env=args.horizon, save_interval=10**9, logger="jsonl", **net, **args.ppo)
+    net = {"mlp_hidden_dims": (128, 64), "critic_hidden_dims": (128, 64)} if args.small_net else {}
+    kl = args.ppo.get("desired_kl", PPOCfg.desired_kl) * env.num_actions / DELTA_ACTIONS
+    ppo = PPOCfg(num_steps_per_env=args.horizon, save_interval=10**9, logger="jsonl", **net,
+                 **{**args.ppo, "desired_kl": kl})
     torch.manual_seed(args.seed)
     checkpoint = Path(args.out) / mode / "model_last.pt"
     kept = read_records(curve_path)
@@ -94,6 +107,7 @@ def train_mode(mode: str, args, objects, curve_path: Path) -> dict:
     return {
         "mode": mode,
         "num_actions": env.num_actions,
+        "desired_kl": kl,
         "build_s": build_s,
         "train_s": time.perf_counter() - t0,
         "resumed_from_iteration": earlier[-1]["iteration"] if earlier else None,
@@ -113,7 +127,7 @@ def all_modes(curve_path: Path, results: list[dict]) -> list[dict]:
     for r in read_records(curve_path):
         if r["mode"] not in ran:
             rest.setdefault(r["mode"], []).append(r)
-    actions = {"latent": 48, "joint": 153}
+    actions = {"latent": 48, "delta": DELTA_ACTIONS, "absolute": 153, "joint": 153}  # "joint": records before 2026-12-25
     return results + [{"mode": m, "num_actions": actions.get(m, "?"), "records": recs} for m, recs in rest.items()]
 
 
@@ -169,7 +183,7 @@ def main() -> None:
     p.add_argument("--chunk", type=int, default=5, help="iterations per learn() call between time checks")
     p.add_argument("--prior", default=None, help="prior file for the latent mode (default: the shipped prior)")
     p.add_argument("--small-net", action="store_true", help="a small network (quick CPU runs)")
-    p.add_argument("--modes", default="latent,joint", help="comma-separated order of the modes")
+    p.add_argument("--modes", default="latent,delta,absolute", help=f"comma-separated order of the modes, of {MODES}")
     p.add_argument("--strict-overflow", action="store_true",
                    help="stop on a solver buffer overflow (default: warn; flailing early policies overflow njmax in a few worlds)")
     p.add_argument("--seed", type=int, default=0)
@@ -183,17 +197,22 @@ def main() -> None:
     wp.config.quiet = True
     from omnigrasp.objects import load_objects
 
+    modes = args.modes.split(",")
+    for mode in modes:
+        if mode not in MODES:
+            hint = " (the joint mode is now named for its mapping: delta or absolute)" if mode == "joint" else ""
+            raise SystemExit(f"--modes: unknown mode {mode!r}{hint}; use a comma-separated list of {', '.join(MODES)}")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     curve_path = out / "curves.jsonl"
-    for mode in args.modes.split(","):
+    for mode in modes:
         if args.resume and not (out / mode / "model_last.pt").is_file():
             raise SystemExit(f"--resume: {out / mode / 'model_last.pt'} does not exist; run mode {mode!r} once without --resume")
     objects = load_objects("procedural", "train", limit=args.objects, device=args.device)
     device = torch.cuda.get_device_name() if args.device.startswith("cuda") else "cpu"
-    title = f"latent vs joint actions, {args.envs} envs, {len(objects)} objects ({args.protocol}), {device}"
+    title = f"latent vs joint actions ({', '.join(modes)}), {args.envs} envs, {len(objects)} objects ({args.protocol}), {device}"
     results = []
-    for mode in args.modes.split(","):
+    for mode in modes:
         results.append(train_mode(mode, args, objects, curve_path))
         plot(all_modes(curve_path, results), out / "curves.png", title)
     summary = {

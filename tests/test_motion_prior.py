@@ -8,6 +8,7 @@ import math
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 import torch
 import torch.nn.functional as F
@@ -154,6 +155,27 @@ def test_latent_authority_by_hand():
     step = torch.stack([1.5 * z[:, 0], 6.0 * z[:, 1]], dim=-1)
     assert a["pd_step_rad"] == pytest.approx(float(step.abs().mean()), rel=1e-5)
     assert a["pd_step_rms_rad"] == pytest.approx(float(step.square().mean().sqrt()), rel=1e-5)
+
+
+def test_prior_sample_draws_from_the_prior_sigma():
+    # prior output (μ, log σ) = (0.7, 0.7, log 0.5, log 2) at every state; log σ is clamped to the file's bounds
+    data = {
+        "format": PRIOR_FORMAT, "version": PRIOR_VERSION,
+        "config": {"proprio_dim": 1, "action_dim": 2, "latent_dim": 2, "prior_hidden_dims": [],
+                   "decoder_hidden_dims": [], "activation": "silu", "obs_clip": 5.0, "norm_eps": 0.0,
+                   "log_std_max": 0.0},
+        "proprio_mean": torch.zeros(1), "proprio_std": torch.ones(1),
+        "prior": {"layers.0.weight": torch.zeros(4, 1),
+                  "layers.0.bias": torch.tensor([0.7, 0.7, math.log(0.5), math.log(2.0)])},
+        "decoder": {"layers.0.weight": torch.zeros(2, 3), "layers.0.bias": torch.zeros(2)},
+    }
+    dec = LatentActionDecoder(data)
+    obs = torch.zeros(5, 4)  # the policy observation: proprio first, then anything
+    z = dec.prior_sample(obs, temperature=2.0, generator=torch.Generator().manual_seed(1))
+    eps = torch.randn(5, 2, generator=torch.Generator().manual_seed(1))
+    # σ = (0.5, min(2, e⁰) = 1), no μ (the decoder adds it), times the temperature
+    assert torch.allclose(z, 2.0 * eps * torch.tensor([0.5, 1.0]))
+    assert torch.equal(dec.prior_sample(obs, temperature=0.0), torch.zeros(5, 2))
 
 
 def test_prior_latent_reports_the_shipped_prior_authority(tmp_path, capsys):
@@ -438,3 +460,21 @@ def test_cli_refuses_a_state_over_one_file_before_any_work(tmp_path, capsys, mon
                  "256,128", "--resume", "gone.pt"]) == 2
     assert "--resume gone.pt: no such checkpoint" in capsys.readouterr().err
     assert not (tmp_path / "runs").exists()
+
+
+def test_walk_stats_by_hand():
+    from types import SimpleNamespace
+
+    from benchmarks.prior_walk import walk_stats
+
+    # 3 frames at 10 Hz, bodies root and head: the root walks 0.3 m along x in two steps, the head falls from 1.5 m
+    # to 0.5 m relative to it (posture speed: head 0.5 m per frame, root 0, over two bodies)
+    pos = np.zeros((3, 2, 3), dtype=np.float32)
+    pos[:, 0, 0] = [0.0, 0.1, 0.3]
+    pos[:, 1] = pos[:, 0]
+    pos[:, 1, 2] = [1.5, 1.0, 0.5]
+    stats = walk_stats(SimpleNamespace(body_pos=pos, fps=10.0, body_names=("Pelvis", "Head")))
+    assert stats["frames"] == 3 and stats["seconds"] == 0.3
+    assert stats["root_travel_m"] == pytest.approx(0.3) and stats["root_path_m"] == pytest.approx(0.3)
+    assert stats["posture_speed_m_s"] == pytest.approx(0.25 * 10.0)
+    assert stats["head_height_min_m"] == pytest.approx(0.5) and stats["fell"]

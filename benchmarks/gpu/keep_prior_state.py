@@ -1,8 +1,9 @@
 """Keep what a device call of ``train_prior.sh`` brought back, as ``keep_training_state.py`` keeps a grasp piece:
 the stage's training state replaces the repository's (``checkpoints/prior_<stage>/state.pt``, one file of at most
-16 MiB rewritten in place), the call's curve records are appended to ``checkpoints/prior_<stage>/curves.jsonl`` and
-one line per call goes to its ``calls.jsonl``; the call's evaluations (``eval/*_eval*.json|md``) replace the stage's
-``eval/``, and a distillation's exported prior (``prior.pt``, ~4 MB) and its decoder authority (``authority.json``)
+16 MiB rewritten in place), the call's curve records go to ``checkpoints/prior_<stage>/curves.jsonl`` (replacing any
+kept from its first iteration on) and one line per call to its ``calls.jsonl``; the call's evaluations
+(``eval/*_eval*.json|md``) replace the stage's ``eval/``, and a distillation's exported prior (``prior.pt``, ~4 MB),
+its decoder authority (``authority.json``) and a random walk through its latent space (``walk.png``, ``walk.json``)
 replace the stage's.
 
     python -m benchmarks.gpu.keep_prior_state /work/.device/<call folder>
@@ -37,7 +38,7 @@ def keep_prior(files: Path, root: Path = Path("checkpoints")) -> dict:
         for path in evals:
             shutil.copyfile(path, folder / "eval" / path.name)
             kept.append(f"eval/{path.name}")
-    for name in ("prior.pt", "authority.json"):
+    for name in ("prior.pt", "authority.json", "walk.png", "walk.json"):
         if (files / name).is_file():
             shutil.copyfile(files / name, folder / name)
             kept.append(name)

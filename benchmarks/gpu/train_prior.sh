@@ -60,6 +60,9 @@ if [ -n "${EVAL:-}" ] && [ -f "$OUT/state.pt" ]; then
   if [ "$STAGE" = distill ] && [ -f "$OUT/prior.pt" ]; then
     python -m benchmarks.prior_latent --prior "$OUT/prior.pt" --device "$DEVICE" --envs 64 --out "$OUT/authority.json" \
       2>&1 | grep -E "a latent step|Error|Traceback" | tail -3
+    # a random walk through the new prior's latent space (the humanoid driven by the decoder alone): strip + stats
+    python -m benchmarks.prior_walk --prior "$OUT/prior.pt" --device "$DEVICE" --worlds 16 --png "$OUT/walk.png" \
+      --json "$OUT/walk.json" 2>&1 | grep -E '"fell"|Error|Traceback' | tail -3
   fi
 fi
 echo "## done at ${SECONDS}s"

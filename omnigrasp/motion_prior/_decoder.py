@@ -21,6 +21,7 @@ The action a is in the normalised space that :class:`~omnigrasp.rl.actions.PDAct
 from __future__ import annotations
 
 import hashlib
+import math
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -33,6 +34,11 @@ PRIOR_FORMAT = "omnigrasp.pulsex_prior"
 """The ``format`` tag of a prior file."""
 PRIOR_VERSION = 1
 """The prior file version this code reads and writes."""
+
+LOG_STD_MIN = -5.0
+"""Default lower clamp of log σ of PULSE-X's encoder and prior."""
+LOG_STD_MAX = 0.5 * math.log(2.0)
+"""Default upper clamp of log σ (variance ≤ 2, the PULSE family's ``vae_var_clamp_max``)."""
 
 _ACTIVATIONS = {"silu": nn.SiLU, "elu": nn.ELU, "relu": nn.ReLU, "tanh": nn.Tanh}
 
@@ -95,6 +101,9 @@ class LatentActionDecoder(nn.Module):
         self.action_dim = int(c["action_dim"])
         self.latent_dim = int(c["latent_dim"])
         """Size of the latent action the downstream policy outputs (48)."""
+        self.log_std_min = float(c.get("log_std_min", LOG_STD_MIN))
+        self.log_std_max = float(c.get("log_std_max", LOG_STD_MAX))
+        """Bounds of the prior's log σ (the distillation's clamp; files without them: the defaults)."""
         self.obs_clip = float(c["obs_clip"])
         self.norm_eps = float(c["norm_eps"])
         self.prior = MLP(self.proprio_dim, c["prior_hidden_dims"], 2 * self.latent_dim, c["activation"])
@@ -131,6 +140,18 @@ class LatentActionDecoder(nn.Module):
         """μ_P(s_p) [B, latent_dim] of raw proprioception [B, proprio_dim]."""
         with torch.no_grad():
             return self.prior(self.normalize(proprio))[..., : self.latent_dim]
+
+    def prior_sample(
+        self, policy_obs: torch.Tensor, *, temperature: float = 1.0, generator: torch.Generator | None = None
+    ) -> torch.Tensor:
+        """A latent action drawn from the learned prior at these states, [B, latent_dim]: σ_P(s_p)·ε·temperature with
+        ε ~ N(0, I) (the decoder adds μ_P itself). Feeding it back every step is PULSE's random sampling from the
+        prior, which for a prior that learned human motion moves the body like one; temperature 0 is the prior's mean."""
+        with torch.no_grad():
+            out = self.prior(self.normalize(policy_obs[..., : self.proprio_dim]))
+            log_std = out[..., self.latent_dim :].clamp(self.log_std_min, self.log_std_max)
+            eps = torch.randn(log_std.shape, device=log_std.device, generator=generator)
+            return temperature * log_std.exp() * eps
 
     def latent_sensitivity(self, proprio: torch.Tensor, scale: float = 0.36, generator: torch.Generator | None = None) -> float:
         """Mean |Δa| over states and hinges when the latent action moves from 0 by a draw of N(0, scale²) per

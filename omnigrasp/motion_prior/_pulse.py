@@ -7,13 +7,12 @@ Inputs are normalised by running statistics (rsl-rl's formula, then clipped).
 
 from __future__ import annotations
 
-import math
 from dataclasses import asdict, dataclass
 
 import torch
 from torch import nn
 
-from ._decoder import MLP, PRIOR_FORMAT, PRIOR_VERSION
+from ._decoder import LOG_STD_MAX, LOG_STD_MIN, MLP, PRIOR_FORMAT, PRIOR_VERSION
 
 
 @dataclass(kw_only=True)
@@ -30,9 +29,9 @@ class PulseXCfg:
     """Hidden layers of the decoder."""
     activation: str = "silu"
     """Activation between layers ("silu", "elu", "relu", "tanh")."""
-    log_std_min: float = -5.0
+    log_std_min: float = LOG_STD_MIN
     """Lower clamp of log σ of the encoder and prior."""
-    log_std_max: float = 0.5 * math.log(2.0)
+    log_std_max: float = LOG_STD_MAX
     """Upper clamp of log σ (variance ≤ 2, the PULSE family's ``vae_var_clamp_max``)."""
     obs_clip: float = 5.0
     """Normalised inputs are clipped to ±obs_clip (PHC / PULSE clip at 5)."""

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # One piece of grasp training that continues across device calls: resume from the repository's training state
 # (checkpoints/$RUN/state.pt, if there is one), train for MIN minutes at 4096 worlds on the first OBJECTS procedural
-# training objects (lift protocol, the defaults of `omnigrasp train grasp`), and bring back the new state, the
+# training objects (PROTOCOL, default lift; the defaults of `omnigrasp train grasp`), and bring back the new state, the
 # iterations' curves and the run's config in $OUT, also when the call is cut off (the state is rewritten every
 # 10 iterations, the curves copied every 15 s). Locally, benchmarks/gpu/keep_training_state.py then replaces the
 # repository's state and appends the curves. Before the first call of a session:
@@ -17,10 +17,12 @@
 # FROM=checkpoints/<other run>/state.pt starts a run that has no state yet from another run's (its networks, optimizer
 # and observation normaliser; iterations and samples count on), e.g. the whole split (M3) from the 8-object policy:
 #   RUN=grasp_lift_all OBJECTS=all FROM=checkpoints/grasp_lift8/state.pt MIN=7 bash benchmarks/gpu/train_grasp.sh
+# and PROTOCOL=generated trains on the paper's 3D trajectories (M3's Succ_traj) instead of the lift.
 set -uo pipefail
 . benchmarks/gpu/env.sh
 python -m benchmarks run kernels  # the Warp kernels prebuilt on CPU (.wkc), if carried
 RUN=${RUN:-grasp_lift8}
+PROTOCOL=${PROTOCOL:-lift}
 OBJECTS=${OBJECTS:-8}  # the first N procedural training objects, or "all" (the whole split, for M3)
 MIN=${MIN:-7}
 ENVS=${ENVS:-4096}
@@ -50,15 +52,15 @@ work=/tmp/train_$RUN
 rm -rf "$work"  # a fresh run folder per call: the state to continue is the carried one
 mkdir -p "$work"
 ( while sleep 15; do cp "$work/curves.jsonl" "$work/config.yaml" "$OUT/" 2>/dev/null; done ) & copier=$!
-python -m omnigrasp.cli train grasp --envs "$ENVS" --device "${DEVICE:-cuda:0}" "${limit[@]}" --protocol lift \
+python -m omnigrasp.cli train grasp --envs "$ENVS" --device "${DEVICE:-cuda:0}" "${limit[@]}" --protocol "$PROTOCOL" \
   --minutes "$MIN" --max-iterations 100000 --run-dir "$work" --compact-checkpoint "$OUT/state.pt" --logger jsonl \
   ${TRAIN_ARGS:-} "${resume[@]}" 2>&1 | grep -E "resum|Error:|Traceback|run directory|device:|^\[" | tail -20
 kill "$copier" 2>/dev/null
 cp "$work/curves.jsonl" "$work/config.yaml" "$OUT/"
 [ -f "$OUT/state.pt" ] && cp "$OUT/state.pt" "$kept"
 if [ -n "${EVAL:-}" ] && [ -f "$OUT/state.pt" ]; then
-  # the paper's evaluation on the plain start: every training object EVAL times, lift protocol
+  # the paper's evaluation on the plain start: every training object EVAL times, the training's protocol
   python -m omnigrasp.cli eval "$OUT/state.pt" --objects procedural --split train "${limit[@]}" \
-    --protocol lift --repeats "$EVAL" --device "${DEVICE:-cuda:0}" --out "$OUT/eval" 2>&1 | grep -vE "^Module|Warp" | tail -20
+    --protocol "$PROTOCOL" --repeats "$EVAL" --device "${DEVICE:-cuda:0}" --out "$OUT/eval" 2>&1 | grep -vE "^Module|Warp" | tail -20
 fi
 echo "## done at ${SECONDS}s"

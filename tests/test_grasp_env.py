@@ -244,3 +244,22 @@ def test_train_grasp_refuses_an_env_of_another_action_space(tmp_path):
     assert TrainCfg().action == "joint"  # the default: delta joint actions (the shipped prior does not steer yet)
     with pytest.raises(ValueError, match=r"acts in joint space but TrainCfg\.action is 'latent'"):
         train_grasp(cfg, env=env)
+
+
+def test_objects_without_synthesised_pregrasps_are_named_with_the_reason():
+    """Never built and built-but-none-held are told apart, each with what to do."""
+    from omnigrasp.grasps import geometric_pregrasps, pregrasp_cache_path, save_pregrasps
+    from omnigrasp.sim import load_humanoid_spec
+
+    spec = load_humanoid_spec()
+    unbuilt, unheld = box_asset(name="never_built"), box_asset((0.05, 0.05, 0.05), name="none_held")
+    grasps = geometric_pregrasps(unheld, spec)[:1]
+    for g in grasps:
+        g.meta["held"] = False
+    save_pregrasps(pregrasp_cache_path(unheld, spec), unheld.name, grasps, {"validated": True})
+    with pytest.warns(UserWarning) as seen:
+        GraspEnv(GraspEnvCfg(num_envs=2), objects=[unbuilt, unheld])
+    text = " ".join(str(w.message) for w in seen)
+    assert "2 of 2 objects have no synthesised pre-grasp" in text
+    assert "1 never synthesised (e.g. never_built): build them first" in text
+    assert "1 with none that held its lift test (e.g. none_held)" in text

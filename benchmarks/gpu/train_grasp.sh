@@ -34,7 +34,10 @@ from omnigrasp.objects import load_objects
 from omnigrasp.grasps import build_pregrasps
 objects = load_objects("procedural", "train", limit=None if "$OBJECTS" == "all" else int("$OBJECTS"), device="${DEVICE:-cuda:0}")
 report = build_pregrasps(objects, device="${DEVICE:-cuda:0}", progress=False)
-print("pre-grasps:", {o.name: len(o.meta.get("pregrasps") or []) for o in objects}, "held share", report.held_share)
+held = {o.name: len(o.meta.get("pregrasps") or []) for o in objects}
+none = [name for name, n in held.items() if n == 0]
+print(f"pre-grasps: {sum(held.values())} held grasps on {len(held) - len(none)} of {len(held)} objects;",
+      f"none held for {len(none)}: {', '.join(none[:12])}{' ...' if len(none) > 12 else ''}" if none else "every object has one")
 PY
 # a warm machine keeps the state of this session's previous call (newer than the repository's until it is kept)
 kept=/tmp/kept_$RUN.pt
@@ -54,7 +57,7 @@ mkdir -p "$work"
 ( while sleep 15; do cp "$work/curves.jsonl" "$work/config.yaml" "$OUT/" 2>/dev/null; done ) & copier=$!
 python -m omnigrasp.cli train grasp --envs "$ENVS" --device "${DEVICE:-cuda:0}" "${limit[@]}" --protocol "$PROTOCOL" \
   --minutes "$MIN" --max-iterations 100000 --run-dir "$work" --compact-checkpoint "$OUT/state.pt" --logger jsonl \
-  ${TRAIN_ARGS:-} "${resume[@]}" 2>&1 | grep -E "resum|Error:|Traceback|run directory|device:|^\[" | tail -20
+  ${TRAIN_ARGS:-} "${resume[@]}" 2>&1 | grep -E "resum|warning|Error:|Traceback|run directory|device:|^\[" | tail -20
 kill "$copier" 2>/dev/null
 cp "$work/curves.jsonl" "$work/config.yaml" "$OUT/"
 [ -f "$OUT/state.pt" ] && cp "$OUT/state.pt" "$kept"

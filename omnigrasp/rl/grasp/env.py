@@ -16,7 +16,14 @@ import torch
 import warp as wp
 from tensordict import TensorDict
 
-from ...grasps import PreGrasp, PreGraspBank, attach_pregrasps, geometric_pregrasps, hand_slot_bodies
+from ...grasps import (
+    PreGrasp,
+    PreGraspBank,
+    attach_pregrasps,
+    geometric_pregrasps,
+    hand_slot_bodies,
+    pregrasp_cache_path,
+)
 from ...objects import ObjectAsset
 from ...rotations import quat_from_yaw
 from ...sim import Scene, SceneCfg
@@ -195,12 +202,20 @@ class GraspEnv(TaskEnv):
             # synthesised, lift-validated pre-grasps from the cache (omnigrasp objects pregrasp SET) where they
             # exist, the geometric palm-above-top generator elsewhere, said loudly
             self.synthesized_pregrasps = attach_pregrasps(self.objects, spec=self.spec)
-            missing = [a.name for a in self.objects if not a.meta.get("pregrasps")]
+            missing = [a for a in self.objects if not a.meta.get("pregrasps")]
+            unbuilt = [a.name for a in missing if not pregrasp_cache_path(a, self.spec).is_file()]
+            unheld = [a.name for a in missing if a.name not in unbuilt]
             if missing:
+                why = []
+                if unbuilt:
+                    why.append(f"{len(unbuilt)} never synthesised (e.g. {', '.join(unbuilt[:4])}): build them first "
+                               f"with `omnigrasp objects pregrasp {cfg.objects}` (or omnigrasp.grasps.build_pregrasps)")
+                if unheld:
+                    why.append(f"{len(unheld)} with none that held its lift test (e.g. {', '.join(unheld[:4])}): "
+                               "leave them out of the set, or accept the fallback")
                 warnings.warn(
-                    f"{len(missing)} of {len(self.objects)} objects have no synthesised pre-grasps (e.g. "
-                    f"{', '.join(missing[:4])}): their reward aims at untested geometric ones (palm above the top). "
-                    f"Build them first: `omnigrasp objects pregrasp {cfg.objects}` (or omnigrasp.grasps.build_pregrasps)",
+                    f"{len(missing)} of {len(self.objects)} objects have no synthesised pre-grasp, so their reward aims "
+                    f"at untested geometric ones (palm above the top): {'; '.join(why)}",
                     stacklevel=2,
                 )
             pregrasps = [a.meta.get("pregrasps") or geometric_pregrasps(a, self.spec) for a in self.objects]

@@ -61,6 +61,8 @@ def main(argv=None) -> None:
     p.add_argument("--worlds", type=int, default=1, help="worlds walked together (world 0 is drawn)")
     p.add_argument("--temperature", type=float, default=1.0, help="scale of the prior's σ in each draw")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--start-pose", default="relaxed", choices=["relaxed", "tpose"],
+                   help="the standing start: arms hanging (the grasp task's) or every hinge at 0")
     p.add_argument("--png", type=Path, default=None, help="frame strip of world 0's sampled walk (.png)")
     p.add_argument("--video", type=Path, default=None, help="video of world 0's sampled walk (.mp4/.gif)")
     p.add_argument("--json", type=Path, default=None, help="write the stats here too")
@@ -71,12 +73,12 @@ def main(argv=None) -> None:
     wp.config.quiet = True
     from omnigrasp.motion_prior import latent_action_decoder
     from omnigrasp.objects import load_objects
-    from omnigrasp.rl.grasp import GraspEnv, eval_grasp_env_cfg
+    from omnigrasp.rl.grasp import GraspEnv, StartCfg, eval_grasp_env_cfg
 
     decoder = latent_action_decoder(args.prior, device=args.device)
     objects = load_objects("procedural", "train", limit=1, device=args.device)
     cfg = eval_grasp_env_cfg(num_envs=args.worlds, device=args.device, protocol="lift", seed=args.seed,
-                             terminate_distance=1.0e3)
+                             terminate_distance=1.0e3, start=StartCfg(pose=args.start_pose))
     t0 = time.perf_counter()
     walks = {}
     for name, temperature in (("prior_mean", 0.0), ("sampled", args.temperature)):
@@ -89,6 +91,7 @@ def main(argv=None) -> None:
         "device": args.device,
         "temperature": args.temperature,
         "seed": args.seed,
+        "start_pose": args.start_pose,
         "wall_s": round(time.perf_counter() - t0, 1),
         **{name: stats for name, (_, stats) in walks.items()},
         **({"authority": authority} if authority else {}),

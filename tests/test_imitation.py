@@ -308,3 +308,11 @@ def test_errors_are_means_over_the_frames_of_successful_clips():
     assert o["e_acc"] == pytest.approx(40.0)  # only clip b's three frames
     del values["e_vel_frames"]  # per-clip means alone: each clip weighs the same
     assert summarize_imitation(values, ["a", "b", "c"])["overall"]["e_vel"] == pytest.approx(25.0)
+
+
+def test_oracle_groups_success_by_clip_kind():
+    from benchmarks.imitation_oracle import by_kind, clip_kind
+
+    assert clip_kind("proc_0_0003_pick_carry") == "pick_carry" and clip_kind("walk_01") == "walk_01"
+    groups = by_kind(["proc_0_0000_walk", "proc_0_0001_walk", "proc_0_0002_stand"], [1.0, 0.0, 1.0])
+    assert groups == {"stand": {"clips": 1, "success": 1.0}, "walk": {"clips": 2, "success": 0.5}}

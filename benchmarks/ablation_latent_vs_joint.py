@@ -52,7 +52,7 @@ def train_mode(mode: str, args, objects, curve_path: Path) -> dict:
     from omnigrasp.motion_prior import latent_action_decoder
     from omnigrasp.rl import JointActionCfg
     from omnigrasp.rl.grasp import GraspEnv, grasp_training_runner, train_grasp_env_cfg
-    from omnigrasp.rl.ppo import PPOCfg
+    from omnigrasp.rl.ppo import SMALL_NETWORK, PPOCfg
     from omnigrasp.sim import SceneCfg
 
     t_build = time.perf_counter()
@@ -62,7 +62,7 @@ def train_mode(mode: str, args, objects, curve_path: Path) -> dict:
     env_cfg = train_grasp_env_cfg(num_envs=args.envs, device=args.device, protocol=args.protocol, seed=args.seed,
                                   scene=scene, action=action)
     env = GraspEnv(env_cfg, objects=objects, action_decoder=decoder)
-    net = {"mlp_hidden_dims": (128, 64), "critic_hidden_dims": (128, 64)} if args.small_net else {}
+    net = SMALL_NETWORK if args.small_net else {}
     kl = args.ppo.get("desired_kl", PPOCfg.desired_kl) * env.num_actions / DELTA_ACTIONS
     ppo = PPOCfg(num_steps_per_env=args.horizon, save_interval=10**9, logger="jsonl", **net,
                  **{**args.ppo, "desired_kl": kl})

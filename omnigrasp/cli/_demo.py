@@ -40,7 +40,7 @@ def _run(args) -> int:
         summarize,
         train_grasp,
     )
-    from ..rl.ppo import PPOCfg, latest_checkpoint, load_policy
+    from ..rl.ppo import SMALL_NETWORK, PPOCfg, latest_checkpoint, load_policy
     from ..warp_setup import quiet_warp
 
     quiet_warp()
@@ -60,7 +60,7 @@ def _run(args) -> int:
         print(f"[demo] no shipped policy: a short training run ({args.iterations} PPO iterations, small network, delta "
               "joint actions)")
         env_cfg = GraspEnvCfg(num_envs=args.objects, device=args.device, protocol="lift", max_objects=args.objects)
-        ppo = PPOCfg(num_steps_per_env=16, mlp_hidden_dims=(128, 64), critic_hidden_dims=(128, 64), save_interval=10**6)
+        ppo = PPOCfg(num_steps_per_env=16, save_interval=10**6, **SMALL_NETWORK)
         cfg = TrainCfg(env=env_cfg, ppo=ppo, max_iterations=args.iterations, run_dir=str(out / "train"))
         train_grasp(cfg, env=GraspEnv(env_cfg, objects=objects, action_decoder=action_decoder_for(cfg.action, cfg.prior, args.device)))
         checkpoint = latest_checkpoint(out / "train")

@@ -32,7 +32,7 @@ def _train_cfg(args):
     """The ``TrainCfg`` of ``omnigrasp train grasp``'s arguments."""
     from ..rl import JointActionCfg
     from ..rl.grasp import MiningCfg, StartCfg, TrainCfg, train_grasp_env_cfg
-    from ..rl.ppo import PPOCfg
+    from ..rl.ppo import SMALL_NETWORK, PPOCfg
 
     anneal = args.anneal_iterations * args.horizon
     env = train_grasp_env_cfg(
@@ -50,7 +50,7 @@ def _train_cfg(args):
     )
     if args.substeps is not None:
         env.scene.substeps = args.substeps
-    net = {"mlp_hidden_dims": (128, 64), "critic_hidden_dims": (128, 64)} if args.small_net else {}
+    net = SMALL_NETWORK if args.small_net else {}
     ppo = PPOCfg(num_steps_per_env=args.horizon, save_interval=args.save_interval, tf32_matmul=not args.fp32_matmul,
                  learning_rate=args.learning_rate, schedule=args.schedule, desired_kl=args.desired_kl,
                  bounds_loss_coef=args.bounds_loss_coef, value_normalization=args.value_normalization,

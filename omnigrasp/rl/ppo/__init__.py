@@ -13,6 +13,7 @@ from .checkpoints import (
 )
 from .config import (
     RECURRENT_MODELS,
+    SMALL_NETWORK,
     PPOCfg,
 )
 from .curves import (
@@ -58,6 +59,7 @@ from .update import (
 
 __all__ = [
     "RECURRENT_MODELS",
+    "SMALL_NETWORK",
     "TRAINING_CURVE_KEYS",
     "UPDATE_DIAGNOSTICS",
     "ClippedNormalization",

@@ -11,6 +11,10 @@ RECURRENT_MODELS = {
 }
 """rsl-rl model class of each ``PPOCfg.recurrent_update``."""
 
+SMALL_NETWORK = {"mlp_hidden_dims": (128, 64), "critic_hidden_dims": (128, 64)}
+"""``PPOCfg`` network fields of the small actor and critic that quick CPU runs use (``--small-net``, the demo's
+fallback training)."""
+
 
 @dataclass(kw_only=True)
 class PPOCfg:

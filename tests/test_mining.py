@@ -37,7 +37,11 @@ def test_training_with_mining_rebuilds_the_env(tmp_path):
     ppo = PPOCfg(num_steps_per_env=2, mlp_hidden_dims=(32, 32, 32), rnn_hidden_dim=16, save_interval=100)
     cfg = TrainCfg(env=env_cfg, ppo=ppo, max_iterations=2, run_dir=str(tmp_path), mining=MiningCfg(interval=1),
                    action="joint")
-    runner, run_dir = train_grasp(cfg, env=GraspEnv(env_cfg, objects=objects))
+    first = GraspEnv(env_cfg, objects=objects)
+    runner, run_dir = train_grasp(cfg, env=first)
+    assert runner.env is not first
+    # per-object state is carried over, not solved again: the same pre-grasps and start bank
+    assert runner.env.start_bank is first.start_bank and runner.env.pregrasps == first.pregrasps
     records = [yaml.safe_load(line) for line in (run_dir / "mining.jsonl").read_text().splitlines()]
     assert len(records) == 1 and records[0]["rebuild_s"] > 0
     assert sum(records[0]["worlds_per_object"]) == 3 and min(records[0]["worlds_per_object"]) >= 1

@@ -1,7 +1,8 @@
 """Keep what a device call of ``train_grasp.sh`` brought back: the training state replaces the repository's
 (``checkpoints/<run>/state.pt``, one file rewritten in place), the call's curve records go to
 ``checkpoints/<run>/curves.jsonl`` (replacing any kept from the call's first iteration on), its evaluation (if it ran one)
-replaces ``checkpoints/<run>/eval/``, and one line per call goes to ``checkpoints/<run>/calls.jsonl`` (device,
+replaces ``checkpoints/<run>/eval/``, its mining records (if it mined) are appended to ``checkpoints/<run>/mining.jsonl``,
+and one line per call goes to ``checkpoints/<run>/calls.jsonl`` (device,
 commit, date, iterations, samples).
 
     python benchmarks/gpu/keep_training_state.py /work/.device/<call folder> --run grasp_lift8
@@ -46,6 +47,9 @@ def keep(files: Path, run: str, root: Path = Path("checkpoints")) -> dict:
         if (files / "eval" / name).is_file():
             (folder / "eval").mkdir(exist_ok=True)
             shutil.copyfile(files / "eval" / name, folder / "eval" / name)
+    if (files / "mining.jsonl").is_file():  # the call's hard-negative mining records (one per env rebuild), appended
+        with (folder / "mining.jsonl").open("a") as f:
+            f.write((files / "mining.jsonl").read_text())
     device = (files / "device.txt").read_text().split("\n") if (files / "device.txt").is_file() else ["?", "?"]
     record = {
         "date": time.strftime("%Y-%m-%d %H:%M", time.gmtime(_brought_back(files))),

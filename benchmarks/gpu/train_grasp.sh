@@ -54,12 +54,12 @@ resume=()
 work=/tmp/train_$RUN
 rm -rf "$work"  # a fresh run folder per call: the state to continue is the carried one
 mkdir -p "$work"
-( while sleep 15; do cp "$work/curves.jsonl" "$work/config.yaml" "$OUT/" 2>/dev/null; done ) & copier=$!
+( while sleep 15; do cp "$work/curves.jsonl" "$work/config.yaml" "$OUT/" 2>/dev/null; cp "$work/mining.jsonl" "$OUT/" 2>/dev/null; done ) & copier=$!
 python -m omnigrasp.cli train grasp --envs "$ENVS" --device "${DEVICE:-cuda:0}" "${limit[@]}" --protocol "$PROTOCOL" \
   --minutes "$MIN" --max-iterations 100000 --run-dir "$work" --compact-checkpoint "$OUT/state.pt" --logger jsonl \
   ${TRAIN_ARGS:-} "${resume[@]}" 2>&1 | grep -E "resum|warning|Error:|Traceback|run directory|device:|^\[" | tail -20
 kill "$copier" 2>/dev/null
-cp "$work/curves.jsonl" "$work/config.yaml" "$OUT/"
+cp "$work/curves.jsonl" "$work/config.yaml" "$OUT/"; cp "$work/mining.jsonl" "$OUT/" 2>/dev/null
 [ -f "$OUT/state.pt" ] && cp "$OUT/state.pt" "$kept"
 if [ -n "${EVAL:-}" ] && [ -f "$OUT/state.pt" ]; then
   # the paper's evaluation on the plain start: every training object EVAL times, the training's protocol

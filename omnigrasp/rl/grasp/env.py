@@ -35,7 +35,7 @@ from ..terminations import episode_time_out, object_strayed
 from .contact_sensor import ContactCfg, HandContactSensor
 from .metrics import METRIC_NAMES, EpisodeMetrics, MetricsAggregator, MetricsCfg
 from .rewards import GraspRewardState, RewardCfg, grasp_reward_state, pregrasp_used_mask
-from .start_states import StartCfg, build_start_bank, plain_start_pose
+from .start_states import StartCfg, StartStateBank, build_start_bank, plain_start_pose
 from .trajectories import TrajectoryCfg, TrajectoryGenerator
 
 __all__ = ["GraspEnv", "GraspEnvCfg", "PDActionMap", "eval_grasp_env_cfg", "train_grasp_env_cfg"]
@@ -139,6 +139,8 @@ class GraspEnv(TaskEnv):
 
     Observation groups: ``policy`` (what the paper's policy sees, ``ObsLayout.policy`` values) and
     ``critic`` (policy + privileged: phase, table flag, contact flag, hand-to-pre-grasp vectors).
+    ``pregrasps`` and ``start_bank`` are per object, not per world: a rebuild with another world → object
+    assignment (hard-negative mining) passes the previous env's instead of loading and solving them again.
     """
 
     def __init__(
@@ -148,6 +150,7 @@ class GraspEnv(TaskEnv):
         objects: Sequence[ObjectAsset] | None = None,
         object_ids: Sequence[int] | None = None,
         pregrasps: Sequence[list[PreGrasp]] | None = None,
+        start_bank: StartStateBank | None = None,
         action_decoder=None,
     ):
         self.cfg = cfg = cfg or GraspEnvCfg()
@@ -225,7 +228,7 @@ class GraspEnv(TaskEnv):
         sc = scene_cfg
         table_x = (sc.table_xy[0] - sc.table_half_extents[0], sc.table_xy[0] + sc.table_half_extents[0])
         self._plain_q = plain_start_pose(self.spec, cfg.start.pose).to(dev)
-        self.start_bank = build_start_bank(
+        self.start_bank = start_bank if start_bank is not None else build_start_bank(
             self.pregrasps, spec=self.spec, cfg=cfg.start, root_pos=self.scene.default_joint_q[0, :3].cpu(),
             object_xy=sc.object_xy, object_rest_height=torch.tensor([o.rest_height for o in self.objects]),
             table_top=sc.table_top, table_x_range=table_x, xy_range=cfg.object_xy_range, z_range=cfg.object_z_range,

@@ -212,8 +212,12 @@ def remine(env: GraspEnv, miner: HardNegativeMiner, metric: str = "succ_grasp") 
     ids = miner.assign(env.num_envs)
     t = time.perf_counter()
     cfg, objects, env_decoder = env.cfg, env.objects, env.action_decoder
+    # the pre-grasps and the start bank are per object: reused, not loaded and solved again (most of a rebuild)
+    pregrasps, bank, synthesized = env.pregrasps, env.start_bank, env.synthesized_pregrasps
     del env
-    new_env = GraspEnv(cfg, objects=objects, object_ids=ids, action_decoder=env_decoder)
+    new_env = GraspEnv(cfg, objects=objects, object_ids=ids, pregrasps=pregrasps, start_bank=bank,
+                       action_decoder=env_decoder)
+    new_env.synthesized_pregrasps = synthesized
     counts = np.bincount(ids, minlength=len(objects))
     record = {
         "rebuild_s": round(time.perf_counter() - t, 3),

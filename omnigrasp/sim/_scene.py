@@ -195,12 +195,17 @@ class Scene:
 
     # ---------------------------------------------------------------------------------------------
     # construction
-    def _world_builder(self, asset: ObjectAsset) -> newton.ModelBuilder:
-        cfg = self.cfg
+    def _new_builder(self) -> newton.ModelBuilder:
         b = newton.ModelBuilder()
         newton.solvers.SolverMuJoCo.register_custom_attributes(b)
-        b.rigid_gap = cfg.contact_gap
-        add_humanoid(b, self.spec, fixed_root=cfg.fixed_root, self_collision=cfg.self_collision)
+        b.rigid_gap = self.cfg.contact_gap
+        return b
+
+    def _world_builder(self, asset: ObjectAsset, humanoid: newton.ModelBuilder) -> newton.ModelBuilder:
+        """One world: a copy of the ``humanoid`` builder (built once per scene), the object and the table."""
+        cfg = self.cfg
+        b = self._new_builder()
+        b.add_builder(humanoid)
         # object: a free body; every collision part a convex mesh (so part counts may differ per world)
         top = cfg.table_top
         obj_pos = wp.vec3(cfg.object_xy[0], cfg.object_xy[1], top + asset.rest_height)
@@ -222,9 +227,10 @@ class Scene:
         return b
 
     def _build_model(self) -> None:
-        builder = newton.ModelBuilder()
-        newton.solvers.SolverMuJoCo.register_custom_attributes(builder)
-        builder.rigid_gap = self.cfg.contact_gap
+        builder = self._new_builder()
+        # the humanoid is the same in every world: built once (its shapes' inertia is slow to add), copied per object
+        humanoid = self._new_builder()
+        add_humanoid(humanoid, self.spec, fixed_root=self.cfg.fixed_root, self_collision=self.cfg.self_collision)
         cache: dict[int, newton.ModelBuilder] = {}
         ids = self.world_object_ids
         start = 0
@@ -234,7 +240,7 @@ class Scene:
                 stop += 1
             oid = int(ids[start])
             if oid not in cache:
-                cache[oid] = self._world_builder(self.objects[oid])
+                cache[oid] = self._world_builder(self.objects[oid], humanoid)
             builder.replicate(cache[oid], stop - start)
             start = stop
         builder.add_ground_plane(cfg=newton.ModelBuilder.ShapeConfig(mu=1.0, collision_group=STATIC_GROUP))

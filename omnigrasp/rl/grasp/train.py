@@ -3,6 +3,7 @@ chunks of iterations, and the latent-action checks."""
 
 from __future__ import annotations
 
+import json
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -185,8 +186,7 @@ def train_grasp(cfg: TrainCfg, *, env: GraspEnv | None = None, action_decoder=No
                     runner.alg.actor.reset(every)
                     runner.alg.critic.reset(every)
                 if log is not None:
-                    log.write(yaml.safe_dump({"iteration": runner.current_learning_iteration, **record},
-                                             default_flow_style=True))
+                    log.write(json.dumps({"iteration": runner.current_learning_iteration, **record}) + "\n")
                     log.flush()
     finally:
         if log is not None:

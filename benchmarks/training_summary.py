@@ -33,12 +33,19 @@ def summarize(run: Path, first: int, last: int) -> dict:
         have = f"{rows[0]['iteration']}–{rows[-1]['iteration']}" if rows else "none"
         raise SystemExit(f"{curves}: no iterations in {first}–{last} (it has {have})")
     before = [r for r in rows if r["iteration"] < span[0]["iteration"]]
-    samples = span[-1]["samples"] - (before[-1]["samples"] if before else 0)
+    if before:
+        start = before[-1]["samples"]
+    elif len(span) > 1:  # a run started from another run's state (FROM=): its first record counts the other's samples
+        start = span[0]["samples"] - (span[1]["samples"] - span[0]["samples"])
+    else:
+        raise SystemExit(f"{curves}: one iteration and no record before it: its samples cannot be told apart")
+    samples = span[-1]["samples"] - start
     seconds = sum(r["iteration_s"] for r in span)
     return {
         "iterations": len(span),
         "first_iteration": span[0]["iteration"],
         "last_iteration": span[-1]["iteration"],
+        "samples": samples,
         "samples_total": span[-1]["samples"],
         "training_wall_s": round(seconds, 2),
         "samples_per_s": round(samples / seconds, 0),

@@ -15,9 +15,11 @@
 # call's files locally, in order, with keep_training_state.py.
 # Pre-grasps come from the carried object cache (.ogc: OMNIGRASP_CACHE) or are built here, on the GPU.
 # FROM=checkpoints/<other run>/state.pt starts a run that has no state yet from another run's (its networks, optimizer
-# and observation normaliser; iterations and samples count on), e.g. the whole split (M3) from the 8-object policy:
-#   RUN=grasp_lift_all OBJECTS=all FROM=checkpoints/grasp_lift8/state.pt MIN=7 bash benchmarks/gpu/train_grasp.sh
-# and PROTOCOL=generated trains on the paper's 3D trajectories (M3's Succ_traj) instead of the lift.
+# and observation normaliser; iterations and samples count on), e.g. the paper's 3D trajectories (PROTOCOL=generated,
+# M3's Succ_traj) on the whole split from the lift policy:
+#   RUN=grasp_gen_all OBJECTS=all PROTOCOL=generated FROM=checkpoints/grasp_lift_all/state.pt MIN=7 bash benchmarks/gpu/train_grasp.sh
+# The repository keeps one run's state (the latest); a parent's state stays in git history once its child's is kept.
+# TRAIN_ARGS passes more options to `omnigrasp train grasp` (e.g. "--mining-interval 100").
 set -uo pipefail
 . benchmarks/gpu/env.sh
 python -m benchmarks run kernels  # the Warp kernels prebuilt on CPU (.wkc), if carried

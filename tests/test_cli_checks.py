@@ -5,6 +5,8 @@ before its first iteration leaves no run folder behind."""
 import hashlib
 import os
 import shutil
+import signal
+import time
 from pathlib import Path
 
 import pytest
@@ -174,6 +176,17 @@ def test_a_train_that_fails_before_its_first_iteration_leaves_no_folder(tmp_path
     fail_with(KeyboardInterrupt())
     assert main(argv) == 130
     assert not (tmp_path / "runs").exists()
+
+    def terminated(*args, **kwargs):  # `kill` or `timeout` while the env is being built ends it as Ctrl-C does
+        assert len(list((tmp_path / "runs" / "grasp").iterdir())) == 1
+        os.kill(os.getpid(), signal.SIGTERM)
+        time.sleep(5)  # the signal's handler raises before this ends
+        raise AssertionError("SIGTERM did not interrupt the run")
+
+    monkeypatch.setattr(omnigrasp.rl.grasp.train, "GraspEnv", terminated)
+    assert main(argv) == 130
+    assert not (tmp_path / "runs").exists()
+    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL  # the command's handler is gone again
     fail_with(RuntimeError("the env could not be built"))
     with pytest.raises(RuntimeError, match="could not be built"):
         main(argv)

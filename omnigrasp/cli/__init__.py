@@ -8,8 +8,11 @@ otherwise, and says which it took once the inputs passed.
 
 from __future__ import annotations
 
+import contextlib
 import importlib
+import signal
 import sys
+import threading
 
 from ._parser import CliError, Parser, positive_int
 
@@ -80,6 +83,24 @@ def _note_cpu_load(args) -> None:
         print(note, file=sys.stderr)
 
 
+@contextlib.contextmanager
+def _terminate_as_interrupt():
+    """SIGTERM (``kill``, ``timeout``, a batch scheduler) ends a command as Ctrl-C does: KeyboardInterrupt, so that its
+    clean-up runs (a run folder without a checkpoint is removed) and the exit status is 130."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run ``omnigrasp`` with ``argv`` (default: ``sys.argv[1:]``); returns the exit status."""
     parser = build_parser()
@@ -94,7 +115,7 @@ def main(argv: list[str] | None = None) -> int:
     from ._warnings import one_line_warnings
 
     quiet_warp()
-    with one_line_warnings():
+    with one_line_warnings(), _terminate_as_interrupt():
         try:
             note = _resolve_device(args)
             check = getattr(args, "check", None)

@@ -13,6 +13,7 @@ import pytest
 import torch
 
 import omnigrasp.rl.grasp.train
+from omnigrasp import shipped_policy_path
 from omnigrasp.cli import main
 from omnigrasp.motion_prior import default_prior_path
 from omnigrasp.rl.ppo import PPOCfg, to_yaml_dict
@@ -226,3 +227,26 @@ def test_a_run_with_a_checkpoint_is_kept_when_it_fails_later(tmp_path, monkeypat
     monkeypatch.setattr(omnigrasp.rl.grasp, "train_grasp", fail_at_once)
     assert main([*argv, "--run-dir", "runs/grasp/second"]) == 130
     assert list((tmp_path / "runs" / "grasp").iterdir()) == [run]  # the unstarted one is gone, runs/ stays
+
+
+def test_generator_and_pace_reach_the_env_and_only_with_generated(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    seen = []
+
+    def train(cfg, **kwargs):
+        seen.append(cfg)
+        return None, tmp_path / "run"
+
+    monkeypatch.setattr(omnigrasp.rl.grasp, "train_grasp", train)
+    base = ["train", "grasp", "--device", "cpu", "--envs", "1", "--action", "joint"]
+    assert main([*base, "--protocol", "generated", "--generator", "ref-impl", "--pace", "0.5"]) == 0
+    traj = seen[0].env.trajectory
+    assert traj.accel_max == pytest.approx(0.5 * 0.5**2) and traj.speed_max == pytest.approx(1.0)
+    assert traj.height_min == 0.3  # the authors' heights
+    capsys.readouterr()
+    for argv in ([*base, "--protocol", "lift", "--pace", "0.5"],
+                 ["eval", str(shipped_policy_path()), "--device", "cpu", "--protocol", "lift", "--generator",
+                  "ref-impl"]):
+        assert main(argv) == 2
+        assert "shape the random trajectories of --protocol generated" in _one_line(capsys.readouterr().err)
+    assert len(seen) == 1 and not (tmp_path / "runs").exists()

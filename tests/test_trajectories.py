@@ -300,3 +300,32 @@ def test_config_validation_names_the_field():
         TrajectoryGenerator(3, device=DEVICE).reset_random(start_poses(2))
     assert ref_impl_trajectory_cfg().heading_change_max == pytest.approx(1.0 * 2 / 30)
     assert math.isclose(appendix_trajectory_cfg().height_max, 2.0)
+
+
+def test_pace_slows_the_same_paths():
+    """at_pace(0.25): the generator's paths at a quarter of the speed (speeds, raise and the random walk's
+    acceleration scaled together), the heights and still phase unchanged; the named generators are the presets."""
+    from omnigrasp.rl.grasp import TRAJECTORY_GENERATORS, generator_trajectory_cfg, ref_impl_trajectory_cfg
+
+    cfg = ref_impl_trajectory_cfg()
+    slow = cfg.at_pace(0.25)
+    assert (slow.speed_max, slow.vertex_dt, slow.raise_time_s) == pytest.approx(
+        (cfg.speed_max / 4, cfg.vertex_dt * 4, cfg.raise_time_s * 4))
+    assert slow.accel_max == pytest.approx(cfg.accel_max / 16)
+    assert (slow.height_min, slow.height_max, slow.still_time_s) == (cfg.height_min, cfg.height_max, cfg.still_time_s)
+    assert generator_trajectory_cfg("ref-impl") == cfg and generator_trajectory_cfg("paper") == TrajectoryCfg()
+    assert set(TRAJECTORY_GENERATORS) == {"paper", "ref-impl", "appendix"}
+    with pytest.raises(ValueError, match="pace must be > 0"):
+        cfg.at_pace(0.0)
+    with pytest.raises(ValueError, match="unknown trajectory generator 'fast'"):
+        generator_trajectory_cfg("fast")
+    n = 16
+    start = torch.zeros(n, 7)
+    start[:, 0], start[:, 2], start[:, 6] = 0.4, 0.78, 1.0
+    top_speed = {}
+    for pace in (1.0, 0.25):
+        gen = TrajectoryGenerator(n, cfg=generator_trajectory_cfg("paper", pace), seed=3, device="cpu")
+        gen.reset_random(start, torch.ones(n, dtype=torch.bool))
+        p = gen.positions[:, :900]
+        top_speed[pace] = float(((p[:, 1:] - p[:, :-1]).norm(dim=-1) * 30).max())
+    assert top_speed[0.25] == pytest.approx(top_speed[1.0] / 4, rel=0.05)

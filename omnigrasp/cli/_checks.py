@@ -175,6 +175,13 @@ def check_trajectory(protocol: str, trajectory: str | None) -> None:
         raise CliError(f"--trajectory {trajectory} does not exist; pass the .npz of the reference trajectory")
 
 
+def check_generator(protocol: str, generator: str, pace: float) -> None:
+    """``--generator`` and ``--pace`` shape the random trajectories: only ``--protocol generated`` reads them."""
+    if protocol != "generated" and (generator != "paper" or pace != 1.0):
+        raise CliError(f"--generator {generator} --pace {pace:g} shape the random trajectories of --protocol generated; "
+                       f"this run's --protocol is {protocol}: drop them or pass --protocol generated")
+
+
 def check_suffix(option: str, path: str | None, suffixes: tuple[str, ...]) -> None:
     """An output file ``path`` given to ``option`` must end in one of ``suffixes`` (checked before the work that
     would write it)."""

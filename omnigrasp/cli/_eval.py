@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ._parser import add_device_argument, nonnegative_float, positive_int
+from ._parser import add_device_argument, add_generator_arguments, generator_cfg, nonnegative_float, positive_int
 
 DESCRIPTION = """\
 Evaluate a grasp checkpoint as the paper does: every object of a split, --repeats episodes each (one episode per
@@ -13,10 +13,17 @@ repeats, and a per-object breakdown, written as results.json and results.md."""
 
 
 def _check(args) -> None:
-    from ._checks import check_checkpoint_prior, check_object_set, check_trajectory, read_grasp_checkpoint
+    from ._checks import (
+        check_checkpoint_prior,
+        check_generator,
+        check_object_set,
+        check_trajectory,
+        read_grasp_checkpoint,
+    )
 
     check_checkpoint_prior(read_grasp_checkpoint(args.checkpoint))
     check_trajectory(args.protocol, args.trajectory)
+    check_generator(args.protocol, args.generator, args.pace)
     count = len(check_object_set(args.objects, args.split))
     args.episodes = min(count, args.max_objects or count) * args.repeats
 
@@ -56,7 +63,7 @@ def _run(args) -> int:
         max_worlds=args.max_worlds,
     )
     decoder = checkpoint_action_decoder(args.checkpoint, args.device)
-    env_cfg = eval_grasp_env_cfg(action=checkpoint_joint_actions(args.checkpoint))
+    env_cfg = eval_grasp_env_cfg(action=checkpoint_joint_actions(args.checkpoint), trajectory=generator_cfg(args))
     result = evaluate(lambda env: load_policy(args.checkpoint, env), objects, cfg, env_cfg=env_cfg, action_decoder=decoder)
     out = Path(args.out) if args.out else default_eval_folder(args.checkpoint, f"{args.objects}_{args.split}_{args.protocol}")
     split_name = f"{args.objects} {args.split} ({len(objects)} objects, {args.protocol})"
@@ -77,6 +84,7 @@ def register(sub) -> None:
                    help="reference trajectories: generated (random 6-DoF paths), lift (30 cm up, hold 3 s) or given "
                         "(--trajectory)")
     p.add_argument("--trajectory", default=None, metavar="FILE.npz", help="the reference trajectory of --protocol given")
+    add_generator_arguments(p)
     p.add_argument("--repeats", type=positive_int, default=10, help="episodes per object")
     p.add_argument("--noise", type=nonnegative_float, default=0.0,
                    help="uniform noise ±NOISE added to every policy observation value, in its own unit (m, rad, ...; "

@@ -105,3 +105,25 @@ def add_device_argument(parser: argparse.ArgumentParser, what: str, *, used_when
     that is on the CPU (:func:`omnigrasp.cli._device.cpu_load_note`)."""
     parser.add_argument("--device", type=device_name, default="auto", help=f"{what}: {DEVICE_HELP}")
     parser.set_defaults(device_used_when=used_when, device_load=load)
+
+
+GENERATORS = ("paper", "ref-impl", "appendix")
+"""Names of ``omnigrasp.rl.grasp.TRAJECTORY_GENERATORS`` (kept here so that ``--help`` imports no simulator)."""
+
+
+def add_generator_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add ``--generator`` and ``--pace``: which random reference trajectories ``--protocol generated`` draws."""
+    parser.add_argument("--generator", choices=GENERATORS, default="paper",
+                        help="random trajectories of --protocol generated: paper (its text: each path segment's speed "
+                             "drawn afresh up to 2 m/s, heights 0.03-1.8 m), ref-impl (the authors' code: the speed a "
+                             "random walk of at most 0.5 m/s², heights 0.3-1.8 m) or appendix (heights 0.1-2.0 m)")
+    parser.add_argument("--pace", type=positive_float, default=1.0,
+                        help="traverse the generated paths this many times as fast (0.25: the same paths at a quarter "
+                             "of the speed, the initial raise over 1 s instead of 0.25 s)")
+
+
+def generator_cfg(args: argparse.Namespace):
+    """The ``TrajectoryCfg`` of ``--generator`` and ``--pace``."""
+    from ..rl.grasp import generator_trajectory_cfg
+
+    return generator_trajectory_cfg(args.generator, args.pace)

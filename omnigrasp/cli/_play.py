@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ._parser import CliError, add_device_argument, positive_int
+from ._parser import CliError, add_device_argument, add_generator_arguments, generator_cfg, positive_int
 
 DESCRIPTION = """\
 Roll a grasp checkpoint out on a few objects together (one world each) and record world 0's first episode:
@@ -14,10 +14,18 @@ and a video (--video). --onnx / --torchscript export the policy (with --export-o
 
 def _check(args) -> None:
     from ..export import USD_SUFFIXES, VIDEO_SUFFIXES
-    from ._checks import check_checkpoint_prior, check_object_set, check_suffix, check_trajectory, read_grasp_checkpoint
+    from ._checks import (
+        check_checkpoint_prior,
+        check_generator,
+        check_object_set,
+        check_suffix,
+        check_trajectory,
+        read_grasp_checkpoint,
+    )
 
     check_checkpoint_prior(read_grasp_checkpoint(args.checkpoint))
     check_trajectory(args.protocol, args.trajectory)
+    check_generator(args.protocol, args.generator, args.pace)
     check_suffix("--usd", args.usd, USD_SUFFIXES)
     check_suffix("--video", args.video, VIDEO_SUFFIXES)
     check_suffix("--png", args.png, (".png",))
@@ -56,7 +64,7 @@ def _run(args) -> int:
     env = GraspEnv(
         eval_grasp_env_cfg(
             num_envs=len(objects), device=args.device, protocol=args.protocol, given_trajectory=args.trajectory,
-            seed=args.seed, action=checkpoint_joint_actions(args.checkpoint),
+            seed=args.seed, action=checkpoint_joint_actions(args.checkpoint), trajectory=generator_cfg(args),
         ),
         objects=objects,
         object_ids=list(range(len(objects))),
@@ -103,6 +111,7 @@ def register(sub) -> None:
                    help="reference trajectory: generated (a random 6-DoF path), lift (30 cm up, hold 3 s) or given "
                         "(--trajectory)")
     p.add_argument("--trajectory", default=None, metavar="FILE.npz", help="the reference trajectory of --protocol given")
+    add_generator_arguments(p)
     p.add_argument("--usd", default=None, metavar="FILE", help="also write the episode as USD (.usd, .usda or .usdc)")
     p.add_argument("--video", default=None, metavar="FILE", help="also render the episode to FILE (.mp4 or .gif)")
     p.add_argument("--png", default=None, metavar="FILE",

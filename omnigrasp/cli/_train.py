@@ -6,6 +6,8 @@ from . import _distill, _imitate
 from ._parser import (
     CliError,
     add_device_argument,
+    add_generator_arguments,
+    generator_cfg,
     nonnegative_float,
     nonnegative_int,
     positive_float,
@@ -47,6 +49,7 @@ def _train_cfg(args):
         start=StartCfg(pregrasp_share=args.pregrasp_share, pregrasp_share_end=args.pregrasp_share_end,
                        anneal_steps=anneal, reach_progress=tuple(sorted(args.reach_progress))),
         terminate_distance=args.terminate_distance,
+        trajectory=generator_cfg(args),
     )
     if args.substeps is not None:
         env.scene.substeps = args.substeps
@@ -71,9 +74,10 @@ def _check_grasp_inputs(args, cfg) -> None:
     """Everything ``train grasp`` reads, checked before anything is built; says what a resume will do."""
     from pathlib import Path
 
-    from ._checks import check_object_set, check_resume, prior_path_of, read_grasp_checkpoint
+    from ._checks import check_generator, check_object_set, check_resume, prior_path_of, read_grasp_checkpoint
 
     check_object_set(args.objects, args.split)
+    check_generator(args.protocol, args.generator, args.pace)
     if args.action == "latent" and not prior_path_of(args.prior).is_file():
         raise CliError(f"--prior {args.prior}: no such motion prior file; train one with `omnigrasp train distill "
                        "--teacher CKPT`, or leave --prior out for the shipped one")
@@ -194,6 +198,7 @@ def register(sub) -> None:
                    help="use only the first N objects of the split (default: all of them)")
     g.add_argument("--protocol", choices=["generated", "lift", "given"], default="generated",
                    help="reference trajectories: generated (random 6-DoF paths), lift (30 cm up, hold 3 s) or given")
+    add_generator_arguments(g)
     g.add_argument("--max-iterations", type=positive_int, default=1000,
                    help="PPO iterations to run; with --resume: this many more, after the checkpoint's own")
     g.add_argument("--terminate-distance", type=positive_float, default=0.25, metavar="M",

@@ -28,7 +28,7 @@ from __future__ import annotations
 import math
 import os
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import NamedTuple
 
 import numpy as np
@@ -46,12 +46,14 @@ from ...kernels.trajectories import (
 from ...rotations import normalize, slerp
 
 __all__ = [
+    "TRAJECTORY_GENERATORS",
     "GivenTrajectory",
     "ReferenceFrames",
     "TrajectoryCfg",
     "TrajectoryFileError",
     "TrajectoryGenerator",
     "appendix_trajectory_cfg",
+    "generator_trajectory_cfg",
     "load_trajectory_npz",
     "ref_impl_trajectory_cfg",
     "resample_trajectory",
@@ -154,6 +156,22 @@ class TrajectoryCfg:
             if not ok:
                 raise ValueError(f"TrajectoryCfg.{name} = {getattr(self, name)!r}: expected {expected}")
 
+    def at_pace(self, pace: float) -> TrajectoryCfg:
+        """The same random paths traversed ``pace`` times as fast (a pace below 1 slows them): path speeds × pace,
+        the vertex and raise durations ÷ pace, the speed random walk's acceleration × pace²; the heading change per
+        vertex, the heights, the still phase and the lift protocol unchanged. The easy end of a curriculum: at pace 1
+        the reference rises up to 0.3 m in 0.25 s, faster than a lift-trained policy lifts."""
+        if not pace > 0:
+            raise ValueError(f"pace must be > 0 (1: the generator's own speeds), got {pace!r}")
+        return replace(
+            self,
+            speed_min=self.speed_min * pace,
+            speed_max=self.speed_max * pace,
+            vertex_dt=self.vertex_dt / pace,
+            raise_time_s=self.raise_time_s / pace,
+            accel_max=None if self.accel_max is None else self.accel_max * pace**2,
+        )
+
     def kernel_params(self) -> TrajectoryParams:
         """The generator's settings as the kernel's struct."""
         p = TrajectoryParams()
@@ -187,6 +205,18 @@ def ref_impl_trajectory_cfg(**overrides) -> TrajectoryCfg:
     vertex_dt = overrides.get("vertex_dt", 2.0 / 30.0)
     base = {"height_min": 0.3, "height_max": 1.8, "accel_max": 0.5, "heading_change_max": 1.0 * vertex_dt}
     return TrajectoryCfg(**{**base, **overrides})
+
+
+TRAJECTORY_GENERATORS = {"paper": TrajectoryCfg, "ref-impl": ref_impl_trajectory_cfg, "appendix": appendix_trajectory_cfg}
+"""The random generator's settings by name: the paper's text, the authors' code, the paper appendix's heights."""
+
+
+def generator_trajectory_cfg(generator: str = "paper", pace: float = 1.0, **overrides) -> TrajectoryCfg:
+    """The trajectory settings of a named generator (:data:`TRAJECTORY_GENERATORS`) at ``pace`` (:meth:`TrajectoryCfg.at_pace`)."""
+    if generator not in TRAJECTORY_GENERATORS:
+        raise ValueError(f"unknown trajectory generator {generator!r}: one of {', '.join(TRAJECTORY_GENERATORS)}")
+    cfg = TRAJECTORY_GENERATORS[generator](**overrides)
+    return cfg if pace == 1.0 else cfg.at_pace(pace)
 
 
 class ReferenceFrames(NamedTuple):

@@ -9,12 +9,13 @@ learned PHC-X must rise above, and per clip kind it shows which motions need bal
 from __future__ import annotations
 
 import argparse
-import json
 import time
 from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
+
+from benchmarks.prior_common import emit_report
 
 
 def clip_kind(name: str) -> str:
@@ -58,10 +59,7 @@ def main(argv=None) -> None:
         "overall": result["overall"],
         "by_kind": by_kind(result["clips"], result["per_clip"]["success"]),
     }
-    if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(report, indent=1) + "\n")
-    print(json.dumps(report, indent=1))
+    emit_report(report, args.json)
 
 
 if __name__ == "__main__":

@@ -1,8 +1,9 @@
 """Shared pieces of the motion-prior scripts: time-boxed PHC-X and PULSE-X stages whose per-iteration records
-are flushed to JSONL as they come, a sub-library of the shortest clips for evaluation, and the plots."""
+are flushed to JSONL as they come, a sub-library of the shortest clips for evaluation, the plots and the reports."""
 
 from __future__ import annotations
 
+import json
 import time
 from pathlib import Path
 
@@ -113,3 +114,12 @@ def plot_curves(records: list[dict], path: Path, title: str) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def emit_report(report: dict, path: Path | None) -> None:
+    """Print ``report`` as JSON and, given a ``path``, write it there too (its folder made if need be)."""
+    text = json.dumps(report, indent=1)
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(text + "\n")
+    print(text)

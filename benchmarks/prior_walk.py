@@ -14,12 +14,13 @@ and table stay; the object is ignored: no termination by distance).
 from __future__ import annotations
 
 import argparse
-import json
 import time
 from pathlib import Path
 
 import numpy as np
 import torch
+
+from benchmarks.prior_common import emit_report
 
 
 def walk_stats(recording) -> dict:
@@ -108,10 +109,7 @@ def main(argv=None) -> None:
         from omnigrasp.export import render_video
 
         report["video"] = str(render_video(recording, args.video, device=args.device))
-    if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(report, indent=1) + "\n")
-    print(json.dumps(report, indent=1))
+    emit_report(report, args.json)
 
 
 if __name__ == "__main__":

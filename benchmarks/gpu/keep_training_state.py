@@ -62,6 +62,10 @@ def keep(files: Path, run: str, root: Path = Path("checkpoints")) -> dict:
     }
     with (folder / "calls.jsonl").open("a") as f:
         f.write(json.dumps(record) + "\n")
+    others = sorted(p for p in root.glob("*/state.pt") if p.parent != folder)
+    if state.is_file() and others:  # every call carries the tree: it keeps one run's state
+        print(f"also in the tree: {', '.join(map(str, others))}; once {folder / 'state.pt'} is committed, "
+              "`git rm` the older state (history keeps it) so that the calls stay small")
     return record
 
 

@@ -302,7 +302,7 @@ def test_config_validation_names_the_field():
     assert math.isclose(appendix_trajectory_cfg().height_max, 2.0)
 
 
-def test_pace_slows_the_same_paths():
+def test_pace_slows_the_same_paths(capsys):
     """at_pace(0.25): the generator's paths at a quarter of the speed (speeds, raise and the random walk's
     acceleration scaled together), the heights and still phase unchanged; the named generators are the presets."""
     from omnigrasp.rl.grasp import TRAJECTORY_GENERATORS, generator_trajectory_cfg, ref_impl_trajectory_cfg
@@ -329,3 +329,7 @@ def test_pace_slows_the_same_paths():
         p = gen.positions[:, :900]
         top_speed[pace] = float(((p[:, 1:] - p[:, :-1]).norm(dim=-1) * 30).max())
     assert top_speed[0.25] == pytest.approx(top_speed[1.0] / 4, rel=0.05)
+    from omnigrasp.cli import main
+
+    assert main(["eval", "--help"]) == 0  # the CLI's choices name the same presets, in the same order
+    assert "{" + ",".join(TRAJECTORY_GENERATORS) + "}" in capsys.readouterr().out

@@ -60,7 +60,7 @@ def _train_cfg(args):
                  logger=args.logger, **net)
     return TrainCfg(
         env=env, ppo=ppo, max_iterations=args.max_iterations, run_dir=args.run_dir, resume=args.resume,
-        mining=MiningCfg(interval=args.mining_interval, seed=args.seed),
+        mining=MiningCfg(interval=args.mining_interval, weighting=args.mining_weighting, seed=args.seed),
         action=args.action,
         prior=args.prior,
         stagger_episodes=not args.no_stagger,
@@ -215,6 +215,9 @@ def register(sub) -> None:
                         "critic 256-256-128)")
     g.add_argument("--mining-interval", type=nonnegative_int, default=0,
                    help="hard-negative mining: reassign objects to worlds every N iterations (0: off)")
+    g.add_argument("--mining-weighting", choices=("rate", "count"), default="rate",
+                   help="worlds per object in proportion to its failure rate, or to its failure count (the paper's "
+                        "form, which grows with the worlds an object already holds)")
     g.add_argument("--gpus", type=positive_int, default=1,
                    help="ranks (one per GPU) to train on through torch.distributed; the same as torchrun "
                         "--nproc_per_node N -m omnigrasp.cli train grasp ...")

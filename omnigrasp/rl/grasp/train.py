@@ -18,6 +18,7 @@ from ..ppo import (
     PPOCfg,
     Runner,
     checkpoint_cfg,
+    checkpoint_progress,
     compact_checkpoint,
     distributed_rank,
     latest_checkpoint,
@@ -26,7 +27,7 @@ from ..ppo import (
     record_training_curve,
     to_yaml_dict,
 )
-from .env import GraspEnv, GraspEnvCfg, train_grasp_env_cfg
+from .env import GraspEnv, GraspEnvCfg, _load_objects, train_grasp_env_cfg
 from .mining import HardNegativeMiner, MiningCfg, failures_from_summary
 
 
@@ -138,11 +139,18 @@ def train_grasp(cfg: TrainCfg, *, env: GraspEnv | None = None, action_decoder=No
     if rank == 0:
         (run_dir / "config.yaml").write_text(yaml.safe_dump(to_yaml_dict(cfg), sort_keys=False))
     torch.manual_seed(cfg.env.seed + rank)
+    mined = (checkpoint_progress(resume).get("mining") if resume is not None else None) if cfg.mining.interval else None
+    miner = None
     if env is None:
         if (cfg.action == "latent") != (action_decoder is not None):
             raise ValueError(f"TrainCfg.action is {cfg.action!r}: pass action_decoder=omnigrasp.motion_prior."
                              "action_decoder_for(cfg.action, cfg.prior, device) for latent actions, none for joint ones")
-        env = GraspEnv(cfg.env, action_decoder=action_decoder)
+        objects = _load_objects(cfg.env)
+        miner = _resumed_miner(len(objects), cfg.mining, mined)
+        ids = miner.assign(cfg.env.num_envs) if miner is not None else None
+        env = GraspEnv(cfg.env, objects=objects, object_ids=ids, action_decoder=action_decoder)
+    elif mined is not None:
+        miner = _resumed_miner(len(env.objects), cfg.mining, mined)
     _check_action_space(cfg, env)
     runner = grasp_training_runner(env, cfg.ppo, log_dir=run_dir, stagger_episodes=cfg.stagger_episodes)
     runner.omnigrasp_cfg = to_yaml_dict(cfg)
@@ -158,7 +166,8 @@ def train_grasp(cfg: TrainCfg, *, env: GraspEnv | None = None, action_decoder=No
               f"({runner.progress.get('samples', 0):,} samples so far); --max-iterations counts from here")
     if rank == 0:
         record_training_curve(runner, run_dir / "curves.jsonl", env_getter=lambda: runner.env)
-    miner = HardNegativeMiner(len(env.objects), cfg.mining) if cfg.mining.interval > 0 else None
+    if miner is None and cfg.mining.interval > 0:
+        miner = HardNegativeMiner(len(env.objects), cfg.mining)
     start = time.perf_counter()
     done, since_mining = 0, 0
     log = (run_dir / "mining.jsonl").open("a") if miner is not None and rank == 0 else None
@@ -179,6 +188,7 @@ def train_grasp(cfg: TrainCfg, *, env: GraspEnv | None = None, action_decoder=No
             if miner is not None and since_mining >= cfg.mining.interval:
                 since_mining = 0
                 runner.env, record = remine(runner.env, miner, cfg.mining.failure_metric)
+                runner.progress["mining"] = miner.state_dict()  # saved with the next checkpoint; a resume goes on
                 if cfg.stagger_episodes:
                     runner.env.stagger_episodes()
                 with torch.inference_mode():  # the hidden states were made in the rollout's inference mode
@@ -204,6 +214,20 @@ def _after_chunk(runner: Runner, run_dir: Path, cfg: TrainCfg) -> None:
     prune_checkpoints(run_dir, cfg.keep_checkpoints)
 
 
+def _resumed_miner(num_objects: int, cfg: MiningCfg, state: dict | None) -> HardNegativeMiner | None:
+    """The miner of a resumed run with its counts (None without mining state, or when the objects differ)."""
+    if state is None:
+        return None
+    miner = HardNegativeMiner(num_objects, cfg)
+    try:
+        miner.load_state_dict(state)
+    except ValueError as err:
+        print(f"[mining] not resuming the checkpoint's counts ({err}): mining starts again from uniform")
+        return None
+    print("[mining] resumed the checkpoint's counts: worlds drawn from them from the first iteration")
+    return miner
+
+
 def remine(env: GraspEnv, miner: HardNegativeMiner, metric: str = "succ_grasp") -> tuple[GraspEnv, dict]:
     """Count the env's failures per object, draw a new world → object assignment and rebuild the env with it
     (per-world meshes are fixed when Newton builds its model). Returns the new env and a log record."""
@@ -221,7 +245,8 @@ def remine(env: GraspEnv, miner: HardNegativeMiner, metric: str = "succ_grasp") 
     counts = np.bincount(ids, minlength=len(objects))
     record = {
         "rebuild_s": round(time.perf_counter() - t, 3),
-        "failures_total": [int(x) for x in miner.failures],
+        "failures_total": [round(float(x), 1) for x in miner.failures],
+        "episodes_total": [round(float(x), 1) for x in miner.episodes],
         "worlds_per_object": [int(x) for x in counts],
     }
     print(f"[mining] worlds per object {record['worlds_per_object'][:12]}..., env rebuilt in {record['rebuild_s']} s")

@@ -3,6 +3,7 @@ models, observation and value normalisation, and the per-iteration training curv
 
 from .checkpoints import (
     checkpoint_cfg,
+    checkpoint_progress,
     compact_checkpoint,
     distributed_rank,
     latest_checkpoint,
@@ -73,6 +74,7 @@ __all__ = [
     "ZeroPad",
     "bounds_loss",
     "checkpoint_cfg",
+    "checkpoint_progress",
     "clip_normalized_observations",
     "compact_checkpoint",
     "distributed_rank",

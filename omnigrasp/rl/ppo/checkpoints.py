@@ -15,8 +15,18 @@ import torch
 def checkpoint_cfg(checkpoint: str | Path) -> dict:
     """The run configuration a checkpoint carries under ``infos["omnigrasp"]`` ({} if none). Memory-mapped: the
     networks' tensors are not read, so asking a checkpoint for its config costs no full load."""
+    return _infos(checkpoint).get("omnigrasp") or {}
+
+
+def checkpoint_progress(checkpoint: str | Path) -> dict:
+    """The run's totals a checkpoint carries under ``infos["progress"]`` (samples, wall-clock, env steps, the
+    hard-negative miner's counts; {} if none), read memory-mapped as :func:`checkpoint_cfg` is."""
+    return dict(_infos(checkpoint).get("progress") or {})
+
+
+def _infos(checkpoint: str | Path) -> dict:
     data = torch.load(Path(checkpoint), map_location="cpu", weights_only=False, mmap=True)
-    return (data.get("infos") or {}).get("omnigrasp") or {}
+    return data.get("infos") or {}
 
 
 def compact_checkpoint(source: str | Path, target: str | Path) -> Path:

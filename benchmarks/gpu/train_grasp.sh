@@ -18,6 +18,7 @@
 # and observation normaliser; iterations and samples count on), e.g. the paper's 3D trajectories (PROTOCOL=generated,
 # M3's Succ_traj) on the whole split from the lift policy:
 #   RUN=grasp_gen_all OBJECTS=all PROTOCOL=generated FROM=checkpoints/grasp_lift_all/state.pt MIN=7 bash benchmarks/gpu/train_grasp.sh
+# (that run is in the tree now, checkpoints/grasp_gen_all/: RUN=grasp_gen_all OBJECTS=all PROTOCOL=generated resumes it)
 # The repository keeps one run's state (the latest); a parent's state stays in git history once its child's is kept.
 # TRAIN_ARGS passes more options to `omnigrasp train grasp` (e.g. "--mining-interval 100").
 set -uo pipefail

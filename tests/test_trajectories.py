@@ -333,3 +333,14 @@ def test_pace_slows_the_same_paths(capsys):
 
     assert main(["eval", "--help"]) == 0  # the CLI's choices name the same presets, in the same order
     assert "{" + ",".join(TRAJECTORY_GENERATORS) + "}" in capsys.readouterr().out
+
+
+def test_slower_paths_stay_within_standing_reach_longer():
+    from benchmarks.trajectory_reach import reach_times
+
+    kw = {"worlds": 64, "start": (0.40, 0.0, 0.80), "reach": 0.65, "heights": (0.5, 1.5)}
+    slow, fast = reach_times("paper", 0.25, **kw), reach_times("paper", 1.0, **kw)
+    # the still phase (1.25 s) is inside the reach; the paper's paths leave it soon after at full pace
+    assert 1.25 < fast["leaves_reach_s_median"] < slow["leaves_reach_s_median"] <= 30.0
+    assert fast["leaves_reach_s_median"] <= fast["leaves_horizontally_s_median"]
+    assert slow["farthest_horizontal_m_median"] < fast["farthest_horizontal_m_median"]

@@ -200,6 +200,9 @@ def test_train_two_iterations_checkpoint_resume_and_reload(env, tmp_path):
                             compact_checkpoint=str(state), keep_checkpoints=1)
     assert ImitationPPOCfg().init_std == 0.05 and ImitationPPOCfg().learning_rate == 2e-5  # paper values
     assert ImitationPPOCfg().schedule == "fixed"  # constant, whatever the grasp policy's default
+    # PHC's critic: normalised value targets, unclipped value loss (rsl-rl's clip moves a value 0.2 per update)
+    assert ImitationPPOCfg().value_normalization and not ImitationPPOCfg().clip_value_loss
+    assert ppo.runner_dict(4)["algorithm"]["use_clipped_value_loss"] is False
     runner, run_dir = train_imitation(cfg, env=env)
     assert (run_dir / "config.yaml").is_file()
     assert [p.name for p in run_dir.glob("model_*.pt")] == ["model_1.pt"]  # keep_checkpoints=1
@@ -225,6 +228,7 @@ def test_train_two_iterations_checkpoint_resume_and_reload(env, tmp_path):
                              resume=str(state), compact_checkpoint=str(state))
     runner, run_dir2 = train_imitation(cfg2, env=env)
     assert runner.current_learning_iteration == 3
+    assert runner.alg.value_normalizer is not None and runner.alg.value_normalizer.count > 0  # statistics resumed
     second = _curve(run_dir2 / "curves.jsonl")
     assert [r["iteration"] for r in second] == [2, 3]  # no warm start on a resume
     assert [r["samples"] for r in second] == [64, 80] and second[0]["wall_s"] > first[-1]["wall_s"]

@@ -2,6 +2,7 @@
 prior file (read in a fresh interpreter without the training code), latent actions in the grasp env, and the
 shipped prior."""
 
+import dataclasses
 import hashlib
 import json
 import math
@@ -396,6 +397,23 @@ def test_cli_registers_imitate_and_distill():
     assert a.task == "imitate" and a.lr == 2e-5 and a.std == 0.05
     a = p.parse_args(["train", "distill", "--teacher", "x.pt", "--latent-dim", "16"])
     assert a.task == "distill" and a.latent_dim == 16 and a.hidden is None  # None: the checkpoint's, or the paper's
+
+
+def test_cli_resumes_an_imitation_run_with_its_own_critic_form(imitation_env, tmp_path):
+    """A run trained with rsl-rl's raw, clipped value loss (before PHC's critic became the default) resumes as it was
+    trained: the value normaliser is part of the critic's state, so the CLI takes the checkpoint's choice."""
+    from omnigrasp.cli import main
+
+    motions = imitation_env.motion_lib.save(tmp_path / "motions.pt")
+    env_cfg = dataclasses.replace(imitation_env.cfg, motions=str(motions))
+    old = ImitationPPOCfg(num_steps_per_env=2, mlp_hidden_dims=(256, 256, 128), value_normalization=False,
+                          clip_value_loss=True)
+    train_imitation(ImitationTrainCfg(env=env_cfg, ppo=old, max_iterations=1, run_dir=str(tmp_path / "old")))
+    ckpt = latest_checkpoint(tmp_path / "old")
+    assert main(["train", "imitate", "--device", "cpu", "--envs", "2", "--max-iterations", "1", "--horizon", "2",
+                 "--resume", str(ckpt), "--run-dir", str(tmp_path / "on")]) == 0
+    saved = torch.load(latest_checkpoint(tmp_path / "on"), weights_only=False)["infos"]["omnigrasp"]["ppo"]
+    assert saved["value_normalization"] is False and saved["clip_value_loss"] is True
 
 
 def test_cli_trains_imitation_then_distillation(imitation_env, tmp_path):

@@ -71,10 +71,13 @@ def _check(args) -> None:
             actor, critic = saved.mlp_hidden_dims, critic or saved.critic_hidden_dims
         else:
             actor = PHC_X_HIDDEN_DIMS
+        # a resumed run keeps its critic's form (a value normaliser is part of the critic's saved state)
+        critic_form = {} if saved is None else {"value_normalization": saved.value_normalization,
+                                                "clip_value_loss": saved.clip_value_loss}
         args.ppo = ImitationPPOCfg(
             num_steps_per_env=args.horizon, save_interval=args.save_interval, learning_rate=args.lr, init_std=args.std,
             mlp_hidden_dims=tuple(actor), critic_hidden_dims=None if critic is None else tuple(critic),
-            logger=args.logger,
+            logger=args.logger, **critic_form,
         )
         if resume is not None:
             check_resumed_network(resume, args.ppo)

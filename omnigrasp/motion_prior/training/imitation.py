@@ -48,11 +48,14 @@ IMITATION_CURVE_KEYS = (
 class ImitationPPOCfg(PPOCfg):
     """PPO and network settings of PHC-X: the grasp policy's PPO with the paper's imitator values — an MLP
     [2048, 1536, 1024, 1024, 512, 512] (no recurrent layer), fixed σ 0.05, a constant lr 2e-5 (the grasp policy's
-    KL-adaptive default is not measured for the imitator)."""
+    KL-adaptive default is not measured for the imitator) — and PHC's critic: normalised value targets and an
+    unclipped value loss (docs/motion_prior.md)."""
 
     learning_rate: float = 2.0e-5
     schedule: str = "fixed"
     init_std: float = 0.05
+    value_normalization: bool = True
+    clip_value_loss: bool = False
     rnn_type: str | None = None
     mlp_hidden_dims: tuple[int, ...] = PHC_X_HIDDEN_DIMS
     critic_hidden_dims: tuple[int, ...] | None = None
@@ -196,8 +199,8 @@ def train_imitation(cfg: ImitationTrainCfg, *, env: ImitationEnv | None = None) 
 
 def imitation_state_bytes(ppo: ImitationPPOCfg) -> int:
     """The size [bytes] of a PHC-X run's compact training state with ``ppo``'s networks (actor and critic on the
-    2026 imitation observations, each with its observation normaliser, and the actor's fixed σ), computed without
-    building them."""
+    2026 imitation observations, each with its observation normaliser, the actor's fixed σ and the critic's value
+    normaliser), computed without building them."""
     from ...kernels.imitation import GOAL_VALUES_PER_BODY
     from ...rl import ObsLayout
     from ...sim import Scene, load_humanoid_spec
@@ -207,6 +210,8 @@ def imitation_state_bytes(ppo: ImitationPPOCfg) -> int:
     critic = ppo.critic_hidden_dims or ppo.mlp_hidden_dims
     params = mlp_parameter_count(obs, ppo.mlp_hidden_dims, actions) + mlp_parameter_count(obs, critic, 1)
     fixed = 2 * (3 * obs + 1) + actions  # each observation normaliser's mean, var, std, count; the fixed action σ
+    if ppo.value_normalization:
+        fixed += 3 + 1  # the value normaliser's mean, var, std, count
     return compact_state_bytes(params, fixed)
 
 

@@ -53,6 +53,10 @@ class PPOCfg:
     """Weight of a penalty on action means beyond ±1.1 (ref impl 10; needs ``host_light_update``)."""
     value_normalization: bool = False
     """Train the critic on normalised value targets clamped to ±5 (ref impl's; needs ``host_light_update``)."""
+    clip_value_loss: bool = True
+    """rsl-rl's clipped value loss: each value moves at most ``clip_param`` from its rollout value per update (in
+    return units, or normalised ones with ``value_normalization``). False: the plain squared error (PHC's and the
+    Omnigrasp reference's ``clip_value: False``)."""
     init_std: float = 0.36
     """Fixed action standard deviation."""
     learn_std: bool = False
@@ -151,7 +155,7 @@ class PPOCfg:
                 "value_loss_coef": self.value_loss_coef,
                 "entropy_coef": self.entropy_coef,
                 "max_grad_norm": self.max_grad_norm,
-                "use_clipped_value_loss": True,
+                "use_clipped_value_loss": self.clip_value_loss,
                 **({"bounds_loss_coef": self.bounds_loss_coef} if self.bounds_loss_coef else {}),
                 **({"value_normalization": True} if self.value_normalization else {}),
                 **({"max_learning_rate": self.max_learning_rate or self.learning_rate} if self.host_light_update else {}),

@@ -320,3 +320,17 @@ def test_oracle_groups_success_by_clip_kind():
     assert clip_kind("proc_0_0003_pick_carry") == "pick_carry" and clip_kind("walk_01") == "walk_01"
     groups = by_kind(["proc_0_0000_walk", "proc_0_0001_walk", "proc_0_0002_stand"], [1.0, 0.0, 1.0])
     assert groups == {"stand": {"clips": 1, "success": 1.0}, "walk": {"clips": 2, "success": 0.5}}
+
+
+def test_critic_fit_benchmark_reads_every_update_and_restores_it(env, tmp_path):
+    from benchmarks.critic_fit import critic_fit_records
+    from omnigrasp.rl.ppo.update import HostLightPPO
+
+    before = HostLightPPO.update
+    cfg = ImitationTrainCfg(env=env.cfg, ppo=ImitationPPOCfg(num_steps_per_env=4, mlp_hidden_dims=(32, 32)),
+                            max_iterations=2, run_dir=str(tmp_path))
+    with critic_fit_records([]) as records:
+        train_imitation(cfg, env=env)
+    assert HostLightPPO.update is before
+    assert [r["iteration"] for r in records] == [0, 1]
+    assert all(np.isfinite(r["explained_variance"]) and r["return_std"] >= 0.0 for r in records)

@@ -17,6 +17,7 @@ import json
 import tempfile
 import time
 from contextlib import contextmanager
+from pathlib import Path
 
 
 @contextmanager
@@ -105,8 +106,7 @@ def main(argv=None) -> int:
                             worlds=args.worlds or 16, run_dir=f"{root}/grasp")
     print(f"{len(records)} iterations in {time.perf_counter() - t:.0f} s")
     if args.json:
-        with open(args.json, "w") as f:
-            json.dump(records, f, indent=1)
+        Path(args.json).write_text(json.dumps(records, indent=1) + "\n")
     return 0
 
 

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from pathlib import Path
 
 import numpy as np
 
@@ -79,8 +80,7 @@ def main(argv=None) -> int:
     for r in records:
         print(json.dumps(r))
     if args.json:
-        with open(args.json, "w") as f:
-            json.dump(records, f, indent=1)
+        Path(args.json).write_text(json.dumps(records, indent=1) + "\n")
     return 0
 
 

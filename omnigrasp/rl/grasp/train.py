@@ -139,7 +139,7 @@ def train_grasp(cfg: TrainCfg, *, env: GraspEnv | None = None, action_decoder=No
     if rank == 0:
         (run_dir / "config.yaml").write_text(yaml.safe_dump(to_yaml_dict(cfg), sort_keys=False))
     torch.manual_seed(cfg.env.seed + rank)
-    mined = (checkpoint_progress(resume).get("mining") if resume is not None else None) if cfg.mining.interval else None
+    mined = checkpoint_progress(resume).get("mining") if resume is not None and cfg.mining.interval else None
     miner = None
     if env is None:
         if (cfg.action == "latent") != (action_decoder is not None):

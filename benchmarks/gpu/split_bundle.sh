@@ -20,9 +20,10 @@ if [ $((tree + part + 4 * 1024 * 1024)) -gt $((64 * 1024 * 1024)) ]; then
 fi
 rm -rf .dw[0-9]*
 work=$(mktemp -d)
-( cd "$work" && split -n "$n" -d -a 1 "$bundle" part. )
+width=${#n}  # split's numeric suffix: as many digits as the part count has
+( cd "$work" && split -n "$n" -d -a "$width" "$bundle" part. )
 for i in $(seq 1 "$n"); do
-  mkdir -p ".dw$i" && mv "$work/part.$((i - 1))" ".dw$i/"
+  mkdir -p ".dw$i" && mv "$work/part.$(printf "%0${width}d" $((i - 1)))" ".dw$i/"
   grep -qx "/.dw$i/" .git/info/exclude 2>/dev/null || echo "/.dw$i/" >> .git/info/exclude
 done
 rmdir "$work"

@@ -2,6 +2,7 @@
 PPO training with checkpoints and resume in pieces (compact state, curves over resumes), the bounded state's size,
 and the evaluation over clips (PHC's frame-weighted errors)."""
 
+import dataclasses
 import json
 import math
 
@@ -19,10 +20,12 @@ from omnigrasp.motion_prior.training import (
     ImitationPPOCfg,
     ImitationTrainCfg,
     bounded_imitation_ppo_cfg,
+    ClipMiningCfg,
     check_imitation_state,
     evaluate_imitation,
     imitation_state_bytes,
     load_imitation_policy,
+    remine_clips,
     summarize_imitation,
     train_imitation,
 )
@@ -33,7 +36,8 @@ from omnigrasp.rl.imitation import (
     ImitationRewardCfg,
     imitation_reward,
 )
-from omnigrasp.rl.ppo import Runner, latest_checkpoint
+from omnigrasp.rl.grasp import HardNegativeMiner, MiningCfg
+from omnigrasp.rl.ppo import Runner, checkpoint_progress, latest_checkpoint
 from omnigrasp.rotations import quat_from_yaw
 
 
@@ -243,6 +247,62 @@ def test_train_two_iterations_checkpoint_resume_and_reload(env, tmp_path):
                               max_iterations=1, run_dir=str(tmp_path / "c"), resume=str(state))
     with pytest.raises(ValueError, match=r"actor \[32, 32\] and critic \[32, 32\].*--hidden 32,32 --critic-hidden 32,32"):
         train_imitation(other, env=env)
+
+
+def test_clip_mining_counts_drifts_and_reweights_the_starts(env, motion_lib):
+    env.take_clip_counts()
+    env.start_clips(torch.tensor([0, 1, 2, 0]))
+    q = env.scene.joint_q_all.clone()
+    q[1, 0] += 0.3  # world 1 (clip 1) drifts off: a failure
+    env.scene.reset_worlds(torch.tensor([False, True, False, False]), joint_q=q, joint_qd=env.scene.joint_qd_all.clone())
+    env.step(env.reference_actions())
+    ids = torch.tensor([0, 1, 2, 0])
+    env.start_clips(ids, motion_lib.clip_duration[ids] - env.dt)  # every clip ends after one step: no failures
+    env.step(env.reference_actions())
+    failures, episodes = env.take_clip_counts()
+    assert failures.tolist() == [0.0, 1.0, 0.0] and episodes.tolist() == [2.0, 2.0, 1.0]
+    assert env.clip_episodes.sum() == 0 and env.clip_failures.sum() == 0  # taken
+    # re-weighting: clip 1 failed 1 of 2 episodes, the others none; half the draws by rate, half by duration
+    miner = HardNegativeMiner(3, MiningCfg(memory=1.0))
+    env.clip_failures.copy_(failures)
+    env.clip_episodes.copy_(episodes)
+    record = remine_clips(env, miner, share=0.5)
+    by_duration = motion_lib.clip_duration / motion_lib.clip_duration.sum()
+    assert torch.allclose(env.clip_probabilities, 0.5 * torch.tensor([0.0, 1.0, 0.0]) + 0.5 * by_duration)
+    assert record["episodes"] == 5 and record["failure_rate"] == 0.2
+    assert record["most_drawn"][0]["clip"] == motion_lib.names[1]
+    assert set(record["failure_rate_by_kind"]) <= {"stand", "reach"}
+    draws = torch.stack([env.sample_starts()[0] for _ in range(200)])
+    assert abs((draws == 1).float().mean().item() - env.clip_probabilities[1].item()) < 0.05
+    env.set_clip_probabilities(None)
+    assert torch.allclose(env.clip_probabilities, by_duration)
+    with pytest.raises(ValueError, match="3 finite values"):
+        env.set_clip_probabilities(torch.tensor([1.0, float("nan"), 0.0]))
+    with pytest.raises(ValueError, match="share"):
+        ClipMiningCfg(share=1.5)
+
+
+def test_clip_mining_state_travels_with_the_checkpoint(env, tmp_path):
+    ppo = ImitationPPOCfg(num_steps_per_env=2, mlp_hidden_dims=(16,), save_interval=1)
+    mining = ClipMiningCfg(interval=1, share=1.0)
+    cfg = ImitationTrainCfg(env=env.cfg, ppo=ppo, max_iterations=2, run_dir=str(tmp_path / "a"), clip_mining=mining,
+                            chunk_iterations=1)
+    train_imitation(cfg, env=env)
+    records = [json.loads(line) for line in (tmp_path / "a" / "mining.jsonl").read_text().splitlines()]
+    assert [r["iteration"] for r in records] == [0, 1]
+    mined = checkpoint_progress(latest_checkpoint(tmp_path / "a"))["mining"]
+    assert len(mined["failures"]) == 3 and len(mined["episodes"]) == 3
+    # a resume draws its first starts from the checkpoint's counts: give them by hand (clip 2 alone fails)
+    checkpoint = latest_checkpoint(tmp_path / "a")
+    data = torch.load(checkpoint, weights_only=False)
+    data["infos"]["progress"]["mining"] = {"failures": [0.0, 0.0, 4.0], "episodes": [4.0, 4.0, 4.0]}
+    torch.save(data, checkpoint)
+    env.set_clip_probabilities(None)
+    resumed = ImitationTrainCfg(env=env.cfg, ppo=ppo, max_iterations=1, run_dir=str(tmp_path / "b"), resume=str(checkpoint),
+                                clip_mining=dataclasses.replace(mining, interval=5))
+    train_imitation(resumed, env=env)
+    assert env.clip_probabilities.tolist() == [0.0, 0.0, 1.0]
+    env.set_clip_probabilities(None)
 
 
 def test_a_piece_stops_at_its_minutes(env, tmp_path):

@@ -6,8 +6,7 @@ import torch
 import yaml
 
 from omnigrasp.objects import box_asset
-from omnigrasp.rl.grasp import GraspEnv, GraspEnvCfg, HardNegativeMiner, MiningCfg, TrainCfg, train_grasp
-from omnigrasp.rl.grasp.train import _resumed_miner
+from omnigrasp.rl.grasp import GraspEnv, GraspEnvCfg, HardNegativeMiner, MiningCfg, TrainCfg, resume_miner, train_grasp
 from omnigrasp.rl.ppo import PPOCfg, checkpoint_progress, latest_checkpoint
 
 
@@ -45,7 +44,7 @@ def test_bad_mining_settings_and_state_are_refused():
         MiningCfg(weighting="softmax")
     with pytest.raises(ValueError, match="memory"):
         MiningCfg(memory=0.0)
-    with pytest.raises(ValueError, match="3 objects"):
+    with pytest.raises(ValueError, match="3 items"):
         HardNegativeMiner(4).load_state_dict({"failures": [1, 2, 3], "episodes": [3, 3, 3]})
 
 
@@ -85,4 +84,4 @@ def test_training_with_mining_rebuilds_the_env(tmp_path):
     record = yaml.safe_load((resumed_dir / "mining.jsonl").read_text().splitlines()[0])
     # the resumed run's first reassignment adds its counts (none here) to the checkpoint's, kept at memory 0.5
     assert record["failures_total"] == [1.5, 0.5] and record["episodes_total"] == [2.0, 4.0]
-    assert _resumed_miner(3, resumed_cfg.mining, mined) is None  # other objects: start again, said in one line
+    assert resume_miner(3, resumed_cfg.mining, mined) is None  # other objects: start again, said in one line

@@ -20,6 +20,7 @@ MIN=${MIN:-8}
 ENVS=${ENVS:-4096}
 CLIPS=${CLIPS:-400}
 BC=${BC:-10}
+MINING=${MINING:-20}  # imitate: re-weight the clips by failure rate every MINING iterations (0: off)
 DEVICE=${DEVICE:-cuda:0}
 STATE=checkpoints/prior_$STAGE/state.pt
 TEACHER=${TEACHER:-checkpoints/prior_imitate/state.pt}
@@ -37,12 +38,12 @@ fi
 work=/tmp/prior_$STAGE
 rm -rf "$work"  # a fresh run folder per call: the state to continue is the carried one
 mkdir -p "$work"
-( while sleep 15; do cp "$work/curves.jsonl" "$work/config.yaml" "$OUT/" 2>/dev/null; done ) & copier=$!
+( while sleep 15; do cp "$work/curves.jsonl" "$work/config.yaml" "$OUT/" 2>/dev/null; cp "$work/mining.jsonl" "$OUT/" 2>/dev/null; done ) & copier=$!
 common=(--envs "$ENVS" --device "$DEVICE" --minutes "$MIN" --max-iterations 100000 --run-dir "$work"
         --compact-checkpoint "$OUT/state.pt" --save-interval 10 --keep-checkpoints 1)
 if [ "$STAGE" = imitate ]; then
-  python -m omnigrasp.cli train imitate "${common[@]}" --logger jsonl ${TRAIN_ARGS:-} "${start[@]}" 2>&1 \
-    | grep -E "resum|Error|error:|Traceback|run directory|device:|^\[bc" | tail -20
+  python -m omnigrasp.cli train imitate "${common[@]}" --logger jsonl --clip-mining-interval "$MINING" ${TRAIN_ARGS:-} \
+    "${start[@]}" 2>&1 | grep -E "resum|Error|error:|Traceback|run directory|device:|^\[bc|^\[mining" | tail -20
 else
   [ -f "$TEACHER" ] || { echo "no teacher $TEACHER: train STAGE=imitate first, or pass TEACHER=FILE" >&2; kill "$copier"; exit 2; }
   python -m omnigrasp.cli train distill --teacher "$TEACHER" "${common[@]}" --out "$OUT/prior.pt" ${TRAIN_ARGS:-} \
@@ -50,6 +51,7 @@ else
 fi
 kill "$copier" 2>/dev/null
 cp "$work/curves.jsonl" "$work/config.yaml" "$OUT/"
+cp "$work/mining.jsonl" "$OUT/" 2>/dev/null
 if [ -n "${EVAL:-}" ] && [ -f "$OUT/state.pt" ]; then
   # every clip played once from its first frame: the first EVAL of the training set (clip i depends only on the
   # seed and i), and as many held-out ones (the next seed)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ._parser import CliError, add_device_argument, nonnegative_int, positive_float, positive_int
+from ._parser import CliError, add_device_argument, nonnegative_int, positive_float, positive_int, unit_interval
 
 
 def _dims(text: str) -> tuple[int, ...]:
@@ -113,13 +113,15 @@ def _run(args) -> int:
 
     if args.evaluate:
         return _evaluate(args, Path(args.evaluate))
-    from ..motion_prior.training import ImitationTrainCfg, train_imitation
+    from ..motion_prior.training import ClipMiningCfg, ImitationTrainCfg, train_imitation
 
     run_dir = args.run_dir or str(new_run_dir("imitate"))
     cfg = ImitationTrainCfg(
         env=_env_cfg(args, args.trained.get("env")), ppo=args.ppo, max_iterations=args.max_iterations, run_dir=run_dir,
         resume=args.resume, bc_iterations=args.bc_iterations, max_minutes=args.minutes,
         compact_checkpoint=args.compact_checkpoint, keep_checkpoints=args.keep_checkpoints,
+        clip_mining=ClipMiningCfg(interval=args.clip_mining_interval, share=args.clip_mining_share,
+                                  weighting=args.clip_mining_weighting),
     )
     with discard_if_unstarted(run_dir) if not args.resume else contextlib.nullcontext():
         runner, run_dir = train_imitation(cfg)
@@ -205,6 +207,13 @@ def register(tasks) -> None:
     p.add_argument("--std", type=positive_float, default=0.05, help="fixed action σ (paper 0.05)")
     p.add_argument("--bc-iterations", type=nonnegative_int, default=0,
                    help="behaviour-cloning warm start on the reference poses before PPO (0: off, as the paper)")
+    p.add_argument("--clip-mining-interval", type=nonnegative_int, default=0,
+                   help="hard-negative mining of clips (PHC): re-weight the episode starts by the clips' failure "
+                        "rates every N iterations (0: off, starts drawn by duration)")
+    p.add_argument("--clip-mining-share", type=unit_interval, default=0.5,
+                   help="share of the starts drawn by failure rate under clip mining; the rest by duration")
+    p.add_argument("--clip-mining-weighting", choices=("rate", "count"), default="rate",
+                   help="clip mining by failures over episodes (rate) or by failures (count, PHC's form)")
     p.add_argument("--substeps", type=positive_int, default=None,
                    help="integrator substeps per 1/60 s sim step (default: SceneCfg.substeps)")
     p.add_argument("--save-interval", type=positive_int, default=50, help="iterations between checkpoints")

@@ -4,6 +4,7 @@ time-limited pieces (a compact state file that the next piece, on any machine, c
 from __future__ import annotations
 
 import dataclasses
+import json
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -13,6 +14,7 @@ import torch
 import yaml
 from tensordict import TensorDict
 
+from ...rl.grasp import HardNegativeMiner, MiningCfg, resume_miner
 from ...rl.imitation import ImitationEnv, ImitationEnvCfg
 from ...rl.ppo import (
     Curve,
@@ -62,6 +64,34 @@ class ImitationPPOCfg(PPOCfg):
 
 
 @dataclass(kw_only=True)
+class ClipMiningCfg:
+    """Hard-negative mining of clips, PHC's "auto PMCP" sampling: the clips the imitator fails more often start
+    more episodes. Every ``interval`` iterations the failure counts of the episodes that ended (a failure: the
+    episode drifted off its reference, not its clip's or time's end) are added to the faded earlier ones, and a
+    ``share`` of the starts is drawn in proportion to each clip's failure rate, the rest by duration."""
+
+    interval: int = 0
+    """PPO iterations between re-weightings (0: no mining, every start drawn by duration)."""
+    share: float = 0.5
+    """Share of the starts drawn from the failure rates, in [0, 1] (PHC: 1, its sampling is the failures alone; 0:
+    the rates are logged but the starts stay by duration)."""
+    weighting: str = "rate"
+    """``"rate"``: failures over episodes per clip; ``"count"``: failures (PHC's termination history)."""
+    memory: float = 0.5
+    """Share of the earlier counts kept at each re-weighting, in (0, 1]."""
+
+    def __post_init__(self):
+        if self.interval < 0:
+            raise ValueError(f"ClipMiningCfg.interval must be >= 0 (0: off), got {self.interval}")
+        if not 0.0 <= self.share <= 1.0:
+            raise ValueError(f"ClipMiningCfg.share must be in [0, 1], got {self.share}")
+        MiningCfg(weighting=self.weighting, memory=self.memory)  # the same checks
+
+    def miner_cfg(self) -> MiningCfg:
+        return MiningCfg(interval=self.interval, weighting=self.weighting, memory=self.memory)
+
+
+@dataclass(kw_only=True)
 class ImitationTrainCfg:
     """One PHC-X training run."""
 
@@ -92,6 +122,8 @@ class ImitationTrainCfg:
     :data:`~omnigrasp.motion_prior._state.STATE_FILE_LIMIT` (checked before training)."""
     keep_checkpoints: int = 3
     """Full checkpoints (model_<it>.pt) kept in the run folder; older ones are deleted (0: keep all)."""
+    clip_mining: ClipMiningCfg = field(default_factory=ClipMiningCfg)
+    """Hard-negative mining of clips (off by default); its counts travel in the checkpoint, a resume goes on."""
 
 
 def bounded_imitation_ppo_cfg(**overrides) -> ImitationPPOCfg:
@@ -175,16 +207,36 @@ def train_imitation(cfg: ImitationTrainCfg, *, env: ImitationEnv | None = None) 
               f"({runner.progress.get('samples', 0):,} samples so far); --max-iterations counts from here")
     curves = run_dir / "curves.jsonl"
     record_training_curve(runner, curves, env_getter=lambda: runner.env, keys=IMITATION_CURVE_KEYS)
+    mining = cfg.clip_mining
+    miner = None
+    if mining.interval > 0:
+        mined = runner.progress.get("mining") if resume is not None else None
+        miner = resume_miner(env.motion_lib.clip_count, mining.miner_cfg(), mined, drawn="clips")
+        if miner is None:
+            miner = HardNegativeMiner(env.motion_lib.clip_count, mining.miner_cfg())
+        else:
+            env.set_clip_probabilities(mined_clip_probabilities(env, miner, mining.share))
     t_start = time.perf_counter()
     if resume is None and cfg.bc_iterations > 0:
         _warm_start_with_curve(runner, env, cfg, Curve(curves, phase="bc"))
-    done = 0
+    env.take_clip_counts()  # mining counts the PPO episodes
+    done, since_mining = 0, 0
+    log = (run_dir / "mining.jsonl").open("a") if miner is not None else None
     try:
         while done < cfg.max_iterations:
             chunk = min(cfg.chunk_iterations, cfg.max_iterations - done)
+            if miner is not None:
+                chunk = min(chunk, mining.interval - since_mining)
             runner.learn(chunk)
             runner.current_learning_iteration += 1  # learn() leaves it at its last, finished iteration
             done += chunk
+            since_mining += chunk
+            if miner is not None and since_mining >= mining.interval:
+                since_mining = 0
+                record = remine_clips(env, miner, mining.share)
+                runner.progress["mining"] = miner.state_dict()  # saved with the next checkpoint; a resume goes on
+                log.write(json.dumps({"iteration": runner.current_learning_iteration - 1, **record}) + "\n")
+                log.flush()
             latest = latest_checkpoint(run_dir)
             if cfg.compact_checkpoint is not None and latest is not None:
                 compact_checkpoint(latest, cfg.compact_checkpoint)
@@ -192,9 +244,44 @@ def train_imitation(cfg: ImitationTrainCfg, *, env: ImitationEnv | None = None) 
             if cfg.max_minutes is not None and time.perf_counter() - t_start >= 60.0 * cfg.max_minutes:
                 break
     finally:
+        if log is not None:
+            log.close()
         runner.close_logs()
     runner.current_learning_iteration -= 1  # the last finished iteration, as rsl-rl's learn() leaves it
     return runner, run_dir
+
+
+def mined_clip_probabilities(env: ImitationEnv, miner: HardNegativeMiner, share: float) -> torch.Tensor:
+    """P(clip) [C]: ``share`` of it from the miner's failure scores, the rest by duration."""
+    mined = torch.as_tensor(miner.probabilities(), dtype=torch.float32, device=env.device)
+    return share * mined + (1.0 - share) * env.duration_probabilities()
+
+
+def remine_clips(env: ImitationEnv, miner: HardNegativeMiner, share: float) -> dict:
+    """Add the env's clip counts since the last call to ``miner`` and re-weight the env's starts; returns the
+    record of ``mining.jsonl``: episodes and failure rate over the interval, the rate per motion kind (clip names
+    ``proc_<seed>_<index>_<kind>``; AMASS clips count under "other"), and the clips drawn most."""
+    failures, episodes = (x.cpu().numpy() for x in env.take_clip_counts())
+    miner.add(failures, episodes)
+    p = mined_clip_probabilities(env, miner, share)
+    env.set_clip_probabilities(p)
+    names = env.motion_lib.names
+    kinds: dict[str, list[float]] = {}
+    for name, f, e in zip(names, failures, episodes, strict=True):
+        parts = name.split("_", 3)
+        kind = parts[3] if name.startswith("proc_") and len(parts) == 4 else "other"
+        acc = kinds.setdefault(kind, [0.0, 0.0])
+        acc[0] += float(f)
+        acc[1] += float(e)
+    top = torch.argsort(p, descending=True)[:8].tolist()
+    base = env.duration_probabilities()
+    return {
+        "episodes": int(episodes.sum()),
+        "failure_rate": round(float(failures.sum() / max(episodes.sum(), 1.0)), 4),
+        "failure_rate_by_kind": {k: round(f / e, 3) for k, (f, e) in sorted(kinds.items()) if e > 0},
+        "most_drawn": [{"clip": names[i], "share": round(float(p[i]), 5), "by_duration": round(float(base[i]), 5)}
+                       for i in top],
+    }
 
 
 def imitation_state_bytes(ppo: ImitationPPOCfg) -> int:

@@ -34,6 +34,7 @@ from .mining import (
     HardNegativeMiner,
     MiningCfg,
     failures_from_summary,
+    resume_miner,
 )
 from .rewards import (
     DEFAULT_POLICY_DT,
@@ -163,6 +164,7 @@ __all__ = [
     "remine",
     "resample_trajectory",
     "results_markdown",
+    "resume_miner",
     "sample_reference_frames",
     "save_trajectory_npz",
     "summarize",

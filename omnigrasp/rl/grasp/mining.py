@@ -38,7 +38,8 @@ class MiningCfg:
 
 
 class HardNegativeMiner:
-    """Keeps per-object failure counts and draws world → object assignments from them."""
+    """Keeps per-item failure counts (objects of the grasp task, clips of the imitation task) and draws world →
+    object assignments from them."""
 
     def __init__(self, num_objects: int, cfg: MiningCfg | None = None):
         if num_objects < 1:
@@ -95,8 +96,24 @@ class HardNegativeMiner:
         failures = np.asarray(state["failures"], dtype=np.float64)
         episodes = np.asarray(state["episodes"], dtype=np.float64)
         if failures.shape != self.failures.shape or episodes.shape != self.episodes.shape:
-            raise ValueError(f"mining state for {failures.size} objects, this miner has {self.failures.size}")
+            raise ValueError(f"mining state for {failures.size} items, this miner has {self.failures.size}")
         self.failures, self.episodes = failures, episodes
+
+
+def resume_miner(num_items: int, cfg: MiningCfg, state: dict | None, *, drawn: str = "worlds") -> HardNegativeMiner | None:
+    """The miner of a resumed run with the counts of its checkpoint (``infos["progress"]["mining"]``); None without
+    mining state, or when the state counts other items (it says so). ``drawn`` names what the counts draw, for
+    the message."""
+    if state is None:
+        return None
+    miner = HardNegativeMiner(num_items, cfg)
+    try:
+        miner.load_state_dict(state)
+    except ValueError as err:
+        print(f"[mining] not resuming the checkpoint's counts ({err}): mining starts again from uniform")
+        return None
+    print(f"[mining] resumed the checkpoint's counts: {drawn} drawn from them from the first iteration")
+    return miner
 
 
 def _no_zero(p: np.ndarray) -> np.ndarray:

@@ -28,7 +28,7 @@ from ..ppo import (
     to_yaml_dict,
 )
 from .env import GraspEnv, GraspEnvCfg, _load_objects, train_grasp_env_cfg
-from .mining import HardNegativeMiner, MiningCfg, failures_from_summary
+from .mining import HardNegativeMiner, MiningCfg, failures_from_summary, resume_miner
 
 
 @dataclass(kw_only=True)
@@ -146,11 +146,11 @@ def train_grasp(cfg: TrainCfg, *, env: GraspEnv | None = None, action_decoder=No
             raise ValueError(f"TrainCfg.action is {cfg.action!r}: pass action_decoder=omnigrasp.motion_prior."
                              "action_decoder_for(cfg.action, cfg.prior, device) for latent actions, none for joint ones")
         objects = _load_objects(cfg.env)
-        miner = _resumed_miner(len(objects), cfg.mining, mined)
+        miner = resume_miner(len(objects), cfg.mining, mined)
         ids = miner.assign(cfg.env.num_envs) if miner is not None else None
         env = GraspEnv(cfg.env, objects=objects, object_ids=ids, action_decoder=action_decoder)
     elif mined is not None:
-        miner = _resumed_miner(len(env.objects), cfg.mining, mined)
+        miner = resume_miner(len(env.objects), cfg.mining, mined)
     _check_action_space(cfg, env)
     runner = grasp_training_runner(env, cfg.ppo, log_dir=run_dir, stagger_episodes=cfg.stagger_episodes)
     runner.omnigrasp_cfg = to_yaml_dict(cfg)
@@ -212,20 +212,6 @@ def _after_chunk(runner: Runner, run_dir: Path, cfg: TrainCfg) -> None:
     if cfg.compact_checkpoint is not None and latest is not None:
         compact_checkpoint(latest, cfg.compact_checkpoint)
     prune_checkpoints(run_dir, cfg.keep_checkpoints)
-
-
-def _resumed_miner(num_objects: int, cfg: MiningCfg, state: dict | None) -> HardNegativeMiner | None:
-    """The miner of a resumed run with its counts (None without mining state, or when the objects differ)."""
-    if state is None:
-        return None
-    miner = HardNegativeMiner(num_objects, cfg)
-    try:
-        miner.load_state_dict(state)
-    except ValueError as err:
-        print(f"[mining] not resuming the checkpoint's counts ({err}): mining starts again from uniform")
-        return None
-    print("[mining] resumed the checkpoint's counts: worlds drawn from them from the first iteration")
-    return miner
 
 
 def remine(env: GraspEnv, miner: HardNegativeMiner, metric: str = "succ_grasp") -> tuple[GraspEnv, dict]:

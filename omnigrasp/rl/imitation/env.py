@@ -296,9 +296,12 @@ class ImitationEnv(TaskEnv):
         self._body_com_wp = wp.array(com, dtype=wp.vec3, device=scene.device)
         self._body_com = torch.as_tensor(com, dtype=torch.float32, device=dev)
         lib = motion_lib
-        w = lib.clip_duration.clamp_min(1e-6)
-        self._clip_cdf = torch.cumsum(w, 0) / w.sum()
         self._clip_count = lib.clip_count
+        self.clip_episodes = torch.zeros(lib.clip_count, device=dev)
+        """Episodes ended per clip since the last :meth:`take_clip_counts` (what clip mining reads)."""
+        self.clip_failures = torch.zeros(lib.clip_count, device=dev)
+        """Of those, the ones that ended by drifting off the reference (a termination, not the clip's end)."""
+        self.set_clip_probabilities(None)
         every = torch.ones(n, dtype=torch.bool, device=dev)
         scene.set_table(every, present=False)
         park = torch.zeros(7, device=dev)
@@ -382,9 +385,30 @@ class ImitationEnv(TaskEnv):
 
     # ------------------------------------------------------------------------------------------
     # episodes
+    def duration_probabilities(self) -> torch.Tensor:
+        """P(clip) ∝ its duration [C]: the default draw, every frame of the data equally likely."""
+        w = self.motion_lib.clip_duration.clamp_min(1e-6)
+        return w / w.sum()
+
+    def set_clip_probabilities(self, p: torch.Tensor | None) -> None:
+        """The probability [C] of each clip for the starts drawn from now on (None: :meth:`duration_probabilities`)."""
+        p = self.duration_probabilities() if p is None else torch.as_tensor(p, dtype=torch.float32, device=self.device)
+        if p.shape != (self._clip_count,) or not bool(torch.isfinite(p).all()) or bool((p < 0).any()) or p.sum() <= 0:
+            raise ValueError(f"clip probabilities must be {self._clip_count} finite values >= 0 with a positive sum, "
+                             f"got shape {tuple(p.shape)}")
+        self.clip_probabilities = p / p.sum()
+        self._clip_cdf = torch.cumsum(self.clip_probabilities, 0)
+
+    def take_clip_counts(self) -> tuple[torch.Tensor, torch.Tensor]:
+        """(failures, episodes) per clip [C] since the last call (then zeroed): the counts clip mining adds."""
+        counts = self.clip_failures.clone(), self.clip_episodes.clone()
+        self.clip_failures.zero_()
+        self.clip_episodes.zero_()
+        return counts
+
     def sample_starts(self) -> tuple[torch.Tensor, torch.Tensor]:
-        """Random (clip, start time) for every world [N]: clips weighted by duration (inverse-CDF draw, no
-        host sync), times uniform in [0, duration − start_margin_s]."""
+        """Random (clip, start time) for every world [N]: clips drawn from :attr:`clip_probabilities` (by duration
+        unless clip mining set them; inverse-CDF draw, no host sync), times uniform in [0, duration − start_margin_s]."""
         n, dev = self.num_envs, self.device
         u = torch.rand(n, generator=self._rng, device=dev)
         ids = torch.searchsorted(self._clip_cdf, u, right=True).clamp_(max=self._clip_count - 1)
@@ -485,6 +509,8 @@ class ImitationEnv(TaskEnv):
         )
         self._log_sums += sums
         self.episodes_finished += done.sum()
+        self.clip_episodes.index_add_(0, self.clip_ids, d)
+        self.clip_failures.index_add_(0, self.clip_ids, (done & terminated).float())
 
     # ------------------------------------------------------------------------------------------
     # state and observations

@@ -16,11 +16,11 @@ from omnigrasp.motion import MotionLib, ProceduralMotionCfg, generate_procedural
 from omnigrasp.motion_prior import STATE_FILE_LIMIT, compact_state_bytes, mlp_parameter_count, module_state_bytes
 from omnigrasp.motion_prior.training import (
     IMITATION_CURVE_KEYS,
+    ClipMiningCfg,
     ImitationEvalCfg,
     ImitationPPOCfg,
     ImitationTrainCfg,
     bounded_imitation_ppo_cfg,
-    ClipMiningCfg,
     check_imitation_state,
     evaluate_imitation,
     imitation_state_bytes,
@@ -29,6 +29,7 @@ from omnigrasp.motion_prior.training import (
     summarize_imitation,
     train_imitation,
 )
+from omnigrasp.rl.grasp import HardNegativeMiner, MiningCfg
 from omnigrasp.rl.imitation import (
     IMITATION_ERROR_NAMES,
     ImitationEnv,
@@ -36,7 +37,6 @@ from omnigrasp.rl.imitation import (
     ImitationRewardCfg,
     imitation_reward,
 )
-from omnigrasp.rl.grasp import HardNegativeMiner, MiningCfg
 from omnigrasp.rl.ppo import Runner, checkpoint_progress, latest_checkpoint
 from omnigrasp.rotations import quat_from_yaw
 

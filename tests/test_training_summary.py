@@ -30,6 +30,6 @@ def test_curves_plot_picks_the_panels_of_the_run(tmp_path):
                   "/imitation/e_mpjpe_mm": 80.0 - i, "approx_kl": 0.05} for i in range(3)]
     grasp = [{"iteration": 0, "samples": 100, "wall_s": 1.0, "/metrics/succ_grasp_plain_start": 0.5}]
     assert panels_for(imitation) is IMITATION_PANELS and panels_for(grasp) is GRASP_PANELS
-    assert panels_for([{"iteration": 0, "samples": 1, "wall_s": 1.0, "phase": "bc"}] + imitation) is IMITATION_PANELS
+    assert panels_for([{"iteration": 0, "samples": 1, "wall_s": 1.0, "phase": "bc"}, *imitation]) is IMITATION_PANELS
     out = plot(imitation, tmp_path / "curves.png", "t")
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

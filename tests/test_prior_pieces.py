@@ -2,6 +2,7 @@
 the curves continued from the call's first iteration, the evaluations and the exported prior replaced."""
 
 import json
+import tarfile
 
 import pytest
 
@@ -38,6 +39,23 @@ def test_pieces_are_kept_per_stage(tmp_path):
     d = keep_prior(_call(tmp_path / "c3", "distill", range(2), extra=["prior.pt", "authority.json"]), root)
     assert d["kept"] == ["prior.pt", "authority.json"] and (root / "prior_distill" / "prior.pt").read_text() == "prior.pt"
     assert not (root / "prior_imitate" / "prior.pt").exists()
+
+
+def test_packed_evaluations_are_unpacked(tmp_path):
+    """train_prior.sh packs its evaluations into one eval.tar (8 files come back from a call at most)."""
+    records = tmp_path / "records"
+    for name in ("eval/distill_eval.json", "eval/distill_eval_heldout.json", "authority.json", "walk.json"):
+        (records / name).parent.mkdir(parents=True, exist_ok=True)
+        (records / name).write_text(name)
+    call = _call(tmp_path / "c", "distill", range(2), extra=["prior.pt"])
+    with tarfile.open(call / "eval.tar", "w") as tar:
+        tar.add(records, arcname=".")
+    d = keep_prior(call, tmp_path / "checkpoints")
+    assert d["kept"] == ["prior.pt", "eval/distill_eval.json", "eval/distill_eval_heldout.json", "authority.json",
+                         "walk.json"]
+    folder = tmp_path / "checkpoints" / "prior_distill"
+    assert (folder / "eval" / "distill_eval_heldout.json").read_text() == "eval/distill_eval_heldout.json"
+    assert (folder / "authority.json").read_text() == "authority.json"
 
 
 def test_a_folder_without_a_stage_is_refused(tmp_path):

@@ -4,7 +4,8 @@ the stage's training state replaces the repository's (``checkpoints/prior_<stage
 kept from its first iteration on) and one line per call to its ``calls.jsonl``; the call's evaluations
 (``eval/*_eval*.json|md``) replace the stage's ``eval/``, and a distillation's exported prior (``prior.pt``, ~4 MB),
 its decoder authority (``authority.json``) and a random walk through its latent space (``walk.png``, ``walk.json``)
-replace the stage's.
+replace the stage's. The evaluations travel packed in one ``eval.tar`` (a call brings back 8 files at most); loose
+files, as calls before it brought them, are kept the same way.
 
     python -m benchmarks.gpu.keep_prior_state /work/.device/<call folder>
 """
@@ -14,6 +15,8 @@ from __future__ import annotations
 import argparse
 import json
 import shutil
+import tarfile
+import tempfile
 from pathlib import Path
 
 from benchmarks.gpu.keep_training_state import keep
@@ -32,16 +35,23 @@ def keep_prior(files: Path, root: Path = Path("checkpoints")) -> dict:
     record = {"stage": stage, **keep(files, f"prior_{stage}", root)}
     folder = root / f"prior_{stage}"
     kept = []
-    evals = sorted((files / "eval").glob("*_eval*.*")) if (files / "eval").is_dir() else []
-    if evals:
-        (folder / "eval").mkdir(exist_ok=True)
-        for path in evals:
-            shutil.copyfile(path, folder / "eval" / path.name)
-            kept.append(f"eval/{path.name}")
-    for name in ("prior.pt", "authority.json", "walk.png", "walk.json"):
-        if (files / name).is_file():
-            shutil.copyfile(files / name, folder / name)
-            kept.append(name)
+    with tempfile.TemporaryDirectory() as unpacked:
+        sources = [files]
+        if (files / "eval.tar").is_file():
+            with tarfile.open(files / "eval.tar") as tar:
+                tar.extractall(unpacked, filter="data")
+            sources.append(Path(unpacked))
+        for source in sources:
+            evals = sorted((source / "eval").glob("*_eval*.*")) if (source / "eval").is_dir() else []
+            if evals:
+                (folder / "eval").mkdir(exist_ok=True)
+                for path in evals:
+                    shutil.copyfile(path, folder / "eval" / path.name)
+                    kept.append(f"eval/{path.name}")
+            for name in ("prior.pt", "authority.json", "walk.png", "walk.json"):
+                if (source / name).is_file():
+                    shutil.copyfile(source / name, folder / name)
+                    kept.append(name)
     record["kept"] = kept
     return record
 

@@ -14,7 +14,6 @@
 #   DEVICE=cpu ENVS=2 CLIPS=4 MIN=0.2 EVAL=1 TRAIN_ARGS="--horizon 4" OUT=/tmp/out bash benchmarks/gpu/train_prior.sh
 set -uo pipefail
 . benchmarks/gpu/env.sh
-python -m benchmarks run kernels  # the Warp kernels prebuilt on CPU (.wkc), if carried
 STAGE=${STAGE:-imitate}
 MIN=${MIN:-8}
 ENVS=${ENVS:-4096}
@@ -27,6 +26,8 @@ TEACHER=${TEACHER:-checkpoints/prior_imitate/state.pt}
 case "$STAGE" in imitate|distill) ;; *) echo "STAGE=$STAGE: use STAGE=imitate or STAGE=distill" >&2; exit 2 ;; esac
 { nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader 2>/dev/null || echo cpu; } | tee "$OUT/device.txt"
 echo "${COMMIT:-unknown}" | tee -a "$OUT/device.txt"
+# the Warp kernels prebuilt on CPU (.wkc), if carried; their count joins device.txt (a call brings back 8 files at most)
+OUT=/tmp/prior_kernels python -m benchmarks run kernels && cat /tmp/prior_kernels/kernels.txt >> "$OUT/device.txt" 2>/dev/null
 echo "$STAGE" > "$OUT/stage.txt"
 if [ -f "$STATE" ]; then
   start=(--resume "$STATE")  # its networks, data and totals
@@ -52,19 +53,24 @@ fi
 kill "$copier" 2>/dev/null
 cp "$work/curves.jsonl" "$work/config.yaml" "$OUT/"
 cp "$work/mining.jsonl" "$OUT/" 2>/dev/null
+# the evaluations are written beside the run and travel as one file, eval.tar, once they are all done (a call brings
+# back 8 files at most: state, curves, config, mining records, device, stage, and prior.pt for a distillation)
+records=/tmp/prior_records
+rm -rf "$records" && mkdir -p "$records"
 if [ -n "${EVAL:-}" ] && [ -f "$OUT/state.pt" ]; then
   # every clip played once from its first frame: the first EVAL of the training set (clip i depends only on the
   # seed and i), and as many held-out ones (the next seed)
   for split in train heldout; do
     python -m omnigrasp.cli train "$STAGE" --evaluate "$OUT/state.pt" --split "$split" --clips "$EVAL" \
-      --envs "$ENVS" --device "$DEVICE" --out "$OUT/eval" 2>&1 | grep -E "^\||Error|error:|Traceback" | tail -4
+      --envs "$ENVS" --device "$DEVICE" --out "$records/eval" 2>&1 | grep -E "^\||Error|error:|Traceback" | tail -4
   done
   if [ "$STAGE" = distill ] && [ -f "$OUT/prior.pt" ]; then
-    python -m benchmarks.prior_latent --prior "$OUT/prior.pt" --device "$DEVICE" --envs 64 --out "$OUT/authority.json" \
+    python -m benchmarks.prior_latent --prior "$OUT/prior.pt" --device "$DEVICE" --envs 64 --out "$records/authority.json" \
       2>&1 | grep -E "a latent step|Error|Traceback" | tail -3
     # a random walk through the new prior's latent space (the humanoid driven by the decoder alone): strip + stats
-    python -m benchmarks.prior_walk --prior "$OUT/prior.pt" --device "$DEVICE" --worlds 16 --png "$OUT/walk.png" \
-      --json "$OUT/walk.json" 2>&1 | grep -E '"fell"|Error|Traceback' | tail -3
+    python -m benchmarks.prior_walk --prior "$OUT/prior.pt" --device "$DEVICE" --worlds 16 --png "$records/walk.png" \
+      --json "$records/walk.json" 2>&1 | grep -E '"fell"|Error|Traceback' | tail -3
   fi
+  tar cf "$OUT/eval.tar" -C "$records" .
 fi
 echo "## done at ${SECONDS}s"

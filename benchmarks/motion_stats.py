@@ -37,6 +37,8 @@ def main() -> None:
     ap.add_argument("--amass", type=Path, default=None, help="read this folder of AMASS-format SMPL-X .npz instead")
     ap.add_argument("--device", default="cpu", help="device of the motion library")
     ap.add_argument("--stride", type=int, default=3, help="check self-penetration on every n-th frame")
+    ap.add_argument("--root-smoothing", type=float, default=ProceduralMotionCfg().root_smoothing_frames,
+                    help="σ of the pelvis path's low-pass [frames] (0: off)")
     ap.add_argument("--save", type=Path, default=None, help="write the library to this .pt file")
     ap.add_argument("--json", type=Path, default=None, help="write the statistics to this JSON file")
     ap.add_argument("--threads", type=int, default=1, help="torch CPU threads (1 avoids hand-off overhead on shared cores)")
@@ -47,9 +49,9 @@ def main() -> None:
     out: dict = {"device": args.device}
     t0 = time.perf_counter()
     if args.amass is None:
-        cfg = ProceduralMotionCfg(seed=args.seed, clip_count=args.clips)
+        cfg = ProceduralMotionCfg(seed=args.seed, clip_count=args.clips, root_smoothing_frames=args.root_smoothing)
         clips = generate_procedural_motions(cfg, spec=spec, progress=True)
-        source = f"procedural (seed {args.seed})"
+        source = f"procedural (seed {args.seed}, pelvis low-pass σ {args.root_smoothing:g} frames)"
     else:
         res = read_amass_folder(args.amass, spec=spec)
         clips = res.clips

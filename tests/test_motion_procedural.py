@@ -66,6 +66,7 @@ def test_plausibility(report):
     assert report.root_speed_max < 1.5
     assert report.body_speed_max < 6.0
     assert report.body_accel_max < 100.0  # no teleports
+    assert report.root_accel_max < 10.0  # no kinks in the pelvis path (33 m/s² in walks before the low-pass)
     assert report.dof_speed_max_body < 20.0 and report.dof_speed_max_hand < 10.0
     assert report.foot_slide_max < 0.3  # feet on the floor do not skate
     assert report.com_outside_support_static_max < 0.03  # balanced when slow
@@ -175,3 +176,21 @@ def test_pick_clips_cover_the_grasp_task(spec):
     assert still["at_table_share"]["either"] == 0.0 and still["lifts_after_table_grasp"] == 0
     assert still["reaches_from_rest"] == {"left": 0, "right": 0, "both": 0}
     assert still["moving_share"]["walking"] == 0.0
+
+
+def test_root_path_low_pass_keeps_ends_and_lines_and_rounds_kinks():
+    from omnigrasp.motion._posing import smooth_root_path
+
+    t = torch.arange(40, dtype=torch.float32)
+    line = torch.stack([0.01 * t, -0.02 * t, 0.9 + 0.0 * t], -1)
+    kinked = line.clone()
+    kinked[20:, 0] += 0.02  # a 2 cm jump in one frame
+    paths = torch.stack([line, kinked, line])
+    lengths = torch.tensor([40, 40, 3])  # the third clip is shorter than the kernel
+    out = smooth_root_path(paths, lengths, sigma_frames=2.0)
+    assert torch.allclose(out[0], line, atol=1e-5)  # a steady path is kept, up to its ends
+    assert torch.allclose(out[1, [0, -1]], kinked[[0, -1]], atol=1e-6)
+    jump = (out[1, 1:, 0] - out[1, :-1, 0] - 0.01).abs().max()
+    assert 0.002 < jump < 0.006  # the 2 cm jump spread over several frames
+    assert torch.allclose(out[2, :3], line[:3], atol=1e-5)
+    assert torch.equal(smooth_root_path(paths, lengths, 0.0), paths)

@@ -44,6 +44,9 @@ class PlausibilityReport:
     """Largest speed of any body origin [m/s]."""
     body_accel_max: float
     """Largest acceleration of any body origin by second differences [m/s²] (teleports show here)."""
+    root_accel_max: float
+    """Largest pelvis acceleration by second differences [m/s²]: a body on its feet can push its pelvis around at
+    a few m/s², and kinks in a generated path show here."""
     dof_speed_max_body: float
     """Largest hinge speed of the 21 body joints [rad/s]."""
     dof_speed_max_hand: float
@@ -89,6 +92,7 @@ def check_motion_lib(lib: MotionLib, *, penetration_stride: int = 3, chunk: int 
     prev, nxt, dt = lib._neighbours()
     acc = (lib.body_vel[nxt] - lib.body_vel[prev]) / dt[:, None, None]
     acc_max = float(acc.norm(dim=-1).amax())
+    root_acc_max = float(acc[:, 0].norm(dim=-1).amax())
     del acc
 
     stats = {k: [] for k in ("foot_low", "all_low", "support_h", "stand_h", "pen", "pen_pair", "slide", "com_static", "com_all")}
@@ -155,6 +159,7 @@ def check_motion_lib(lib: MotionLib, *, penetration_stride: int = 3, chunk: int 
         root_speed_max=float(lib.body_vel[:, 0].norm(dim=-1).amax()),
         body_speed_max=float(lib.body_vel.norm(dim=-1).amax()),
         body_accel_max=acc_max,
+        root_accel_max=root_acc_max,
         dof_speed_max_body=float(lib.dof_vel[:, body_dofs].abs().amax()),
         dof_speed_max_hand=float(lib.dof_vel[:, hand_dofs].abs().amax()),
         foot_slide_max=float(torch.stack(stats["slide"]).amax()),

@@ -167,13 +167,17 @@ class Poser:
     RAISE_RELAX = 0.001
     """How fast the pelvis raise for folded legs relaxes, per pass [m]."""
 
-    def solve(self, ch: PoseChannels, lengths: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    def solve(
+        self, ch: PoseChannels, lengths: torch.Tensor, root_pos: torch.Tensor | None = None
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """Root positions [C, T, 3], rotations [C, T, 4] and hinge angles [C, T, 153] of C clips.
 
         ``ch`` holds [C, T, ...] channels, ``lengths`` [C] the frame count of each clip, in descending order
         (frames past a clip's length are ignored). Frames are solved in time order, all clips side by side:
         each frame starts from the previous frame's solution, so joint angles stay continuous (no jumps
         between equivalent inverse-kinematics solutions) and a couple of iterations per frame suffice.
+        ``root_pos`` [C, T, 3], if given, is the pelvis's path: the limbs are solved for it, and the pelvis is not
+        placed from the centre-of-mass target and the legs' reach (see :func:`smooth_root_path`).
         """
         c_count, t_count = ch.base_yaw.shape
         if bool((lengths[1:] > lengths[:-1]).any()):
@@ -191,7 +195,8 @@ class Poser:
         for s, side in enumerate("LR"):
             dof[..., self._dof(f"{side}_Thorax")] = ch.thorax[:, :, s] * (self.mirror if s else 1.0)
             dof[..., self.hand_dofs[s]] = ch.hands[:, :, s] * (self.mirror.repeat(15) if s else 1.0)
-        root_pos = torch.zeros(c_count, t_count, 3)
+        given = root_pos
+        root_pos = torch.zeros(c_count, t_count, 3) if given is None else given.clone()
         # state carried from frame to frame (clip-major): leg and arm angles, pelvis offset from the CoM target
         leg_q = torch.zeros(c_count, 2, 2, 3)
         leg_q[..., 1, 1] = 0.3
@@ -208,12 +213,15 @@ class Poser:
             off, rz = offset[:n], raise_z[:n]
             passes = self.FIRST_PASSES if t == 0 else self.NEXT_PASSES
             for p, iters in enumerate(passes):
-                rp = self._cap_height(torch.cat([c.com_target + off, c.pelvis_height[:, None]], -1), rm, c, rz)
+                if given is None:
+                    rp = self._cap_height(torch.cat([c.com_target + off, c.pelvis_height[:, None]], -1), rm, c, rz)
+                else:
+                    rp = given[:n, t]
                 lq, sunk = self._legs(rp, rm, c, lq, d, iters)
                 chest_pos, chest_mat = self._chest(rp, rm, d)
                 self._gaze(chest_pos, chest_mat, c, d)
                 aq = self._arms(chest_pos, chest_mat, c, d, aq, iters)
-                if p < len(passes) - 1:
+                if given is None and p < len(passes) - 1:
                     com = self.center_of_mass(rp, rm, d)
                     off = off + c.com_target - com[:, :2]
                     # a leg at its hip limit leaves its foot below the target: raise the pelvis by that much
@@ -353,3 +361,32 @@ def axis_quat(angle: torch.Tensor, k: int) -> torch.Tensor:
     parts = [z, z, z]
     parts[k] = torch.sin(h)
     return torch.stack((*parts, torch.cos(h)), dim=-1)
+
+
+def smooth_root_path(root_pos: torch.Tensor, lengths: torch.Tensor, sigma_frames: float) -> torch.Tensor:
+    """The pelvis paths [C, T, 3] low-passed along time by a zero-phase Gaussian of ``sigma_frames``, each clip over
+    its own ``lengths`` frames (point-mirrored at both ends: a clip's first and last poses stay where they were).
+
+    :meth:`Poser.solve` places the pelvis frame by frame from the centre-of-mass target and corrects it from the
+    frame before (the centre-of-mass offset, the raise of a folded leg): where those corrections change quickly the
+    path kinks within a frame or two, accelerations no body can follow (tens of m/s² at a walk's start and stop).
+    """
+    if sigma_frames <= 0.0:
+        return root_pos.clone()
+    half = max(1, math.ceil(3.0 * sigma_frames))
+    k = torch.arange(-half, half + 1, dtype=root_pos.dtype)
+    kernel = torch.exp(-0.5 * (k / sigma_frames) ** 2)
+    out = root_pos.clone()
+    for c in range(root_pos.shape[0]):
+        n = int(lengths[c])
+        if n < 2:
+            continue
+        x = root_pos[c, :n].T[:, None]  # [3, 1, n]
+        pad = min(half, n - 1)  # a clip shorter than the kernel takes its middle part
+        w = kernel[half - pad : half + pad + 1]
+        # point-mirrored about the end frames: a path that moves steadily there is kept, not bent toward a stop
+        left = 2.0 * x[..., :1] - x[..., 1 : pad + 1].flip(-1)
+        right = 2.0 * x[..., -1:] - x[..., n - 1 - pad : n - 1].flip(-1)
+        x = torch.cat([left, x, right], dim=-1)
+        out[c, :n] = torch.nn.functional.conv1d(x, (w / w.sum()).view(1, 1, -1))[:, 0].T
+    return out

@@ -22,7 +22,7 @@ import torch
 
 from ..sim import HumanoidSpec, load_humanoid_spec
 from ._clip import MotionClip
-from ._posing import PoseChannels, Poser
+from ._posing import PoseChannels, Poser, smooth_root_path
 from ._synergies import GRASP_SYNERGIES, hand_dof_indices, synergy_templates
 from ._tracks import Footsteps, Keys, wrap_angle
 
@@ -64,6 +64,9 @@ class ProceduralMotionCfg:
     """Range of walking speeds [m/s]."""
     batch_clips: int = 512
     """Clips solved side by side (bounds memory; the result does not depend on it)."""
+    root_smoothing_frames: float = 2.0
+    """σ of the Gaussian that low-passes the solved pelvis path before the limbs are solved again for it [frames]
+    (0: the first solve's path; :func:`~omnigrasp.motion._posing.smooth_root_path`)."""
 
 
 # ---- samplers of the pieces of a motion (left-side convention; angles in rad) ---------------------------
@@ -722,7 +725,7 @@ class _ClipScript:
         gains = self.gain_dense if self.gain_dense is not None else np.ones((n, 2))
         d = support - mid
         com = mid + (gains[:, :1] * (d * left).sum(-1, keepdims=True)) * left + (gains[:, 1:] * (d * fwd).sum(-1, keepdims=True)) * fwd
-        com = com + self.sway * (gains[:, 1:] > 0.5)
+        com = com + self.sway * gains[:, 1:]  # the standing sway fades out as the walk speeds up (a switch jumps)
 
         def to_world(p):  # base-frame points [T, 3] → world
             xy = base_xy + p[:, :1] * fwd + p[:, 1:2] * left
@@ -915,7 +918,11 @@ def _generate(cfg: ProceduralMotionCfg, spec: HumanoidSpec | None, progress: boo
                 v = plans[i][2][key]
                 arr[row, : len(v)] = v
             fields[key] = torch.from_numpy(arr)
-        root_pos, root_rot, dof = poser.solve(PoseChannels(**fields), lengths)
+        channels = PoseChannels(**fields)
+        root_pos, root_rot, dof = poser.solve(channels, lengths)
+        if cfg.root_smoothing_frames > 0.0:
+            path = smooth_root_path(root_pos, lengths, cfg.root_smoothing_frames)
+            root_pos, root_rot, dof = poser.solve(channels, lengths, root_pos=path)
         for row, i in enumerate(batch):
             name, kind, _ = plans[i]
             n = int(lengths[row])

@@ -179,7 +179,7 @@ def test_pick_clips_cover_the_grasp_task(spec):
 
 
 def test_root_path_low_pass_keeps_ends_and_lines_and_rounds_kinks():
-    from omnigrasp.motion._posing import smooth_root_path
+    from omnigrasp.motion import smooth_root_path
 
     t = torch.arange(40, dtype=torch.float32)
     line = torch.stack([0.01 * t, -0.02 * t, 0.9 + 0.0 * t], -1)

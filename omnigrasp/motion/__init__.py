@@ -28,6 +28,7 @@ from ._coverage import GraspCoverageCfg, coverage_lines, fit_synergy, grasp_cove
 from ._geometry import BodyGeometry, segment_distance
 from ._ik import MatrixKinematics
 from ._motion_lib import MotionFrame, MotionLib
+from ._posing import smooth_root_path
 from ._procedural import MOTION_KINDS, ProceduralMotionCfg, generate_procedural_motions, generator_fingerprint
 from ._reach import ReachSolver, relaxed_standing_pose
 from ._synergies import (
@@ -72,6 +73,7 @@ __all__ = [
     "relaxed_standing_pose",
     "resample_clip",
     "segment_distance",
+    "smooth_root_path",
     "smplx_to_humanoid",
     "synergy_templates",
     "write_amass_npz",

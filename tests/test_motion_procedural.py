@@ -69,7 +69,11 @@ def test_plausibility(report):
     assert report.root_accel_max < 10.0  # no kinks in the pelvis path (33 m/s² in walks before the low-pass)
     assert report.dof_speed_max_body < 20.0 and report.dof_speed_max_hand < 10.0
     assert report.foot_slide_max < 0.3  # feet on the floor do not skate
-    assert report.com_outside_support_static_max < 0.03  # balanced when slow
+    # dynamically balanced: the zero-moment point stays on the feet (it left them by up to 25 cm in 18-22 % of the
+    # step and walk frames before the centre of mass followed the inverted pendulum); a slow centre of mass may lean
+    # a few centimetres past the feet while it accelerates
+    assert report.zmp_outside_support_p99 < 0.02 and report.zmp_outside_support_frac_3cm < 0.01
+    assert report.com_outside_support_static_max < 0.06
 
 
 def test_deterministic_and_independent_of_the_set_size(clips, spec):

@@ -58,6 +58,12 @@ class PlausibilityReport:
     on the floor, over frames where the centre of mass moves slower than 0.15 m/s."""
     com_outside_support_p99: float
     """99th percentile of that distance over all frames with a foot on the floor."""
+    zmp_outside_support_p99: float
+    """99th percentile over all frames with a foot on the floor (a clip's first and last excepted) of the distance of
+    the zero-moment point outside that support polygon [m], by the linear inverted pendulum: p = c − c_z·c̈_xy /
+    (g + c̈_z), angular momentum left out. Outside, only a force other than the floor's could make the motion."""
+    zmp_outside_support_frac_3cm: float
+    """Fraction of those frames whose zero-moment point lies more than 3 cm outside the support polygon."""
 
     def lines(self) -> list[str]:
         """The report as aligned ``name: value`` lines."""
@@ -77,9 +83,13 @@ def _support_distance(com_xy: torch.Tensor, pts: torch.Tensor, mask: torch.Tenso
     return ((com_xy @ n.T) - h).amax(-1).clamp_min(0.0)
 
 
-def check_motion_lib(lib: MotionLib, *, penetration_stride: int = 3, chunk: int = 8192) -> PlausibilityReport:
+def check_motion_lib(
+    lib: MotionLib, *, penetration_stride: int = 3, chunk: int = 8192, per_frame: dict | None = None
+) -> PlausibilityReport:
     """Measure a :class:`MotionLib` against the plausibility criteria (every frame; penetration every
-    ``penetration_stride``-th frame)."""
+    ``penetration_stride``-th frame). A ``per_frame`` dict receives ``"zmp_outside_support"`` [F], the distance of
+    each frame's zero-moment point outside its support polygon [m] (NaN where no foot is on the floor or at a
+    clip's first and last frame), e.g. to break the balance down by clip."""
     spec = lib.spec
     geo = BodyGeometry.from_spec(spec, lib.device)
     names = spec.body_names
@@ -95,7 +105,9 @@ def check_motion_lib(lib: MotionLib, *, penetration_stride: int = 3, chunk: int 
     root_acc_max = float(acc[:, 0].norm(dim=-1).amax())
     del acc
 
-    stats = {k: [] for k in ("foot_low", "all_low", "support_h", "stand_h", "pen", "pen_pair", "slide", "com_static", "com_all")}
+    stats = {k: [] for k in ("foot_low", "all_low", "support_h", "stand_h", "pen", "pen_pair", "slide", "com_static", "com_all",
+                             "zmp")}
+    inner = (nxt - prev) == 2  # frames with a frame on either side in their clip
     for s in range(0, lib.frame_count, chunk):
         sl = slice(s, s + chunk)
         pos, rot, vel = lib.body_pos[sl], lib.body_rot[sl], lib.body_vel[sl]
@@ -115,15 +127,22 @@ def check_motion_lib(lib: MotionLib, *, penetration_stride: int = 3, chunk: int 
         # balance: CoM floor projection against the hull of the bottom corners of feet on the floor
         com = geo.center_of_mass(pos, rot)
         prev_c, next_c, dt_c = prev[sl], nxt[sl], dt[sl]
-        com_vel = (
-            geo.center_of_mass(lib.body_pos[next_c], lib.body_rot[next_c])
-            - geo.center_of_mass(lib.body_pos[prev_c], lib.body_rot[prev_c])
-        )[:, :2].norm(dim=-1) / dt_c
+        com_prev = geo.center_of_mass(lib.body_pos[prev_c], lib.body_rot[prev_c])
+        com_next = geo.center_of_mass(lib.body_pos[next_c], lib.body_rot[next_c])
+        com_vel = (com_next - com_prev)[:, :2].norm(dim=-1) / dt_c
         corners = geo.foot_points(pos, rot)  # [n, 2, 16, 3]
         on_floor = (corners[..., 2] < 0.015) & contact[..., None]
         d_out = _support_distance(com[:, :2], corners[..., :2].flatten(1, 2), on_floor.flatten(1, 2))
         any_contact = on_floor.flatten(1, 2).any(-1)
         stats["com_all"].append(d_out[any_contact])
+        # dynamic balance: the zero-moment point of the linear inverted pendulum against the same polygon
+        com_acc = (com_next - 2.0 * com + com_prev) / (0.5 * dt_c[:, None]) ** 2
+        zmp = com[:, :2] - com[:, 2:3] * com_acc[:, :2] / (9.81 + com_acc[:, 2:3])
+        z_out = _support_distance(zmp, corners[..., :2].flatten(1, 2), on_floor.flatten(1, 2))
+        measured = any_contact & inner[sl]
+        stats["zmp"].append(z_out[measured])
+        if per_frame is not None:
+            per_frame.setdefault("zmp_outside_support", []).append(torch.where(measured, z_out, float("nan")))
         static = any_contact & (com_vel < 0.15)
         if static.any():
             stats["com_static"].append(d_out[static].amax())
@@ -140,6 +159,9 @@ def check_motion_lib(lib: MotionLib, *, penetration_stride: int = 3, chunk: int 
     depth, pair = max(stats["pen_pair"])
     worst = f"{names[int(geo.cap_body[geo.pair_a[pair]])]}–{names[int(geo.cap_body[geo.pair_b[pair]])]}"
     com_all = torch.cat(stats["com_all"])
+    zmp_all = torch.cat(stats["zmp"])
+    if per_frame is not None:
+        per_frame["zmp_outside_support"] = torch.cat(per_frame["zmp_outside_support"])
     viol = torch.maximum(lim[:, 0] - lib.dof_pos, lib.dof_pos - lim[:, 1]).clamp_min(0.0)
     return PlausibilityReport(
         clips=lib.clip_count,
@@ -165,4 +187,6 @@ def check_motion_lib(lib: MotionLib, *, penetration_stride: int = 3, chunk: int 
         foot_slide_max=float(torch.stack(stats["slide"]).amax()),
         com_outside_support_static_max=float(torch.stack(stats["com_static"]).amax()) if stats["com_static"] else 0.0,
         com_outside_support_p99=float(torch.quantile(com_all, 0.99)) if len(com_all) else 0.0,
+        zmp_outside_support_p99=float(torch.quantile(zmp_all, 0.99)) if len(zmp_all) else 0.0,
+        zmp_outside_support_frac_3cm=float((zmp_all > 0.03).float().mean()) if len(zmp_all) else 0.0,
     )

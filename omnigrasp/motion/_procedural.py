@@ -34,6 +34,8 @@ MOTION_KINDS: tuple[str, ...] = (
 _D = math.pi / 180.0
 _MIDFOOT = 0.045
 """Support centre of a foot ahead of its ankle origin [m]."""
+_COM_HEIGHT = 0.91
+"""Centre of mass above the floor when standing [m] (the humanoid's, measured on a standing clip)."""
 _BODY_AHEAD = 0.07
 """Trunk axis ahead of the ankles' midpoint when standing [m] (reach targets are sampled around it)."""
 _ARM_REACH = 0.5
@@ -70,6 +72,25 @@ class ProceduralMotionCfg:
 
 
 # ---- samplers of the pieces of a motion (left-side convention; angles in rad) ---------------------------
+def lipm_com_path(zmp: np.ndarray, dt: float, com_height: float = _COM_HEIGHT) -> np.ndarray:
+    """The centre of mass's floor path [T, 2] whose zero-moment point is ``zmp`` [T, 2] under the linear inverted
+    pendulum, ẍ = ω²(x − p) with ω² = g / ``com_height``: its bounded solution x = K ∗ p, K(t) = (ω/2)·e^(−ω|t|)
+    (the clip held at its first and last frame beyond its ends, where the body stands).
+
+    A path drawn straight onto the feet (the centre of mass moved from one foot to the other along a minimum-jerk
+    blend) puts the zero-moment point up to 25 cm outside the feet whenever the weight shifts quickly: a reference
+    that only an external force could follow. Through the pendulum, the centre of mass starts to move before the
+    weight does and sways less the faster the steps come, as a person's does.
+    """
+    omega = math.sqrt(9.81 / com_height)
+    half = math.ceil(5.0 / (omega * dt))  # e^(−5): the rest of the kernel is negligible
+    k = np.arange(-half, half + 1) * dt
+    kernel = np.exp(-omega * np.abs(k))
+    kernel /= kernel.sum()
+    padded = np.concatenate([np.repeat(zmp[:1], half, 0), zmp, np.repeat(zmp[-1:], half, 0)])
+    return np.stack([np.convolve(padded[:, i], kernel, mode="valid") for i in range(zmp.shape[1])], -1)
+
+
 def _u(rng, lo, hi):
     return float(rng.uniform(lo, hi))
 
@@ -192,7 +213,8 @@ class _ClipScript:
         self.feet = Footsteps(offs, np.array([yaw0, yaw0]) + np.array([_u(rng, -8, 8), _u(rng, -8, 8)]) * _D)
         self.w = Keys([0.5])
         self.path: tuple[np.ndarray, np.ndarray] | None = None
-        self.gain_dense: np.ndarray | None = None
+        self.standing_dense: np.ndarray | None = None
+        """Per frame, how much the body stands (1) rather than walks (0): the standing sway fades with it."""
         self.posture = Keys(_idle_posture(rng))
         self.arm = [Keys(np.array([0.0, 0.3, 0.3 * s, 1.0])) for s in (1.0, -1.0)]
         self.idle = [Keys(_idle_arm(rng)) for _ in range(2)]
@@ -348,8 +370,7 @@ class _ClipScript:
         step_xy = np.stack([np.cos(psi), np.sin(psi)], -1) * (speed * dt)[:, None]
         xy = self.feet.xy0.mean(0) + np.concatenate([[np.zeros(2)], np.cumsum(step_xy[:-1], 0)])
         self.path = (xy, psi)
-        g = _u(rng, 0.35, 0.55)
-        self.gain_dense = np.stack([1.0 - (1.0 - g) * np.clip(speed / 0.4, 0, 1), 1.0 - np.clip(speed / 0.3, 0, 1)], -1)
+        self.standing_dense = 1.0 - np.clip(speed / 0.3, 0.0, 1.0)
 
         def at(tq):
             i = int(np.clip(round(tq * cfg.fps), 0, len(self.t) - 1))
@@ -369,10 +390,11 @@ class _ClipScript:
             mid_xy, mid_psi = at(land + 0.5 * stance)
             if land + 0.5 * stance >= t_stop:
                 break
-            if not first:
-                self.w.to(t + 0.5 * swing, [1.0 if side == 0 else 0.0])
+            if not first:  # the weight moves onto the stance foot in the double support before the lift-off
+                self.w.to(t, [1.0 if side == 0 else 0.0])
             first = False
             self.feet.step(side, t, swing, self.stance_offsets(mid_psi, mid_xy)[side], mid_psi, h)
+            self.w.hold(land)  # and stays there through the swing
             side = 1 - side
             t = land + ds
         end_xy, end_psi = at(t_stop)
@@ -718,14 +740,12 @@ class _ClipScript:
         left = np.stack([-fwd[:, 1], fwd[:, 0]], -1)
         foot_fwd = np.stack([np.cos(feet_yaw), np.sin(feet_yaw)], -1)
         support_feet = feet_xy + _MIDFOOT * foot_fwd
+        # the zero-moment point: on the midfoot of the foot that bears the weight, between the two as it shifts
         w = np.clip(self.w(t)[:, 0], 0.0, 1.0)
-        support = support_feet[:, 0] * (1.0 - w[:, None]) + support_feet[:, 1] * w[:, None]
-        mid = base_xy + _MIDFOOT * fwd if self.path is not None else support_feet.mean(1)
-        # share of the support point's lateral / sagittal offset the centre of mass follows
-        gains = self.gain_dense if self.gain_dense is not None else np.ones((n, 2))
-        d = support - mid
-        com = mid + (gains[:, :1] * (d * left).sum(-1, keepdims=True)) * left + (gains[:, 1:] * (d * fwd).sum(-1, keepdims=True)) * fwd
-        com = com + self.sway * gains[:, 1:]  # the standing sway fades out as the walk speeds up (a switch jumps)
+        zmp = support_feet[:, 0] * (1.0 - w[:, None]) + support_feet[:, 1] * w[:, None]
+        standing = self.standing_dense if self.standing_dense is not None else np.ones(n)
+        zmp = zmp + self.sway * standing[:, None]  # the standing sway fades out as the walk speeds up
+        com = lipm_com_path(zmp, 1.0 / self.cfg.fps)
 
         def to_world(p):  # base-frame points [T, 3] → world
             xy = base_xy + p[:, :1] * fwd + p[:, 1:2] * left

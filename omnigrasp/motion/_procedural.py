@@ -66,9 +66,9 @@ class ProceduralMotionCfg:
     """Range of walking speeds [m/s]."""
     batch_clips: int = 512
     """Clips solved side by side (bounds memory; the result does not depend on it)."""
-    root_smoothing_frames: float = 2.0
+    root_smoothing_frames: float = 1.0
     """σ of the Gaussian that low-passes the solved pelvis path before the limbs are solved again for it [frames]
-    (0: the first solve's path; :func:`~omnigrasp.motion._posing.smooth_root_path`)."""
+    (0: the first solve's path; :func:`~omnigrasp.motion.smooth_root_path`)."""
 
 
 # ---- samplers of the pieces of a motion (left-side convention; angles in rad) ---------------------------
@@ -78,7 +78,7 @@ def lipm_com_path(zmp: np.ndarray, dt: float, com_height: float = _COM_HEIGHT) -
     (the clip held at its first and last frame beyond its ends, where the body stands).
 
     A path drawn straight onto the feet (the centre of mass moved from one foot to the other along a minimum-jerk
-    blend) puts the zero-moment point up to 25 cm outside the feet whenever the weight shifts quickly: a reference
+    blend) puts the zero-moment point over 20 cm outside the feet whenever the weight shifts quickly: a reference
     that only an external force could follow. Through the pendulum, the centre of mass starts to move before the
     weight does and sways less the faster the steps come, as a person's does.
     """

@@ -25,17 +25,17 @@ SERIES = ("e_g_mm", "max_body_m", "pelvis_xy_m", "pelvis_z", "pelvis_z_ref", "he
           "speed_ref")
 
 
-def choose_clips(names: list[str], *, kind: str | None, clips: list[str] | None, count: int) -> list[int]:
-    """Indices of the clips to play: the named ones, or the first ``count`` of a kind (the name's last part)."""
+def choose_clips(names: list[str], kinds: list[str], *, kind: str | None, clips: list[str] | None,
+                 count: int) -> list[int]:
+    """Indices of the clips to play: the named ones, or the first ``count`` of a kind (``MotionLib.kinds``)."""
     if clips:
         missing = [c for c in clips if c not in names]
         if missing:
             raise SystemExit(f"no clip named {missing[0]!r}; the data has e.g. {names[:3]}")
         return [names.index(c) for c in clips]
-    kinds = sorted({n.split("_", 3)[-1] for n in names})
     if kind is not None and kind not in kinds:
-        raise SystemExit(f"no clips of kind {kind!r}; the kinds are {', '.join(kinds)}")
-    ids = [i for i, n in enumerate(names) if kind is None or n.split("_", 3)[-1] == kind]
+        raise SystemExit(f"no clips of kind {kind!r}; the kinds are {', '.join(sorted(set(kinds)))}")
+    ids = [i for i, k in enumerate(kinds) if kind is None or k == kind]
     return ids[:count]
 
 
@@ -188,7 +188,7 @@ def main(argv=None) -> None:
     seed = heldout_motion_seed(seed) if args.split == "heldout" else seed
     lib = load_motion_lib(trained.get("motions", "procedural"), device=args.device,
                           procedural_clips=trained.get("procedural_clips", 400), seed=seed)
-    ids = choose_clips(lib.names, kind=args.kind, clips=args.clip, count=args.count)
+    ids = choose_clips(lib.names, lib.kinds, kind=args.kind, clips=args.clip, count=args.count)
     t0 = time.perf_counter()
     rows, arrays, dt, recording = roll_out(args.state, ids, lib, device=args.device, strip=args.strip)
     ends = [r["ended"] for r in rows]

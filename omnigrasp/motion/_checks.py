@@ -108,6 +108,10 @@ def check_motion_lib(
     stats = {k: [] for k in ("foot_low", "all_low", "support_h", "stand_h", "pen", "pen_pair", "slide", "com_static", "com_all",
                              "zmp")}
     inner = (nxt - prev) == 2  # frames with a frame on either side in their clip
+    frame_com = torch.cat([  # whole-body centre of mass of every frame, once (its neighbours' are indexed from it)
+        geo.center_of_mass(lib.body_pos[s : s + chunk], lib.body_rot[s : s + chunk])
+        for s in range(0, lib.frame_count, chunk)
+    ])
     for s in range(0, lib.frame_count, chunk):
         sl = slice(s, s + chunk)
         pos, rot, vel = lib.body_pos[sl], lib.body_rot[sl], lib.body_vel[sl]
@@ -125,10 +129,8 @@ def check_motion_lib(
         slide = torch.stack([vel[:, [a, b], :2].norm(dim=-1).amax(-1) for a, b in geo.foot_bodies], -1)
         stats["slide"].append(torch.where(contact, slide, torch.zeros_like(slide)).amax())
         # balance: CoM floor projection against the hull of the bottom corners of feet on the floor
-        com = geo.center_of_mass(pos, rot)
         prev_c, next_c, dt_c = prev[sl], nxt[sl], dt[sl]
-        com_prev = geo.center_of_mass(lib.body_pos[prev_c], lib.body_rot[prev_c])
-        com_next = geo.center_of_mass(lib.body_pos[next_c], lib.body_rot[next_c])
+        com, com_prev, com_next = frame_com[sl], frame_com[prev_c], frame_com[next_c]
         com_vel = (com_next - com_prev)[:, :2].norm(dim=-1) / dt_c
         corners = geo.foot_points(pos, rot)  # [n, 2, 16, 3]
         on_floor = (corners[..., 2] < 0.015) & contact[..., None]

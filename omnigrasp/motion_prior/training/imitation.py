@@ -259,18 +259,16 @@ def mined_clip_probabilities(env: ImitationEnv, miner: HardNegativeMiner, share:
 
 def remine_clips(env: ImitationEnv, miner: HardNegativeMiner, share: float) -> dict:
     """Add the env's clip counts since the last call to ``miner`` and re-weight the env's starts; returns the
-    record of ``mining.jsonl``: episodes and failure rate over the interval, the rate per motion kind (clip names
-    ``proc_<seed>_<index>_<kind>``; AMASS clips count under "other"), and the clips drawn most."""
+    record of ``mining.jsonl``: episodes and failure rate over the interval, the rate per motion kind (the clips'
+    ``kind``: a procedural kind, "amass", or "other" where a clip has none), and the clips drawn most."""
     failures, episodes = (x.cpu().numpy() for x in env.take_clip_counts())
     miner.add(failures, episodes)
     p = mined_clip_probabilities(env, miner, share)
     env.set_clip_probabilities(p)
     names = env.motion_lib.names
     kinds: dict[str, list[float]] = {}
-    for name, f, e in zip(names, failures, episodes, strict=True):
-        parts = name.split("_", 3)
-        kind = parts[3] if name.startswith("proc_") and len(parts) == 4 else "other"
-        acc = kinds.setdefault(kind, [0.0, 0.0])
+    for kind, f, e in zip(env.motion_lib.kinds, failures, episodes, strict=True):
+        acc = kinds.setdefault(kind or "other", [0.0, 0.0])
         acc[0] += float(f)
         acc[1] += float(e)
     top = torch.argsort(p, descending=True)[:8].tolist()

@@ -250,3 +250,21 @@ def test_generator_and_pace_reach_the_env_and_only_with_generated(tmp_path, caps
         assert main(argv) == 2
         assert "shape the random trajectories of --protocol generated" in _one_line(capsys.readouterr().err)
     assert len(seen) == 1 and not (tmp_path / "runs").exists()
+
+
+def test_imitation_policy_export_and_its_refused_resume(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    state = _checkpoint(tmp_path / "phcx.pt", task="imitate")
+    policy = tmp_path / "teacher.pt"
+    assert main(["train", "imitate", "--export-policy", str(state), str(policy)]) == 0
+    out = capsys.readouterr()
+    assert f"wrote {policy}" in out.out and "device:" not in out.err  # no device is resolved for a file copy
+    data = torch.load(policy, weights_only=False)
+    assert set(data) == {"actor_state_dict", "iter", "infos"}
+    assert main(["train", "imitate", "--resume", str(policy), "--device", "cpu", "--envs", "1"]) == 2
+    line = _one_line(capsys.readouterr().err)
+    assert str(policy) in line and "resume from the state it was exported from" in line
+    grasp = _checkpoint(tmp_path / "grasp.pt")
+    assert main(["train", "imitate", "--export-policy", str(grasp), str(tmp_path / "x.pt")]) == 2
+    assert "is not a PHC-X checkpoint" in _one_line(capsys.readouterr().err)
+    assert not (tmp_path / "x.pt").exists() and not (tmp_path / "runs").exists()

@@ -23,7 +23,9 @@ from omnigrasp.motion_prior.training import (
     bounded_imitation_ppo_cfg,
     check_imitation_state,
     evaluate_imitation,
+    export_imitation_policy,
     imitation_state_bytes,
+    is_policy_only,
     load_imitation_policy,
     remine_clips,
     summarize_imitation,
@@ -247,6 +249,18 @@ def test_train_two_iterations_checkpoint_resume_and_reload(env, tmp_path):
                               max_iterations=1, run_dir=str(tmp_path / "c"), resume=str(state))
     with pytest.raises(ValueError, match=r"actor \[32, 32\] and critic \[32, 32\].*--hidden 32,32 --critic-hidden 32,32"):
         train_imitation(other, env=env)
+    # the policy alone (a distillation's teacher): the same actions as the state, no critic or optimizer, not resumable
+    alone = export_imitation_policy(state, tmp_path / "policy.pt")
+    assert is_policy_only(alone) and not is_policy_only(state)
+    assert alone.stat().st_size < 0.5 * state.stat().st_size
+    obs = env.get_observations()
+    with torch.inference_mode():
+        want = load_imitation_policy(state, env)(obs)
+        got = load_imitation_policy(alone, env)(obs)
+    torch.testing.assert_close(got, want, rtol=0, atol=0)
+    again = ImitationTrainCfg(env=env.cfg, ppo=ppo, max_iterations=1, run_dir=str(tmp_path / "d"), resume=str(alone))
+    with pytest.raises(ValueError, match=r"policy alone.*resume from the state it was exported from"):
+        train_imitation(again, env=env)
 
 
 def test_clip_mining_counts_drifts_and_reweights_the_starts(env, motion_lib):

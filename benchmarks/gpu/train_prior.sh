@@ -22,7 +22,9 @@ BC=${BC:-10}
 MINING=${MINING:-20}  # imitate: re-weight the clips by failure rate every MINING iterations (0: off)
 DEVICE=${DEVICE:-cuda:0}
 STATE=checkpoints/prior_$STAGE/state.pt
-TEACHER=${TEACHER:-checkpoints/prior_imitate/state.pt}
+# the teacher of a distillation: the imitator's policy alone where the repository keeps one (a third of its state, so
+# that a distillation state fits a call beside it: `omnigrasp train imitate --export-policy STATE FILE`), else its state
+TEACHER=${TEACHER:-$( [ -f checkpoints/prior_imitate/policy.pt ] && echo checkpoints/prior_imitate/policy.pt || echo checkpoints/prior_imitate/state.pt )}
 case "$STAGE" in imitate|distill) ;; *) echo "STAGE=$STAGE: use STAGE=imitate or STAGE=distill" >&2; exit 2 ;; esac
 { nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader 2>/dev/null || echo cpu; } | tee "$OUT/device.txt"
 echo "${COMMIT:-unknown}" | tee -a "$OUT/device.txt"

@@ -43,11 +43,20 @@ def _check(args) -> None:
         PHC_X_HIDDEN_DIMS,
         ImitationPPOCfg,
         check_imitation_state,
+        check_resumable,
         check_resumed_network,
         read_imitation_checkpoint,
     )
 
     args.trained = {}
+    if args.export_policy:
+        if args.evaluate or args.resume:
+            raise CliError("--export-policy writes a file and trains nothing: leave out --evaluate and --resume")
+        try:
+            read_imitation_checkpoint(args.export_policy[0])
+        except (FileNotFoundError, ValueError) as err:
+            raise CliError(f"--export-policy: {err}") from None
+        return
     if args.evaluate:
         try:
             args.trained = read_imitation_checkpoint(args.evaluate)[0]
@@ -59,6 +68,7 @@ def _check(args) -> None:
     if resume is not None:
         try:
             args.trained, saved = read_imitation_checkpoint(resume)
+            check_resumable(resume)
         except (FileNotFoundError, ValueError) as err:
             raise CliError(f"--resume: {err}") from None
     try:
@@ -111,6 +121,14 @@ def _run(args) -> int:
 
     from ._run_folder import discard_if_unstarted, new_run_dir
 
+    if args.export_policy:
+        from ..motion_prior.training import export_imitation_policy
+
+        src, dst = args.export_policy
+        out = export_imitation_policy(src, dst)
+        print(f"wrote {out} ({out.stat().st_size / 2**20:.1f} MiB; from {src}, {Path(src).stat().st_size / 2**20:.1f} "
+              "MiB): the policy alone, for --evaluate and `train distill --teacher`; it cannot be resumed")
+        return 0
     if args.evaluate:
         return _evaluate(args, Path(args.evaluate))
     from ..motion_prior.training import ClipMiningCfg, ImitationTrainCfg, train_imitation
@@ -186,8 +204,9 @@ def register(tasks) -> None:
         description="Train PHC-X, the dexterous motion imitator, with PPO; or evaluate a checkpoint (--evaluate).",
     )
     p.add_argument("--envs", type=positive_int, default=4096, help="parallel worlds (evaluation: worlds per batch)")
-    add_device_argument(p, "device of the simulation and the networks", load=lambda a: (
-        a.envs, a.envs * a.horizon * a.max_iterations, "--envs 4 --small-net --max-iterations 5"))
+    add_device_argument(
+        p, "device of the simulation and the networks", used_when=lambda a: not a.export_policy,
+        load=lambda a: (a.envs, a.envs * a.horizon * a.max_iterations, "--envs 4 --small-net --max-iterations 5"))
     p.add_argument("--motions", default=None,
                    help='"procedural" (the generated dexterous set, the default), a folder of AMASS SMPL-X .npz files, '
                         "or a MotionLib .pt (--evaluate: default the checkpoint's data)")
@@ -234,6 +253,9 @@ def register(tasks) -> None:
     p.add_argument("--eval-clips", type=nonnegative_int, default=0, help="after training, evaluate on the first N clips (0: no)")
     p.add_argument("--evaluate", metavar="CKPT", default=None,
                    help="evaluate this checkpoint over the clips (success, E_g-mpjpe, E_mpjpe, E_acc, E_vel) instead of training")
+    p.add_argument("--export-policy", nargs=2, metavar=("CKPT", "FILE"), default=None,
+                   help="write CKPT's policy alone (actor and its normaliser, no critic or optimizer: a third of a "
+                        "bounded state) to FILE, as a distillation teacher or for --evaluate, and exit")
     p.add_argument("--split", choices=["train", "heldout"], default="train",
                    help="--evaluate on the checkpoint's own clips (train) or on as many procedural clips of another "
                         "seed, which it never saw (heldout)")

@@ -22,6 +22,7 @@ from ...rl.ppo import (
     Runner,
     compact_checkpoint,
     latest_checkpoint,
+    policy_checkpoint,
     prepare_run_dir,
     prune_checkpoints,
     record_training_curve,
@@ -190,6 +191,7 @@ def train_imitation(cfg: ImitationTrainCfg, *, env: ImitationEnv | None = None) 
     run_dir, resume = prepare_run_dir(cfg.run_dir, "imitate", cfg.resume)
     start = 0
     if resume is not None:
+        check_resumable(resume)
         check_resumed_network(resume, cfg.ppo)
         start = int(torch.load(resume, map_location="cpu", weights_only=False, mmap=True)["iter"]) + 1
     (run_dir / "config.yaml").write_text(yaml.safe_dump(to_yaml_dict(cfg), sort_keys=False))
@@ -331,6 +333,14 @@ def _warm_start_with_curve(runner: Runner, env: ImitationEnv, cfg: ImitationTrai
     behaviour_cloning_warmstart(runner, env, cfg, on_iteration=on_iteration)
 
 
+def check_resumable(checkpoint: str | Path) -> None:
+    """Raise if ``checkpoint`` is a policy alone (no critic, no optimizer), which a run cannot continue."""
+    if is_policy_only(checkpoint):
+        raise ValueError(f"{checkpoint} holds a PHC-X policy alone (--export-policy), not a training "
+                         "state: resume from the state it was exported from (a model_<it>.pt or --compact-checkpoint "
+                         "file)")
+
+
 def check_resumed_network(checkpoint: str | Path, ppo: ImitationPPOCfg) -> None:
     """Raise if the PHC-X ``checkpoint`` holds another network than ``ppo`` builds (its weights would not load)."""
     _, saved = read_imitation_checkpoint(checkpoint)
@@ -365,5 +375,20 @@ def load_imitation_policy(checkpoint: str | Path, env: ImitationEnv):
     """
     _, ppo = read_imitation_checkpoint(checkpoint)
     runner = Runner(env, ppo.runner_dict(env.num_envs), log_dir=None, device=str(env.device))
-    runner.load(str(checkpoint), map_location=str(env.device))
+    runner.load(str(checkpoint), load_cfg={"actor": True}, map_location=str(env.device))
     return runner.get_inference_policy(device=str(env.device))
+
+
+def export_imitation_policy(checkpoint: str | Path, out: str | Path) -> Path:
+    """Write the policy of a PHC-X ``checkpoint`` alone to ``out`` (:func:`~omnigrasp.rl.ppo.policy_checkpoint`: the
+    actor with its observation normaliser and the config, no critic or optimizer): what a distillation's teacher,
+    ``--evaluate`` and :func:`load_imitation_policy` need, a third of a bounded training state; it cannot be
+    resumed. Returns ``out``."""
+    read_imitation_checkpoint(checkpoint)  # raises if it is not a PHC-X checkpoint
+    return policy_checkpoint(checkpoint, out)
+
+
+def is_policy_only(checkpoint: str | Path) -> bool:
+    """Whether ``checkpoint`` holds a policy alone (:func:`export_imitation_policy`), which cannot be resumed."""
+    data = torch.load(checkpoint, map_location="cpu", weights_only=False, mmap=True)
+    return "critic_state_dict" not in data

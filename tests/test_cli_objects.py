@@ -94,3 +94,19 @@ def test_bad_processing_settings_are_one_line(tmp_path, capsys):
     assert "max_hull_vertices" in capsys.readouterr().err
     assert main(["objects", "add", "x", str(tmp_path / "meshes"), "--convex-tolerance", "-1"]) == 2
     assert "--convex-tolerance" in capsys.readouterr().err
+
+
+def test_a_bad_folder_or_name_is_refused_before_anything_is_printed(tmp_path, capsys):
+    """One line on stderr and nothing else (no device note first), the set left unregistered."""
+    for argv, words in (
+        (["objects", "add", "x", str(tmp_path / "nowhere")], "not a folder; pass a folder of mesh files"),
+        (["objects", "add", "x", str(tmp_path)], "no mesh files"),
+        (["objects", "add", "procedural", str(tmp_path)], "is the shipped set"),
+        (["objects", "add", "x", str(tmp_path), "--val", "0.6", "--test", "0.6"], "with a sum under 1"),
+    ):
+        assert main(argv) == 2
+        out = capsys.readouterr()
+        lines = out.err.strip().splitlines()
+        assert len(lines) == 1 and words in lines[0] and not out.out, (argv, out.err)
+    assert main(["objects", "list", "--json"]) == 0
+    assert '"x"' not in capsys.readouterr().out

@@ -12,10 +12,12 @@ from omnigrasp.grasps import (
     PreGraspSynthesisCfg,
     attach_pregrasps,
     build_pregrasps,
+    ensure_pregrasps,
     hand_slot_bodies,
     lift_test,
     load_pregrasps,
     pregrasp_cache_path,
+    save_pregrasps,
     synthesize_pregrasps,
 )
 from omnigrasp.objects import asset_from_parts, box_asset
@@ -274,3 +276,24 @@ def test_pregrasp_holds_synth_overrides_are_typed_and_checked():
     assert cfg_overrides(LiftTestCfg, ["wrist_ke=5000", "cuda_graph=0"], "--lift") == {"wrist_ke": 5000.0, "cuda_graph": False}
     with pytest.raises(SystemExit, match=r"--lift 'wrist_k=1'.*LiftTestCfg"):
         cfg_overrides(LiftTestCfg, ["wrist_k=1"], "--lift")
+
+
+def test_ensure_pregrasps_synthesises_only_objects_never_built(spec, tmp_path, monkeypatch):
+    """What demo, eval and play call first: cached grasps are attached, an object whose synthesis ran and left none
+    is not synthesised again, and only never-built objects are (with build_pregrasps' defaults)."""
+    import omnigrasp.grasps._store as store
+
+    monkeypatch.setenv("OMNIGRASP_CACHE", str(tmp_path))
+    built = box_asset((0.03, 0.03, 0.03), name="built")
+    build_pregrasps([built], spec=spec, cfg=FAST, validate=False, workers=1, progress=False)
+    empty = box_asset((0.031, 0.03, 0.03), name="empty")
+    save_pregrasps(pregrasp_cache_path(empty, spec), "empty", [], {"validated": True})
+    new = box_asset((0.032, 0.03, 0.03), name="new")
+    calls = []
+    monkeypatch.setattr(store, "build_pregrasps", lambda assets, **kw: calls.append([a.name for a in assets]))
+    objects = [box_asset((0.03, 0.03, 0.03), name="built"), empty, new]
+    assert ensure_pregrasps(objects, spec=spec) == ["new"]
+    assert calls == [["new"]]
+    assert objects[0].meta["pregrasps"] and "pregrasps" not in empty.meta
+    calls.clear()
+    assert ensure_pregrasps(objects[:2], spec=spec) == [] and not calls

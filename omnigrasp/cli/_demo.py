@@ -6,6 +6,7 @@ import time
 from pathlib import Path
 
 from ._parser import add_device_argument, positive_int
+from ._pregrasp import synthesise_missing_pregrasps
 
 
 def shipped_policy() -> Path | None:
@@ -49,12 +50,7 @@ def _run(args) -> int:
     out.mkdir(parents=True, exist_ok=True)
     print(f"[demo] loading {args.objects} procedural objects (built once, then cached)")
     objects = load_objects("procedural", "train", limit=args.objects, device=args.device)
-    if any(not o.meta.get("pregrasps") for o in objects):
-        from ..grasps import build_pregrasps
-
-        # the start poses (and the reward) draw on them, as in training: without them the objects lie otherwise
-        print("[demo] synthesising and lift-testing the objects' pre-grasps (once, then cached)")
-        build_pregrasps(objects, device=args.device)
+    synthesise_missing_pregrasps(objects, args.device, "[demo]")
     checkpoint = Path(args.policy) if args.policy else shipped_policy()
     if checkpoint is None:
         print(f"[demo] no shipped policy: a short training run ({args.iterations} PPO iterations, small network, delta "

@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ._parser import add_device_argument, add_generator_arguments, generator_cfg, nonnegative_float, positive_int
+from ._pregrasp import synthesise_missing_pregrasps
 
 DESCRIPTION = """\
 Evaluate a grasp checkpoint as the paper does: every object of a split, --repeats episodes each (one episode per
@@ -53,6 +54,7 @@ def _run(args) -> int:
     from ..rl.ppo import load_policy
 
     objects = load_objects(args.objects, args.split, limit=args.max_objects, device=args.device)
+    synthesise_missing_pregrasps(objects, args.device, "[eval]")
     cfg = EvalCfg(
         repeats=args.repeats,
         protocol=args.protocol,

@@ -64,11 +64,12 @@ def _show(args) -> int:
     return 0
 
 
-def _add(args) -> int:
-    from ..objects import ProcessCfg, add_object_set
+def _check_add(args) -> None:
+    """Before the device is resolved and any file is processed: the settings, the set name and the folder."""
+    from ..objects import ProcessCfg, check_new_object_set
 
     try:
-        cfg = ProcessCfg(
+        args.process_cfg = ProcessCfg(
             scale=args.scale,
             up_axis=args.up,
             threshold=args.threshold,
@@ -78,6 +79,13 @@ def _add(args) -> int:
         )
     except ValueError as err:  # a setting out of its range
         raise CliError(str(err)) from None
+    check_new_object_set(args.name, args.folder, val=args.val, test=args.test, overwrite=args.force)
+
+
+def _add(args) -> int:
+    from ..objects import add_object_set
+
+    cfg = args.process_cfg
     d = add_object_set(
         args.name, args.folder, cfg=cfg, val=args.val, test=args.test, seed=args.seed, overwrite=args.force,
         workers=args.workers, device=args.device, progress=True,
@@ -157,7 +165,7 @@ def register(sub) -> None:
     q.add_argument("--workers", type=positive_int, help="build processes (default: one per CPU core)")
     add_device_argument(q, "device of the shape-code kernel")
     q.add_argument("--force", action="store_true", help="replace a set of the same name")
-    q.set_defaults(func=_add)
+    q.set_defaults(func=_add, check=_check_add)
 
     q = ops.add_parser("build", help="process a set's objects into the cache now (otherwise done on first use)")
     q.add_argument("name", help="set name")

@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ._parser import CliError, add_device_argument, add_generator_arguments, generator_cfg, positive_int
+from ._pregrasp import synthesise_missing_pregrasps
 
 DESCRIPTION = """\
 Roll a grasp checkpoint out on a few objects together (one world each) and record world 0's first episode:
@@ -55,6 +56,7 @@ def _objects(args):
 
 def _run(args) -> int:
     objects = _objects(args)
+    synthesise_missing_pregrasps(objects, args.device, "[play]")
 
     from ..export import plot_trajectory
     from ..motion_prior import checkpoint_action_decoder

@@ -329,3 +329,18 @@ def attach_pregrasps(assets: Sequence[ObjectAsset], *, spec: HumanoidSpec | None
             a.meta["pregrasps"] = good
             count += 1
     return count
+
+
+def ensure_pregrasps(assets: Sequence[ObjectAsset], *, spec: HumanoidSpec | None = None, device: str = "cpu",
+                     progress: bool = True) -> list[str]:
+    """Attach the cached pre-grasps of ``assets``, after synthesising and lift-testing (with the defaults of
+    :func:`build_pregrasps`, cached for next time) those of the objects that never had them: what a policy trained
+    on synthesised pre-grasps needs to play, evaluate or demo as it trained (its start poses and reward draw on
+    them). Objects whose synthesis ran but left none that held are not synthesised again. Returns the names of the
+    objects synthesised now."""
+    spec = spec or load_humanoid_spec()
+    attach_pregrasps(assets, spec=spec)
+    todo = [a for a in assets if not a.meta.get("pregrasps") and not pregrasp_cache_path(a, spec).is_file()]
+    if todo:
+        build_pregrasps(todo, spec=spec, device=device, progress=progress)
+    return [a.name for a in todo]

@@ -201,6 +201,29 @@ def _stats(rows: list[dict]) -> dict:
     return out
 
 
+def check_new_object_set(name: str, folder: str | Path, *, val: float = 0.1, test: float = 0.1,
+                         overwrite: bool = False) -> tuple[Path, list[Path]]:
+    """Raise :class:`ObjectSetError` if :func:`add_object_set` would refuse these arguments (a bad or taken name,
+    split shares out of range, no folder, no mesh files), before any file is processed; returns the folder and its
+    mesh files."""
+    if not _NAME.match(name):
+        raise ObjectSetError(f"set name {name!r} must be letters, digits, '_', '-' or '.', starting with a letter or digit")
+    if name == PROCEDURAL:
+        raise ObjectSetError(f"{PROCEDURAL!r} is the shipped set; choose another name")
+    reg = _read_registry()
+    if name in reg and not overwrite:
+        raise ObjectSetError(f"set {name!r} exists (from {reg[name]['folder']}); remove it first or pass overwrite (--force)")
+    if not 0.0 <= val < 1.0 or not 0.0 <= test < 1.0 or val + test >= 1.0:
+        raise ObjectSetError(f"val ({val}) and test ({test}) fractions must be in [0, 1) with a sum under 1")
+    root = Path(folder).expanduser().resolve()
+    if not root.is_dir():
+        raise ObjectSetError(f"{root}: not a folder; pass a folder of mesh files")
+    files = sorted(p for p in root.rglob("*") if p.is_file() and p.suffix.lower() in MESH_SUFFIXES and not p.name.startswith("."))
+    if not files:
+        raise ObjectSetError(f"{root}: no mesh files ({', '.join(MESH_SUFFIXES)}) found")
+    return root, files
+
+
 def add_object_set(
     name: str,
     folder: str | Path,
@@ -222,21 +245,7 @@ def add_object_set(
     under 3) by a seeded permutation, the rest train. Returns :func:`describe_object_set`'s summary.
     """
     cfg = cfg or ProcessCfg()
-    if not _NAME.match(name):
-        raise ObjectSetError(f"set name {name!r} must be letters, digits, '_', '-' or '.', starting with a letter or digit")
-    if name == PROCEDURAL:
-        raise ObjectSetError(f"{PROCEDURAL!r} is the shipped set; choose another name")
-    reg = _read_registry()
-    if name in reg and not overwrite:
-        raise ObjectSetError(f"set {name!r} exists (from {reg[name]['folder']}); remove it first or pass overwrite (--force)")
-    if not 0.0 <= val < 1.0 or not 0.0 <= test < 1.0 or val + test >= 1.0:
-        raise ObjectSetError(f"val ({val}) and test ({test}) fractions must be in [0, 1) with a sum under 1")
-    root = Path(folder).expanduser().resolve()
-    if not root.is_dir():
-        raise ObjectSetError(f"{root}: not a folder; pass a folder of mesh files")
-    files = sorted(p for p in root.rglob("*") if p.is_file() and p.suffix.lower() in MESH_SUFFIXES and not p.name.startswith("."))
-    if not files:
-        raise ObjectSetError(f"{root}: no mesh files ({', '.join(MESH_SUFFIXES)}) found")
+    root, files = check_new_object_set(name, folder, val=val, test=test, overwrite=overwrite)
     rel = [p.relative_to(root) for p in files]
     stems = [r.with_suffix("").as_posix() for r in rel]
     dup = {s for s, c in Counter(stems).items() if c > 1}

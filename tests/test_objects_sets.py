@@ -149,3 +149,23 @@ def test_cli_add_show_png_and_errors(tmp_path, capsys):
         assert im.size[0] > 200 and im.size[1] > 100
     assert main(["objects", "show", "nope"]) == 2
     assert "unknown object set 'nope'" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("guarded", [False, True])
+def test_a_script_that_loads_objects_at_its_top_level_runs(tmp_path, guarded):
+    """A README snippet saved as a script, with or without ``if __name__ == "__main__":``: spawned build workers
+    would re-run an unguarded top level (Python stops that with a bootstrapping error), so the build runs in the
+    calling process there and in workers otherwise; both build the same objects."""
+    import os
+    import subprocess
+    import sys
+    import textwrap
+
+    call = 'print(len(load_objects("procedural", "train", families=["box"], limit=4)), "objects")'
+    body = f'if __name__ == "__main__":\n    {call}\n' if guarded else call + "\n"
+    script = tmp_path / "snippet.py"
+    script.write_text(textwrap.dedent("from omnigrasp.objects import load_objects\n") + body)
+    env = {**os.environ, "OMNIGRASP_CACHE": str(tmp_path / "cache")}
+    run = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, env=env, timeout=300)
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert run.stdout.strip().endswith("4 objects") and "bootstrapping" not in run.stderr

@@ -1,5 +1,7 @@
 """Pre-grasp synthesis, the floating-hand lift test and the pre-grasp cache (CPU, small)."""
 
+import sys
+
 import numpy as np
 import pytest
 import torch
@@ -281,7 +283,7 @@ def test_pregrasp_holds_synth_overrides_are_typed_and_checked():
 def test_ensure_pregrasps_synthesises_only_objects_never_built(spec, tmp_path, monkeypatch):
     """What demo, eval and play call first: cached grasps are attached, an object whose synthesis ran and left none
     is not synthesised again, and only never-built objects are (with build_pregrasps' defaults)."""
-    import omnigrasp.grasps._store as store
+    store = sys.modules[ensure_pregrasps.__module__]  # where it looks build_pregrasps up
 
     monkeypatch.setenv("OMNIGRASP_CACHE", str(tmp_path))
     built = box_asset((0.03, 0.03, 0.03), name="built")

@@ -29,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._spawn import spawn_is_safe
 from ..objects import ObjectAsset, objects_cache_dir
 from ..sim import HumanoidSpec, load_humanoid_spec
 from ._lift import LiftTestCfg, lift_test
@@ -244,7 +245,7 @@ def build_pregrasps(
         todo.append(i)
     if todo:
         n_workers = min(8, os.cpu_count() or 1) if workers is None else max(1, workers)
-        n_workers = min(n_workers, len(todo))
+        n_workers = min(n_workers, len(todo)) if spawn_is_safe() else 1
         bar = tqdm(total=len(todo), desc="pre-grasps", unit="obj", disable=not progress)
         if n_workers == 1:
             syn = PreGraspSynthesizer(spec, cfg, device)

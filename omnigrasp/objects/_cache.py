@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from .._paths import cache_dir
+from .._spawn import spawn_is_safe
 from ._asset import ObjectAsset
 from ._bps import bps_basis_digest, compute_bps
 from ._errors import MeshError, MeshWarning, ObjectSetError
@@ -248,7 +249,7 @@ def _run(sources, todo, *, workers, progress, desc):
     show = len(todo) >= 8 if progress is None else progress
     results: list = [None] * len(todo)
     with tqdm(total=len(todo), desc=desc, unit="obj", disable=not show) as bar, _ticking(bar):
-        if workers == 1 or len(todo) < 4:
+        if workers == 1 or len(todo) < 4 or not spawn_is_safe():
             for i, k in enumerate(todo):
                 bar.set_postfix_str(_label(sources[k]))
                 results[i] = _build_one(sources[k])

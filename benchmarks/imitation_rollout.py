@@ -8,6 +8,8 @@ clip's summary says how it ended: fallen (the head sank below 60 % of its refere
         --png rollout.png --strip strip.png --json rollout.json
 
 ``--png`` plots the series of every clip played, ``--strip`` renders world 0's episode as a frame strip.
+``--reference-targets`` plays the kinematic tracker instead of the policy (PD targets at the reference's hinge
+angles): what the PD control alone makes of a clip, e.g. how far the body sags below the reference while it stands.
 """
 
 from __future__ import annotations
@@ -50,7 +52,8 @@ def how_it_ended(row: dict) -> str:
     return "drifted"
 
 
-def roll_out(state: Path, ids: list[int], lib, *, device: str, strip: Path | None):
+def roll_out(state: Path, ids: list[int], lib, *, device: str, strip: Path | None, reference_targets: bool = False,
+             max_seconds: float | None = None):
     from omnigrasp.export import EpisodeRecorder
     from omnigrasp.motion_prior.training import load_imitation_policy
     from omnigrasp.rl.imitation import ImitationEnv
@@ -58,7 +61,7 @@ def roll_out(state: Path, ids: list[int], lib, *, device: str, strip: Path | Non
 
     env = ImitationEnv(eval_imitation_env_cfg(num_envs=len(ids), device=device), motion_lib=lib)
     env.start_clips(torch.as_tensor(ids, device=env.device))
-    policy = load_imitation_policy(state, env)
+    policy = (lambda obs: env.reference_actions()) if reference_targets else load_imitation_policy(state, env)
     head = env.spec.body_names.index("Head")
     n = len(ids)
     live = torch.ones(n, dtype=torch.bool, device=env.device)
@@ -71,7 +74,8 @@ def roll_out(state: Path, ids: list[int], lib, *, device: str, strip: Path | Non
         recorder.record()
     prev = env.scene.body_pos[:, 0, :2].clone()
     prev_ref = env.reference_frame()["pos"][:, 0, :2].clone()
-    steps = int(np.ceil(float(lib.clip_duration[ids].max()) / env.dt)) + 2
+    seconds = float(lib.clip_duration[ids].max()) if max_seconds is None else max_seconds
+    steps = int(np.ceil(seconds / env.dt)) + 2
     obs = env.get_observations()
     for _ in range(steps):
         ref_pos = env.reference_frame()["pos"].clone()  # the frame this step's goal aims at
@@ -113,6 +117,9 @@ def roll_out(state: Path, ids: list[int], lib, *, device: str, strip: Path | Non
             "farthest_body": env.spec.body_names[int(worst_body[w])], "behind": bool(behind[w]),
             "mean_speed_ref": round(float(np.nanmean(arrays["speed_ref"][:, w])), 3),
             "mean_speed": round(float(np.nanmean(arrays["speed"][1:, w])), 3),
+            # how far the pelvis stays below its reference over the clip's first second
+            "pelvis_below_ref_1s_mm": round(1000.0 * float(np.nanmean(
+                (arrays["pelvis_z_ref"] - arrays["pelvis_z"])[: max(1, round(1.0 / env.dt)), w])), 1),
         }  # fmt: skip
         row["ended"] = how_it_ended(row)
         rows.append(row)
@@ -173,6 +180,8 @@ def main(argv=None) -> None:
     p.add_argument("--png", type=Path, default=None, help="plot of every clip's series")
     p.add_argument("--strip", type=Path, default=None, help="frame strip of world 0's episode")
     p.add_argument("--json", type=Path, default=None)
+    p.add_argument("--reference-targets", action="store_true",
+                   help="play PD targets at the reference's hinge angles instead of the policy (--state: the data)")
     args = p.parse_args(argv)
     if not args.state.is_file():
         raise SystemExit(f"{args.state}: no such checkpoint; train one with `omnigrasp train imitate`")
@@ -190,10 +199,12 @@ def main(argv=None) -> None:
                           procedural_clips=trained.get("procedural_clips", 400), seed=seed)
     ids = choose_clips(lib.names, lib.kinds, kind=args.kind, clips=args.clip, count=args.count)
     t0 = time.perf_counter()
-    rows, arrays, dt, recording = roll_out(args.state, ids, lib, device=args.device, strip=args.strip)
+    rows, arrays, dt, recording = roll_out(args.state, ids, lib, device=args.device, strip=args.strip,
+                                           reference_targets=args.reference_targets)
     ends = [r["ended"] for r in rows]
     report = {
         "state": str(args.state), "split": args.split, "device": args.device, "kind": args.kind,
+        "actions": "reference targets" if args.reference_targets else "policy",
         "wall_s": round(time.perf_counter() - t0, 1),
         "ended": {e: ends.count(e) for e in sorted(set(ends))}, "clips": rows,
     }  # fmt: skip

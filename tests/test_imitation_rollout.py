@@ -26,3 +26,19 @@ def test_how_a_clip_ended():
     assert how_it_ended({**up, "pelvis_xy_m": 0.4, "behind": True}) == "left behind"
     assert how_it_ended({**up, "pelvis_xy_m": 0.4}) == "ahead or aside"
     assert how_it_ended(up) == "drifted"
+
+
+def test_reference_targets_hold_the_pelvis_near_its_reference():
+    """``--reference-targets`` plays PD targets at the reference's hinge angles (no checkpoint needed): on a standing
+    clip the PD control alone keeps the pelvis within a centimetre of the reference over the first second."""
+    from pathlib import Path
+
+    from benchmarks.imitation_rollout import roll_out
+    from omnigrasp.rl.imitation import load_motion_lib
+
+    lib = load_motion_lib("procedural", device="cpu", procedural_clips=8, seed=0)
+    stand = choose_clips(lib.names, lib.kinds, kind="stand", clips=None, count=1)
+    rows, arrays, dt, _ = roll_out(Path("no-checkpoint.pt"), stand, lib, device="cpu", strip=None,
+                                   reference_targets=True, max_seconds=1.2)
+    assert rows[0]["clip"] == lib.names[stand[0]] and abs(rows[0]["pelvis_below_ref_1s_mm"]) < 10.0
+    assert arrays["pelvis_z"].shape[1] == 1 and dt > 0

@@ -25,7 +25,6 @@ from omnigrasp.motion_prior.training import (
     evaluate_imitation,
     export_imitation_policy,
     imitation_state_bytes,
-    is_policy_only,
     load_imitation_policy,
     remine_clips,
     summarize_imitation,
@@ -251,7 +250,7 @@ def test_train_two_iterations_checkpoint_resume_and_reload(env, tmp_path):
         train_imitation(other, env=env)
     # the policy alone (a distillation's teacher): the same actions as the state, no critic or optimizer, not resumable
     alone = export_imitation_policy(state, tmp_path / "policy.pt")
-    assert is_policy_only(alone) and not is_policy_only(state)
+    assert set(torch.load(alone, weights_only=False)) == {"actor_state_dict", "iter", "infos"}
     assert alone.stat().st_size < 0.5 * state.stat().st_size
     obs = env.get_observations()
     with torch.inference_mode():

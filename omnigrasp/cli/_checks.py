@@ -89,7 +89,9 @@ def read_grasp_checkpoint(path: str | Path) -> GraspCheckpoint:
     if config.get("action", "joint") not in ("latent", "joint"):
         raise CliError(f"{path} names the action space {config.get('action')!r}, expected 'latent' or 'joint'; "
                        f"{GRASP_CHECKPOINT_HINT}")
-    resumable = "critic_state_dict" in data and "optimizer_state_dict" in data
+    from ..rl.ppo import is_training_state
+
+    resumable = is_training_state(data)
     return GraspCheckpoint(path=path, config=config, iteration=int(data.get("iter", 0)), resumable=resumable)
 
 

@@ -43,7 +43,6 @@ def _check(args) -> None:
         PHC_X_HIDDEN_DIMS,
         ImitationPPOCfg,
         check_imitation_state,
-        check_resumable,
         check_resumed_network,
         read_imitation_checkpoint,
     )
@@ -68,7 +67,6 @@ def _check(args) -> None:
     if resume is not None:
         try:
             args.trained, saved = read_imitation_checkpoint(resume)
-            check_resumable(resume)
         except (FileNotFoundError, ValueError) as err:
             raise CliError(f"--resume: {err}") from None
     try:

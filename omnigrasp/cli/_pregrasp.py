@@ -10,13 +10,12 @@ from ._parser import add_device_argument, nonnegative_int, positive_float, posit
 def synthesise_missing_pregrasps(objects, device: str, tag: str) -> None:
     """Before a policy plays on ``objects`` (demo, eval, play): synthesise and lift-test the pre-grasps of those that
     never had them (once, then cached), as training did; its start poses and reward draw on them."""
-    from ..grasps import ensure_pregrasps, pregrasp_cache_path
+    from ..grasps import ensure_pregrasps
 
-    todo = [o.name for o in objects if not o.meta.get("pregrasps") and not pregrasp_cache_path(o).is_file()]
-    if todo:
-        print(f"{tag} synthesising and lift-testing the pre-grasps of {len(todo)} of {len(objects)} objects (once, then "
-              f"cached; `omnigrasp objects pregrasp SET` builds a whole set)", file=sys.stderr)
-    ensure_pregrasps(objects, device=device)
+    built = ensure_pregrasps(objects, device=device)
+    if built:
+        print(f"{tag} synthesised and lift-tested the pre-grasps of {len(built)} of {len(objects)} objects (cached; "
+              "`omnigrasp objects pregrasp SET` builds a whole set)", file=sys.stderr)
 
 
 def _pregrasp(args) -> int:

@@ -21,6 +21,7 @@ from ...rl.ppo import (
     PPOCfg,
     Runner,
     compact_checkpoint,
+    is_training_state,
     latest_checkpoint,
     policy_checkpoint,
     prepare_run_dir,
@@ -191,7 +192,6 @@ def train_imitation(cfg: ImitationTrainCfg, *, env: ImitationEnv | None = None) 
     run_dir, resume = prepare_run_dir(cfg.run_dir, "imitate", cfg.resume)
     start = 0
     if resume is not None:
-        check_resumable(resume)
         check_resumed_network(resume, cfg.ppo)
         start = int(torch.load(resume, map_location="cpu", weights_only=False, mmap=True)["iter"]) + 1
     (run_dir / "config.yaml").write_text(yaml.safe_dump(to_yaml_dict(cfg), sort_keys=False))
@@ -333,16 +333,12 @@ def _warm_start_with_curve(runner: Runner, env: ImitationEnv, cfg: ImitationTrai
     behaviour_cloning_warmstart(runner, env, cfg, on_iteration=on_iteration)
 
 
-def check_resumable(checkpoint: str | Path) -> None:
-    """Raise if ``checkpoint`` is a policy alone (no critic, no optimizer), which a run cannot continue."""
-    if is_policy_only(checkpoint):
-        raise ValueError(f"{checkpoint} holds a PHC-X policy alone (--export-policy), not a training "
-                         "state: resume from the state it was exported from (a model_<it>.pt or --compact-checkpoint "
-                         "file)")
-
-
 def check_resumed_network(checkpoint: str | Path, ppo: ImitationPPOCfg) -> None:
-    """Raise if the PHC-X ``checkpoint`` holds another network than ``ppo`` builds (its weights would not load)."""
+    """Raise if a run with ``ppo``'s networks cannot continue the PHC-X ``checkpoint``: it holds a policy alone
+    (``--export-policy``: no critic, no optimizer) or other networks (their weights would not load)."""
+    if not is_training_state(torch.load(checkpoint, map_location="cpu", weights_only=False, mmap=True)):
+        raise ValueError(f"{checkpoint} holds a PHC-X policy alone (--export-policy), not a training state: resume "
+                         "from the state it was exported from (a model_<it>.pt or --compact-checkpoint file)")
     _, saved = read_imitation_checkpoint(checkpoint)
     want = (tuple(ppo.mlp_hidden_dims), tuple(ppo.critic_hidden_dims or ppo.mlp_hidden_dims))
     have = (tuple(saved.mlp_hidden_dims), tuple(saved.critic_hidden_dims or saved.mlp_hidden_dims))
@@ -386,9 +382,3 @@ def export_imitation_policy(checkpoint: str | Path, out: str | Path) -> Path:
     resumed. Returns ``out``."""
     read_imitation_checkpoint(checkpoint)  # raises if it is not a PHC-X checkpoint
     return policy_checkpoint(checkpoint, out)
-
-
-def is_policy_only(checkpoint: str | Path) -> bool:
-    """Whether ``checkpoint`` holds a policy alone (:func:`export_imitation_policy`), which cannot be resumed."""
-    data = torch.load(checkpoint, map_location="cpu", weights_only=False, mmap=True)
-    return "critic_state_dict" not in data

@@ -47,6 +47,12 @@ def compact_checkpoint(source: str | Path, target: str | Path) -> Path:
     return _save_atomic(data, target)
 
 
+def is_training_state(data: dict) -> bool:
+    """Whether a loaded checkpoint holds the critic and the optimizer a resume needs (a :func:`policy_checkpoint`
+    file holds the actor alone)."""
+    return "critic_state_dict" in data and "optimizer_state_dict" in data
+
+
 def policy_checkpoint(source: str | Path, target: str | Path) -> Path:
     """Write what playing and evaluating need of ``source`` to ``target``: the actor (with its observation
     normaliser), the iteration and the infos, without the critic and the optimizer. ``eval``, ``play``, the demo and

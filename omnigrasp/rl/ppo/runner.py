@@ -11,7 +11,7 @@ import torch
 from rsl_rl.env import VecEnv
 from rsl_rl.runners import OnPolicyRunner
 
-from .checkpoints import checkpoint_cfg
+from .checkpoints import checkpoint_cfg, is_training_state
 from .config import PPOCfg
 from .normalization import clip_normalized_observations
 
@@ -104,7 +104,7 @@ def load_runner(checkpoint: str | Path, env: VecEnv) -> Runner:
         runner = Runner(env, ppo.runner_dict(env.num_envs), log_dir=None, device=str(env.device))
     data = torch.load(path, map_location="cpu", weights_only=False, mmap=True)
     # a policy file (policy_checkpoint) holds the actor alone
-    what = None if "critic_state_dict" in data else {"actor": True, "iteration": True}
+    what = None if is_training_state(data) else {"actor": True, "iteration": True}
     runner.load(str(path), load_cfg=what, map_location=str(env.device))
     return runner
 
